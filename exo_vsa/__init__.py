@@ -1,0 +1,23 @@
+"""exo_vsa: a shoulder/elbow exoskeleton driven by DSO-VSA variable stiffness actuators."""
+
+from exo_vsa.actuator import DSOVSAParams, datasheet
+from exo_vsa.exceptions import (
+    CommandError,
+    ExoVsaError,
+    ParameterError,
+    SimulationError,
+    URDFError,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "CommandError",
+    "DSOVSAParams",
+    "ExoVsaError",
+    "ParameterError",
+    "SimulationError",
+    "URDFError",
+    "__version__",
+    "datasheet",
+]

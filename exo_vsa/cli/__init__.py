@@ -1,0 +1,41 @@
+"""The ``exo-vsa`` command line. Each subcommand lives in its own module with a ``register``.
+
+Nothing below the command line imports this package (layering: physics <- ... <- CLI).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from exo_vsa import __version__
+from exo_vsa.cli import datasheet_cmd
+from exo_vsa.exceptions import ExoVsaError
+
+#: Subcommand modules; each exposes ``register(subparsers)`` and sets ``func`` on its parser.
+COMMANDS = [datasheet_cmd]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the argument parser with every subcommand registered."""
+    parser = argparse.ArgumentParser(prog="exo-vsa", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"exo_vsa {__version__}")
+    subparsers = parser.add_subparsers(dest="command", required=True)
+    for module in COMMANDS:
+        module.register(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``exo-vsa`` console script; returns the process exit code."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except ExoVsaError as error:
+        print(f"exo-vsa: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,7 @@
+"""``python -m exo_vsa.cli``."""
+
+import sys
+
+from exo_vsa.cli import main
+
+sys.exit(main())

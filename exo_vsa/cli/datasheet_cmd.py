@@ -1,0 +1,38 @@
+"""``exo-vsa datasheet [--json] [--plot DIR]``: the DSO-VSA's static characteristics."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from exo_vsa.actuator import DSOVSAParams, datasheet
+from exo_vsa.actuator.datasheet import plot_curves
+from exo_vsa.units import jsonable
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``datasheet`` subcommand."""
+    parser = subparsers.add_parser(
+        "datasheet", help="print the DSO-VSA datasheet (SI and the paper's units)"
+    )
+    parser.add_argument("--json", action="store_true", help="print JSON (unbounded -> null)")
+    parser.add_argument("--plot", type=Path, metavar="DIR", help="write Fig. 3 curves as PNG")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the datasheet and optionally write its plots."""
+    sheet = datasheet(DSOVSAParams())
+    if args.json:
+        print(json.dumps(jsonable(sheet), indent=2, allow_nan=False))
+    else:
+        width = max(len(key) for key in sheet)
+        print("DSO-VSA datasheet (SI keys, and the paper's mm and N·m/deg keys)")
+        for key, value in sheet.items():
+            text = f"{value:.6g}" if isinstance(value, float) else str(value)
+            print(f"  {key:<{width}}  {text}")
+    if args.plot is not None:
+        for path in plot_curves(None, args.plot):
+            print(f"wrote {path}")
+    return 0
