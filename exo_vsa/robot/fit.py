@@ -1,0 +1,208 @@
+"""Fit the exoskeleton to a patient by editing its URDF with yourdfpy, and attach the arm.
+
+The exoskeleton URDF names the parts the fit moves (contract with ``urdf/exo_vsa_arm.urdf``):
+the joints ``elbow_flexion`` and ``elbow_actuator_joint`` sit at the upper arm length below the
+shoulder, ``upper_arm_cuff_joint`` at half of it, ``forearm_cuff_joint`` at
+:data:`FOREARM_CUFF_FRACTION` of the forearm, ``hand_joint`` (the grip point) at the forearm
+length plus the hand offset; the bars ``upper_arm_link`` and ``forearm_link`` keep their mass
+and radius and take the new length (solid rod inertia). The arm is attached rigidly: links
+``patient_upper_arm`` (to ``upper_arm_link``, origin at the shoulder centre), ``patient_forearm``
+and ``patient_hand`` (to ``forearm_link``, at the elbow and at the wrist; the wrist is locked),
+each rotated by ``rpy = (pi/2, 0, 0)`` so the human model's frame (y up, x forward, z right)
+lines up with the exoskeleton's (z up, x forward, y left): the human shoulder and elbow axes
+coincide with the exoskeleton's.
+"""
+
+from __future__ import annotations
+
+import copy
+import io
+import math
+
+import numpy as np
+import yourdfpy
+from lxml import etree
+
+from exo_vsa.exceptions import URDFError
+from exo_vsa.robot.patient import Patient, Segment
+from exo_vsa.robot.urdf_guard import parse_xml
+
+#: Links whose presence marks a URDF as an exoskeleton a patient can be strapped into.
+CUFF_LINKS = ("upper_arm_cuff", "forearm_cuff")
+#: Position of the forearm cuff along the forearm, from the elbow [-].
+FOREARM_CUFF_FRACTION = 0.6
+#: Prefix of the links that belong to the patient (the arm-alone model keeps only these).
+PATIENT_PREFIX = "patient_"
+#: Rotation from the human model's segment frame to the exoskeleton's link frame [rad].
+HUMAN_TO_EXO_RPY = (math.pi / 2, 0.0, 0.0)
+
+_SKIN = yourdfpy.Material(name="skin", color=yourdfpy.Color(rgba=np.array([0.9, 0.75, 0.65, 1])))
+
+
+def load_urdf_xml(xml: str) -> yourdfpy.URDF:
+    """Build a yourdfpy model from URDF text that already passed the guard (no meshes loaded)."""
+    return yourdfpy.URDF.load(
+        io.BytesIO(xml.encode("utf-8")),
+        build_scene_graph=False,
+        build_collision_scene_graph=False,
+        load_meshes=False,
+        load_collision_meshes=False,
+    )
+
+
+def _to_string(urdf: yourdfpy.URDF, source_xml: str) -> str:
+    """Serialise, carrying over the source's ``<transmission>`` elements.
+
+    yourdfpy (0.0.60) does not write transmissions back, and its ``write_xml_string`` drops
+    its keyword arguments, so the tree is serialised here.
+    """
+    root = urdf.write_xml().getroot()
+    for transmission in parse_xml(source_xml).findall("transmission"):
+        root.append(copy.deepcopy(transmission))
+    etree.indent(root, space="  ")
+    text: bytes = etree.tostring(root, xml_declaration=True, encoding="utf-8")
+    return text.decode("utf-8") + "\n"
+
+
+def _rpy(rpy: tuple[float, float, float], xyz: tuple[float, float, float]) -> np.ndarray:
+    roll, pitch, yaw = rpy
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(roll),
+        math.sin(roll),
+        math.cos(pitch),
+        math.sin(pitch),
+        math.cos(yaw),
+        math.sin(yaw),
+    )
+    transform = np.eye(4)
+    transform[:3, :3] = [
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ]
+    transform[:3, 3] = xyz
+    return transform
+
+
+def _joint(urdf: yourdfpy.URDF, name: str) -> yourdfpy.Joint:
+    if name not in urdf.joint_map:
+        raise URDFError(f"joint '{name}'", "missing: needed to fit the exoskeleton to a patient")
+    return urdf.joint_map[name]
+
+
+def _link(urdf: yourdfpy.URDF, name: str) -> yourdfpy.Link:
+    if name not in urdf.link_map or urdf.link_map[name].inertial is None:
+        raise URDFError(f"link '{name}'", "missing or massless: needed to fit the exoskeleton")
+    return urdf.link_map[name]
+
+
+def _set_z(joint: yourdfpy.Joint, z: float) -> None:
+    origin = np.eye(4) if joint.origin is None else np.array(joint.origin, dtype=float)
+    origin[2, 3] = z
+    joint.origin = origin
+
+
+def _resize_bar(link: yourdfpy.Link, length: float) -> None:
+    """Give a bar along -z a new length: same mass and radius, solid-rod inertia."""
+    inertial = link.inertial
+    mass = float(inertial.mass)
+    inertia = np.array(inertial.inertia, dtype=float)
+    radius_sq = 2.0 * inertia[2, 2] / mass  # I_axial = m r^2 / 2
+    transverse = mass * (3.0 * radius_sq + length**2) / 12.0
+    inertial.inertia = np.diag([transverse, transverse, inertia[2, 2]])
+    origin = np.eye(4) if inertial.origin is None else np.array(inertial.origin, dtype=float)
+    origin[2, 3] = -length / 2.0
+    inertial.origin = origin
+    for visual in link.visuals:
+        cylinder = visual.geometry.cylinder if visual.geometry is not None else None
+        if cylinder is not None:
+            cylinder.length = length
+            v_origin = np.eye(4) if visual.origin is None else np.array(visual.origin)
+            v_origin[2, 3] = -length / 2.0
+            visual.origin = v_origin
+
+
+def has_cuffs(link_names: tuple[str, ...] | list[str]) -> bool:
+    """Whether a URDF with these links has the cuffs a patient's arm attaches to."""
+    return all(name in link_names for name in CUFF_LINKS)
+
+
+def _patient_link(segment: Segment, radius: float) -> yourdfpy.Link:
+    origin = np.eye(4)
+    origin[:3, 3] = segment.com
+    inertial = yourdfpy.Inertial(origin=origin, mass=segment.mass, inertia=segment.inertia.copy())
+    # A cylinder along the segment (-y in the human frame): rotate URDF's z-cylinder onto y.
+    visual = yourdfpy.Visual(
+        name=f"{PATIENT_PREFIX}{segment.name}_visual",
+        origin=_rpy((math.pi / 2, 0.0, 0.0), (0.0, -segment.length / 2, 0.0)),
+        geometry=yourdfpy.Geometry(
+            cylinder=yourdfpy.Cylinder(radius=radius, length=segment.length)
+        ),
+        material=_SKIN,
+    )
+    return yourdfpy.Link(
+        name=f"{PATIENT_PREFIX}{segment.name}", inertial=inertial, visuals=[visual]
+    )
+
+
+def fit_urdf(xml: str, patient: Patient, attach_arm: bool = True) -> str:
+    """Return the exoskeleton URDF fitted to ``patient`` (and with the arm attached).
+
+    Args:
+        xml: The exoskeleton URDF text (already checked by the guard).
+        patient: The patient whose upper arm and forearm lengths the exoskeleton takes.
+        attach_arm: Add the patient's upper arm, forearm and hand as rigid links.
+
+    Returns:
+        One standalone URDF (primitive visuals only) that any URDF simulator can load.
+
+    Raises:
+        URDFError: The URDF lacks one of the parts the fit moves (module docstring).
+    """
+    urdf = load_urdf_xml(xml)
+    upper_arm = patient.segment("upper_arm")
+    forearm = patient.segment("forearm")
+    hand = patient.segment("hand")
+    l_ua, l_fa = upper_arm.length, forearm.length
+    _set_z(_joint(urdf, "elbow_flexion"), -l_ua)
+    _set_z(_joint(urdf, "elbow_actuator_joint"), -l_ua)
+    _set_z(_joint(urdf, "upper_arm_cuff_joint"), -l_ua / 2.0)
+    _set_z(_joint(urdf, "forearm_cuff_joint"), -FOREARM_CUFF_FRACTION * l_fa)
+    _set_z(_joint(urdf, "hand_joint"), -(l_fa + hand.length))
+    _resize_bar(_link(urdf, "upper_arm_link"), l_ua)
+    _resize_bar(_link(urdf, "forearm_link"), l_fa)
+    if attach_arm:
+        robot = urdf.robot
+        if any(link.name.startswith(PATIENT_PREFIX) for link in robot.links):
+            raise URDFError("patient_upper_arm", "the URDF already carries a patient's arm")
+        robot.materials.append(_SKIN)
+        for segment, parent, z, radius in (
+            (upper_arm, "upper_arm_link", 0.0, 0.045),
+            (forearm, "forearm_link", 0.0, 0.035),
+            (hand, "forearm_link", -l_fa, 0.03),
+        ):
+            link = _patient_link(segment, radius)
+            robot.links.append(link)
+            robot.joints.append(
+                yourdfpy.Joint(
+                    name=f"{link.name}_joint",
+                    type="fixed",
+                    parent=parent,
+                    child=link.name,
+                    origin=_rpy(HUMAN_TO_EXO_RPY, (0.0, 0.0, z)),
+                )
+            )
+    return _to_string(urdf, xml)
+
+
+def arm_only_urdf(fitted_xml: str) -> str:
+    """The same kinematic tree with every exoskeleton link made massless: the arm alone.
+
+    Its Pinocchio model has the same joints, order and configuration layout as the combined
+    model, so its inverse dynamics is the joint torque the arm alone needs (interaction torque).
+    """
+    urdf = load_urdf_xml(fitted_xml)
+    for link in urdf.robot.links:
+        if not link.name.startswith(PATIENT_PREFIX):
+            link.inertial = None
+    return _to_string(urdf, fitted_xml)

@@ -1,0 +1,118 @@
+"""``ExoModel``: the Pinocchio models of the exoskeleton (+ arm) and what the allocator needs."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from exo_vsa.actuator import DSOVSAParams
+from exo_vsa.exceptions import ParameterError
+from exo_vsa.robot.patient import Patient
+
+
+@dataclass(frozen=True)
+class ExoModel:
+    """An exoskeleton (or any fixed-base serial arm) ready for dynamics and allocation.
+
+    The combined model holds the exoskeleton and the patient's arm strapped into it; the
+    actuated joints are revolute and come in Pinocchio's (kinematic) order. Motor inertia sits
+    behind each actuator's spring and is not in ``model.armature`` (zero).
+
+    Attributes:
+        model: Pinocchio model, exoskeleton + arm (rigidly attached at the cuffs).
+        data: Pinocchio workspace for ``model`` (mutable; the helpers below write into it).
+        joint_names: Names of the actuated joints, in configuration order.
+        actuator_params: One :class:`DSOVSAParams` per actuated joint, same order.
+        hand_frame: Name of the hand (grip point) frame in ``model``.
+        hand_frame_id: Its Pinocchio frame index.
+        q_indices: ``idx_q`` of each actuated joint in the configuration vector.
+        v_indices: ``idx_v`` of each actuated joint in the velocity vector.
+        lower: Lower position limits of the actuated joints [rad].
+        upper: Upper position limits [rad].
+        effort: Effort limits [N·m] (the actuator's nominal torque for the exoskeleton).
+        velocity: Velocity limits [rad/s] (the actuator's nominal speed for the exoskeleton).
+        arm_model: The arm alone (every exoskeleton link massless), with the same joints, order
+            and configuration layout as ``model``: ``pin.rnea(arm_model, arm_data, q, v, a)`` is
+            the joint torque the exoskeleton exchanges with the arm (interaction torque) along
+            ``q(t)``. None when no arm is attached (no cuffs, e.g. a UR5, or ``attach_arm=False``).
+        arm_data: Pinocchio workspace for ``arm_model`` (or None).
+        urdf_path: The URDF file the model was built from (before fitting), or None for text.
+        urdf_xml: The exact URDF text of ``model`` (fitted, arm attached): rebuild visuals from it.
+        patient: The patient the exoskeleton was fitted to, or None (no arm attached).
+        neutral_q: The default posture returned by :meth:`neutral` [rad].
+    """
+
+    model: pin.Model
+    data: pin.Data
+    joint_names: tuple[str, ...]
+    actuator_params: tuple[DSOVSAParams, ...]
+    hand_frame: str
+    hand_frame_id: int
+    q_indices: tuple[int, ...]
+    v_indices: tuple[int, ...]
+    lower: np.ndarray
+    upper: np.ndarray
+    effort: np.ndarray
+    velocity: np.ndarray
+    arm_model: pin.Model | None
+    arm_data: pin.Data | None
+    urdf_path: Path | None
+    urdf_xml: str = field(repr=False)
+    patient: Patient | None
+    neutral_q: np.ndarray = field(repr=False)
+
+    @property
+    def n_actuated(self) -> int:
+        """Number of actuated joints."""
+        return len(self.joint_names)
+
+    def neutral(self) -> np.ndarray:
+        """A safe default configuration (nq,) [rad]: inside the limits, away from singularities.
+
+        For the exoskeleton: 20 deg abduction, 30 deg flexion, no rotation, 90 deg elbow.
+        For another arm: Pinocchio's neutral, moved to mid-range where it is outside the limits.
+        """
+        return self.neutral_q.copy()
+
+    def _check_q(self, q: np.ndarray) -> np.ndarray:
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.model.nq,) or not np.all(np.isfinite(q)):
+            raise ParameterError("q", q, f"a finite array of shape ({self.model.nq},) [rad]")
+        return q
+
+    def hand_position(self, q: np.ndarray) -> np.ndarray:
+        """Position of the hand frame in the world frame [m], (3,), at configuration ``q``."""
+        q = self._check_q(q)
+        pin.forwardKinematics(self.model, self.data, q)
+        placement = pin.updateFramePlacement(self.model, self.data, self.hand_frame_id)
+        return np.array(placement.translation)
+
+    def hand_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Linear Jacobian of the hand frame, LOCAL_WORLD_ALIGNED, (3, nv) [m/rad]."""
+        q = self._check_q(q)
+        jacobian = pin.computeFrameJacobian(
+            self.model, self.data, q, self.hand_frame_id, pin.LOCAL_WORLD_ALIGNED
+        )
+        return np.array(jacobian[:3, :])
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """Generalised gravity torque g(q) of the combined model [N·m], (nv,)."""
+        q = self._check_q(q)
+        return np.array(pin.computeGeneralizedGravity(self.model, self.data, q))
+
+    def interaction_torque(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Joint torque the arm alone needs to follow (q, v, a) [N·m], (nv,).
+
+        This is the torque exchanged between exoskeleton and arm at the cuffs, mapped to the
+        joints: the exoskeleton supplies it when the patient is passive.
+
+        Raises:
+            ParameterError: No arm is attached.
+        """
+        if self.arm_model is None or self.arm_data is None:
+            raise ParameterError("arm_model", None, "a model with a patient's arm attached")
+        q = self._check_q(q)
+        return np.array(pin.rnea(self.arm_model, self.arm_data, q, np.asarray(v), np.asarray(a)))

@@ -1,0 +1,183 @@
+"""The patient's arm: segment inertias from example-robot-data's human model, scaled.
+
+Source of the segments: ``human_description/robots/human.urdf`` of example-robot-data
+(Gepetto team, BSD-2), links ``right_upperarm``, ``right_lowerarm`` and ``right_hand`` and the
+joint offsets ``right_elbow_Z`` (upper arm length 0.276 m) and ``right_wrist_Z`` (forearm length
+0.287 m). The file is read at run time from the installed package, never copied.
+
+Scaling law (proportional, geometric similarity, as in the anthropometric tables of Winter,
+*Biomechanics and Motor Control of Human Movement*, 4th ed., 2009, ch. 4, where segment
+masses are fixed fractions of body mass, segment lengths fixed fractions of stature, and radii
+of gyration fixed fractions of segment length):
+
+.. math::  m = m_0 \\frac{M}{M_0}, \\quad l = l_0 \\frac{H}{H_0}, \\quad
+           I = I_0 \\frac{M}{M_0} \\left(\\frac{H}{H_0}\\right)^2
+
+with the reference body :math:`M_0` = the model's total mass (74.712 kg, sum of its links) and
+:math:`H_0` = its stature, 1.673 m, inferred from the model with Winter's proportions
+(glenohumeral height 0.818 H, ankle height 0.039 H; in the model the shoulder is 1.303 m above
+the ankle, so H_0 = 1.303 / 0.779).
+
+Frame of the segment data returned here: the human model's (ISB-like): y up along the
+segment (the arm hangs along -y), x forward, z to the right; origin at the proximal joint.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from exo_vsa.exceptions import ParameterError, URDFError
+from exo_vsa.robot.urdf_guard import parse_xml
+
+#: Stature of example-robot-data's human model [m] (derived above, module docstring).
+REFERENCE_HEIGHT = 1.673
+#: Valid patient stature [m] (adults; the scaling law is not meant for children).
+HEIGHT_RANGE = (1.20, 2.20)
+#: Valid patient body mass [kg].
+MASS_RANGE = (35.0, 200.0)
+
+#: Human-model link and distal joint of each segment (right arm).
+_SEGMENT_LINKS = {
+    "upper_arm": ("right_upperarm", "right_elbow_Z"),
+    "forearm": ("right_lowerarm", "right_wrist_Z"),
+    "hand": ("right_hand", None),
+}
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One arm segment of the patient, in the human model's segment frame.
+
+    Attributes:
+        name: ``"upper_arm"``, ``"forearm"`` or ``"hand"``.
+        mass: Segment mass [kg].
+        com: Centre of mass [m], (3,), from the proximal joint.
+        inertia: Inertia tensor about the centre of mass [kg·m²], (3, 3).
+        length: Proximal-to-distal joint distance [m] (hand: distance to its centre of mass).
+    """
+
+    name: str
+    mass: float
+    com: np.ndarray
+    inertia: np.ndarray
+    length: float
+
+
+def human_urdf_path() -> Path:
+    """Path of example-robot-data's ``human.urdf`` (installed share folder)."""
+    from example_robot_data.robots_loader import getModelPath
+
+    subpath = "human_description/robots/human.urdf"
+    return Path(getModelPath(subpath)) / subpath
+
+
+@functools.lru_cache(maxsize=1)
+def reference_segments() -> tuple[float, dict[str, Segment]]:
+    """The unscaled right-arm segments and the model's total mass [kg] (read once, cached)."""
+    path = human_urdf_path()
+    root = parse_xml(path.read_bytes(), path.name)
+    total_mass = sum(float(m.get("value")) for m in root.iter("mass"))
+    links = {link.get("name"): link for link in root.findall("link")}
+    joints = {joint.get("name"): joint for joint in root.findall("joint")}
+    segments = {}
+    for name, (link_name, distal_joint) in _SEGMENT_LINKS.items():
+        inertial = links[link_name].find("inertial")
+        if inertial is None:  # pragma: no cover - the shipped model has them
+            raise URDFError(f"link '{link_name}'", "human model segment has no inertial")
+        mass = float(inertial.find("mass").get("value"))
+        com = np.array([float(v) for v in inertial.find("origin").get("xyz").split()])
+        node = inertial.find("inertia")
+        i = {k: float(node.get(k)) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
+        tensor = np.array(
+            [
+                [i["ixx"], i["ixy"], i["ixz"]],
+                [i["ixy"], i["iyy"], i["iyz"]],
+                [i["ixz"], i["iyz"], i["izz"]],
+            ]
+        )
+        if distal_joint is not None:
+            offset = [float(v) for v in joints[distal_joint].find("origin").get("xyz").split()]
+            length = float(np.linalg.norm(offset))
+        else:
+            length = float(np.linalg.norm(com))
+        segments[name] = Segment(name, mass, com, tensor, length)
+    return total_mass, segments
+
+
+@dataclass(frozen=True)
+class Patient:
+    """The patient's body size; the arm segments follow by the scaling law (module docstring).
+
+    Attributes:
+        height: Stature H [m], in :data:`HEIGHT_RANGE`. Default 1.75 m: a 50th-percentile
+            adult male, rounded (DIN 33402-2 / ISO 7250 tables give 1.73-1.76 m).
+        mass: Body mass M [kg], in :data:`MASS_RANGE`. Default 75 kg: a 50th-percentile adult
+            male, rounded (same tables: 73-78 kg; NHANES US figures are heavier).
+    """
+
+    height: float = 1.75
+    mass: float = 75.0
+
+    def __post_init__(self) -> None:
+        for field, value, (low, high), unit in (
+            ("height", self.height, HEIGHT_RANGE, "m"),
+            ("mass", self.mass, MASS_RANGE, "kg"),
+        ):
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ParameterError(field, value, f"a number in [{low}, {high}] {unit}")
+            if not (math.isfinite(value) and low <= value <= high):
+                raise ParameterError(field, value, f"a number in [{low}, {high}] {unit}")
+
+    @property
+    def length_scale(self) -> float:
+        """H / H_0 [-]: lengths scale by it."""
+        return self.height / REFERENCE_HEIGHT
+
+    @property
+    def mass_scale(self) -> float:
+        """M / M_0 [-]: masses scale by it."""
+        return self.mass / reference_segments()[0]
+
+    def segment(self, name: str) -> Segment:
+        """The scaled segment ``"upper_arm"``, ``"forearm"`` or ``"hand"``.
+
+        Raises:
+            ParameterError: Unknown segment name.
+        """
+        segments = reference_segments()[1]
+        if name not in segments:
+            raise ParameterError("segment", name, f"one of {sorted(segments)}")
+        ref = segments[name]
+        s_l, s_m = self.length_scale, self.mass_scale
+        return Segment(
+            name,
+            ref.mass * s_m,
+            ref.com * s_l,
+            ref.inertia * (s_m * s_l**2),
+            ref.length * s_l,
+        )
+
+    @property
+    def upper_arm_length(self) -> float:
+        """Shoulder (glenohumeral centre) to elbow axis [m]."""
+        return self.segment("upper_arm").length
+
+    @property
+    def forearm_length(self) -> float:
+        """Elbow axis to wrist centre [m]."""
+        return self.segment("forearm").length
+
+    @property
+    def hand_offset(self) -> float:
+        """Wrist centre to the hand's centre of mass (the grip point) [m]."""
+        return self.segment("hand").length
+
+    @property
+    def arm_mass(self) -> float:
+        """Upper arm + forearm + hand [kg]."""
+        return sum(self.segment(n).mass for n in _SEGMENT_LINKS)

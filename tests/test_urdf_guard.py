@@ -1,0 +1,246 @@
+"""Tests of exo_vsa.robot.urdf_guard: every refused input, with its message."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from exo_vsa.exceptions import URDFError
+from exo_vsa.robot import default_urdf_path, load_exoskeleton
+from exo_vsa.robot.urdf_guard import MAX_URDF_BYTES, MAX_XML_DEPTH, check_urdf
+
+INERTIAL = (
+    '<inertial><origin xyz="0 0 -0.1"/><mass value="{mass}"/>'
+    '<inertia ixx="{ixx}" ixy="0" ixz="0" iyy="{iyy}" iyz="0" izz="{izz}"/></inertial>'
+)
+
+
+def arm_urdf(
+    mass: str = "1.0",
+    ixx: str = "0.01",
+    iyy: str = "0.01",
+    izz: str = "0.001",
+    axis: str = "0 1 0",
+    lower: str = "-1",
+    upper: str = "1",
+    effort: str = "10",
+    velocity: str = "2",
+    joint_type: str = "revolute",
+    transmission_joint: str | None = None,
+    mesh: str | None = None,
+    head: str = "",
+) -> str:
+    """A two-link arm URDF with one field to spoil."""
+    visual = ""
+    if mesh is not None:
+        visual = f'<visual><geometry><mesh filename="{mesh}"/></geometry></visual>'
+    inertial = INERTIAL.format(mass=mass, ixx=ixx, iyy=iyy, izz=izz)
+    transmission = ""
+    if transmission_joint is not None:
+        transmission = (
+            f'<transmission name="t1"><joint name="{transmission_joint}"/>'
+            '<actuator name="a1"/></transmission>'
+        )
+    return (
+        f'{head}<robot name="arm"><link name="base"/>'
+        f'<link name="link1">{inertial}{visual}</link>'
+        f'<joint name="joint1" type="{joint_type}"><parent link="base"/><child link="link1"/>'
+        f'<axis xyz="{axis}"/>'
+        f'<limit lower="{lower}" upper="{upper}" effort="{effort}" velocity="{velocity}"/>'
+        f"</joint>{transmission}</robot>"
+    )
+
+
+def refused(text: str, match: str, **kwargs) -> URDFError:
+    """Assert that check_urdf refuses ``text`` with a message matching ``match``."""
+    with pytest.raises(URDFError, match=match) as info:
+        check_urdf(text, **kwargs)
+    return info.value
+
+
+def test_valid_arm_passes():
+    """The unspoiled template and the shipped exoskeleton pass the guard."""
+    assert check_urdf(arm_urdf()).joint_types == {"joint1": "revolute"}
+    path = default_urdf_path()
+    checked = check_urdf(path.read_text(), path)
+    assert [t.joint for t in checked.transmissions][:2] == [
+        "shoulder_abduction",
+        "shoulder_flexion",
+    ]
+
+
+def test_doctype_refused():
+    """A DOCTYPE (DTD) is refused before parsing."""
+    refused(arm_urdf(head='<!DOCTYPE robot SYSTEM "http://evil/x.dtd">'), "DOCTYPE/ENTITY")
+
+
+def test_billion_laughs_refused():
+    """Entity declarations (billion laughs, XXE) are refused."""
+    head = '<!DOCTYPE r [<!ENTITY lol "lol"><!ENTITY lol2 "&lol;&lol;&lol;">]>'
+    refused(arm_urdf(head=head), "DOCTYPE/ENTITY")
+
+
+def test_external_entity_refused():
+    """An external entity reading a local file (XXE) is refused."""
+    head = '<!DOCTYPE r [<!ENTITY xxe SYSTEM "file:///etc/passwd">]>'
+    refused(arm_urdf(head=head).replace('name="arm"', 'name="&xxe;"'), "DOCTYPE/ENTITY")
+
+
+def test_oversized_file_refused():
+    """A file above the size bound is refused."""
+    text = arm_urdf().replace("</robot>", "<!--" + "x" * MAX_URDF_BYTES + "--></robot>")
+    refused(text, "above the .* bound")
+
+
+def test_deep_nesting_refused():
+    """Nesting deeper than the depth bound is refused."""
+    deep = "<a>" * (MAX_XML_DEPTH + 1) + "</a>" * (MAX_XML_DEPTH + 1)
+    refused(arm_urdf().replace("</robot>", deep + "</robot>"), "nesting depth")
+
+
+def test_broken_xml_not_recovered():
+    """A truncated file is a syntax error, never recovered into a smaller model."""
+    text = arm_urdf()
+    refused(text[: len(text) // 2], "XML syntax error, not recovered")
+
+
+def test_non_robot_root_refused():
+    """The root element must be <robot>."""
+    refused("<sdf/>", "expected <robot>")
+
+
+def test_zero_mass_refused():
+    """A zero mass is refused, naming the link."""
+    refused(arm_urdf(mass="0"), r"link 'link1': mass = 0.0 kg must be > 0")
+
+
+def test_negative_mass_refused():
+    """A negative mass is refused, naming the link."""
+    refused(arm_urdf(mass="-2"), r"link 'link1': mass = -2.0 kg must be > 0")
+
+
+def test_nan_mass_refused():
+    """A non-finite mass is refused, naming the link."""
+    refused(arm_urdf(mass="nan"), r"link 'link1': mass = 'nan' must be finite")
+
+
+def test_inertia_not_positive_definite_refused():
+    """An inertia with a zero principal moment is refused."""
+    refused(arm_urdf(izz="0"), r"link 'link1': inertia is not positive definite")
+
+
+def test_inertia_triangle_inequality_refused():
+    """Principal moments breaking I1 + I2 >= I3 are refused."""
+    refused(arm_urdf(ixx="0.01", iyy="0.01", izz="0.05"), "link 'link1': .*triangle inequality")
+
+
+def test_zero_axis_refused():
+    """A zero joint axis is refused, naming the joint."""
+    refused(arm_urdf(axis="0 0 0"), r"joint 'joint1': axis = \[0.0, 0.0, 0.0\] is zero")
+
+
+def test_nan_axis_refused():
+    """A non-finite joint axis is refused, naming the joint."""
+    refused(arm_urdf(axis="0 nan 0"), r"joint 'joint1': axis = '0 nan 0' must be 3 finite")
+
+
+def test_lower_above_upper_refused():
+    """A lower limit above the upper limit is refused."""
+    refused(arm_urdf(lower="1", upper="-1"), r"joint 'joint1': lower limit 1.0 is above upper")
+
+
+def test_non_positive_effort_refused():
+    """A zero effort limit is refused."""
+    refused(arm_urdf(effort="0"), r"joint 'joint1': effort limit = 0.0 must be > 0")
+
+
+def test_non_positive_velocity_refused():
+    """A negative velocity limit is refused."""
+    refused(arm_urdf(velocity="-1"), r"joint 'joint1': velocity limit = -1.0 must be > 0")
+
+
+def test_actuated_joint_not_revolute_refused():
+    """A transmission on a prismatic joint is refused, naming joint and transmission."""
+    text = arm_urdf(joint_type="prismatic", transmission_joint="joint1")
+    refused(text, r"joint 'joint1': is actuated by transmission 't1' but is prismatic")
+
+
+def test_transmission_missing_joint_refused():
+    """A transmission naming a joint that does not exist is refused."""
+    refused(
+        arm_urdf(transmission_joint="ghost"),
+        r"transmission 't1': names joint 'ghost' that does not exist",
+    )
+
+
+def test_absolute_mesh_outside_roots_refused(tmp_path: Path):
+    """An absolute mesh path outside the URDF's package folder is refused."""
+    urdf = tmp_path / "robot" / "arm.urdf"
+    urdf.parent.mkdir()
+    refused(
+        arm_urdf(mesh="/etc/passwd"),
+        r"link 'link1': mesh '/etc/passwd' is outside the allowed roots",
+        urdf_path=urdf,
+    )
+
+
+def test_relative_mesh_escaping_refused(tmp_path: Path):
+    """A relative mesh path climbing out of the package folder is refused."""
+    urdf = tmp_path / "robot" / "arm.urdf"
+    urdf.parent.mkdir()
+    refused(arm_urdf(mesh="../../secret.stl"), "outside the allowed roots", urdf_path=urdf)
+
+
+def test_package_mesh_escaping_refused():
+    """A package:// URI climbing out with '..' is refused."""
+    refused(arm_urdf(mesh="package://pkg/../../etc/x.stl"), "escapes its package")
+
+
+def test_network_mesh_refused():
+    """A mesh fetched over the network is refused."""
+    refused(arm_urdf(mesh="http://example.com/x.stl"), r"only package://, file:// or paths")
+
+
+def test_mesh_inside_roots_accepted(tmp_path: Path):
+    """Meshes inside the package folder or a named package directory are accepted."""
+    urdf = tmp_path / "robot" / "arm.urdf"
+    urdf.parent.mkdir()
+    check_urdf(arm_urdf(mesh="meshes/a.stl"), urdf_path=urdf)
+    check_urdf(arm_urdf(mesh=str(tmp_path / "extra" / "b.stl")), urdf, [tmp_path / "extra"])
+
+
+def test_loader_refuses_before_pinocchio(tmp_path: Path):
+    """load_exoskeleton refuses a bad file with the guard's URDFError."""
+    path = tmp_path / "bad.urdf"
+    path.write_text(arm_urdf(mass="-1"))
+    with pytest.raises(URDFError, match="link 'link1': mass"):
+        load_exoskeleton(path)
+
+
+def test_toml_unknown_key_refused(tmp_path: Path):
+    """A sidecar key that is not a DSOVSAParams field is refused, naming actuator and key."""
+    path = tmp_path / "arm.urdf"
+    path.write_text(arm_urdf(transmission_joint="joint1"))
+    (tmp_path / "arm.actuators.toml").write_text("[a1]\nspring_constnt = 5.0\n")
+    with pytest.raises(URDFError, match=r"actuator 'a1'.spring_constnt: is not a DSOVSAParams"):
+        load_exoskeleton(path)
+
+
+def test_toml_unknown_actuator_refused(tmp_path: Path):
+    """A sidecar table naming an actuator no transmission declares is refused."""
+    path = tmp_path / "arm.urdf"
+    path.write_text(arm_urdf(transmission_joint="joint1"))
+    (tmp_path / "arm.actuators.toml").write_text("[a2]\nnominal_torque = 5.0\n")
+    with pytest.raises(URDFError, match=r"actuator 'a2': in arm.actuators.toml is not declared"):
+        load_exoskeleton(path)
+
+
+def test_toml_override_applied(tmp_path: Path):
+    """A valid sidecar key overrides that DSOVSAParams field only."""
+    path = tmp_path / "arm.urdf"
+    path.write_text(arm_urdf(transmission_joint="joint1"))
+    (tmp_path / "arm.actuators.toml").write_text("[a1]\nspring_constant = 50000.0\n")
+    params = load_exoskeleton(path).actuator_params[0]
+    assert params.spring_constant == 50000.0
+    assert params.nominal_torque == 55.7
