@@ -112,7 +112,12 @@ def test_non_robot_root_refused():
 
 def test_zero_mass_refused():
     """A zero mass is refused, naming the link."""
-    refused(arm_urdf(mass="0"), r"link 'link1': mass = 0.0 kg must be > 0")
+    refused(arm_urdf(mass="0"), r"link 'link1': mass = 0.0 kg must be > 0 \(it carries")
+
+
+def test_declared_massless_link_accepted():
+    """Mass 0 with an all-zero tensor (a frame link, as in UR5's ee_link) is accepted."""
+    check_urdf(arm_urdf(mass="0", ixx="0", iyy="0", izz="0"))
 
 
 def test_negative_mass_refused():

@@ -13,12 +13,13 @@ from exo_vsa.exceptions import ParameterError
 from exo_vsa.robot.patient import Patient
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ExoModel:
     """An exoskeleton (or any fixed-base serial arm) ready for dynamics and allocation.
 
     The combined model holds the exoskeleton and the patient's arm strapped into it; the
-    actuated joints are revolute and come in Pinocchio's (kinematic) order. Motor inertia sits
+    actuated joints are revolute and come in Pinocchio's (kinematic) order. Compared and
+    hashed by identity (it holds arrays and a mutable workspace). Motor inertia sits
     behind each actuator's spring and is not in ``model.armature`` (zero).
 
     Attributes:

@@ -144,7 +144,7 @@ def _check_inertial(link: str, inertial: etree._Element) -> None:
     if mass_node is None:
         raise URDFError(element, "inertial has no <mass>")
     mass = _attr_float(element, mass_node, "value", "mass")
-    if mass <= 0.0:
+    if mass < 0.0:
         raise URDFError(element, f"mass = {mass!r} kg must be > 0")
     origin = inertial.find("origin")
     if origin is not None:
@@ -156,6 +156,12 @@ def _check_inertial(link: str, inertial: etree._Element) -> None:
     names = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
     ixx, ixy, ixz, iyy, iyz, izz = (_attr_float(element, node, n, n) for n in names)
     tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    if mass == 0.0:
+        # A declared massless frame link (mass 0 and a zero tensor, e.g. UR5's ee_link) is
+        # accepted as "no inertia"; a zero mass carrying an inertia is refused.
+        if np.any(tensor != 0.0):
+            raise URDFError(element, "mass = 0.0 kg must be > 0 (it carries a non-zero inertia)")
+        return
     moments = np.linalg.eigvalsh(tensor)
     if moments[0] <= 0.0:
         raise URDFError(
@@ -267,7 +273,8 @@ def check_urdf(
     """Parse and check a URDF; return it with its transmissions, or raise :class:`URDFError`.
 
     Checks: hardened parse (:func:`parse_xml`); every ``<inertial>`` has a positive finite
-    mass and a positive-definite inertia obeying the triangle inequality; every moving joint has
+    mass and a positive-definite inertia obeying the triangle inequality (a mass of exactly 0
+    with an all-zero tensor declares a massless frame link and is accepted); every moving joint has
     a finite non-zero axis, lower <= upper, effort > 0 and velocity > 0; every transmission
     names an existing revolute joint; every mesh lies inside the allowed roots (the URDF's
     package folder and ``package_dirs``; ``package://`` URIs may not climb out with ``..``).

@@ -1,0 +1,109 @@
+"""Tests of exo_vsa.robot.fit and ``exo-vsa fit``: lengths, reload, standalone URDF."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from exo_vsa.cli import main
+from exo_vsa.exceptions import URDFError
+from exo_vsa.robot import Patient, default_urdf_path, load_exoskeleton
+from exo_vsa.robot.fit import fit_urdf
+
+POSTURES = [np.zeros(4), np.radians([20, 30, 0, 90]), np.radians([80, -20, 40, 120])]
+
+
+def test_lengths_move_the_hand():
+    """A taller patient lengthens both segments: the hand hangs lower by exactly the difference."""
+    short = load_exoskeleton(patient=Patient(1.55, 60.0))
+    tall = load_exoskeleton(patient=Patient(1.95, 95.0))
+    reach = {
+        e: e.patient.upper_arm_length + e.patient.forearm_length + e.patient.hand_offset
+        for e in (short, tall)
+    }
+    for exo in (short, tall):
+        np.testing.assert_allclose(exo.hand_position(np.zeros(4)), [0, 0, -reach[exo]], atol=1e-12)
+    assert reach[tall] - reach[short] == pytest.approx(reach[short] * (1.95 / 1.55 - 1))
+    # Elbow at 90 deg: the forearm points forward, so x is the forearm + hand, z the upper arm.
+    bent = np.radians([0, 0, 0, 90])
+    for exo in (short, tall):
+        p = exo.patient
+        np.testing.assert_allclose(
+            exo.hand_position(bent),
+            [p.forearm_length + p.hand_offset, 0, -p.upper_arm_length],
+            atol=1e-12,
+        )
+
+
+def test_fit_moves_cuffs_and_elbow_actuator():
+    """The elbow joint, elbow actuator and cuffs sit at the patient's proportions."""
+    exo = load_exoskeleton(patient=Patient(1.90, 85.0))
+    data = exo.model.createData()
+    pin.framesForwardKinematics(exo.model, data, np.zeros(4))
+    p = exo.patient
+
+    def z(frame: str) -> float:
+        return float(data.oMf[exo.model.getFrameId(frame)].translation[2])
+
+    assert z("upper_arm_cuff") == pytest.approx(-p.upper_arm_length / 2)
+    assert z("elbow_actuator") == pytest.approx(-p.upper_arm_length)
+    assert z("forearm_cuff") == pytest.approx(-p.upper_arm_length - 0.6 * p.forearm_length)
+
+
+def test_written_urdf_reloads_identically(tmp_path: Path):
+    """The written URDF reloads (plain Pinocchio and our loader) to the same M(q) and g(q)."""
+    out = tmp_path / "patient.urdf"
+    assert main(["fit", "--height", "1.82", "--mass", "81", "--out", str(out)]) == 0
+    original = load_exoskeleton(patient=Patient(1.82, 81.0))
+    plain = pin.buildModelFromUrdf(str(out))
+    reloaded = load_exoskeleton(out)
+    assert reloaded.joint_names == original.joint_names
+    for q in POSTURES:
+        m_ref = pin.crba(original.model, original.model.createData(), q)
+        for model in (plain, reloaded.model):
+            data = model.createData()
+            np.testing.assert_allclose(pin.crba(model, data, q), m_ref, atol=1e-9)
+            np.testing.assert_allclose(
+                pin.computeGeneralizedGravity(model, data, q), original.gravity(q), atol=1e-9
+            )
+        np.testing.assert_allclose(
+            reloaded.interaction_torque(q, np.ones(4), np.ones(4)),
+            original.interaction_torque(q, np.ones(4), np.ones(4)),
+            atol=1e-9,
+        )
+
+
+def test_written_urdf_is_standalone(tmp_path: Path):
+    """The fitted file has no mesh references, keeps the transmissions, and passes the guard."""
+    out = tmp_path / "p.urdf"
+    main(["fit", "--height", "1.70", "--mass", "70", "--out", str(out)])
+    text = out.read_text()
+    assert "<mesh" not in text and "package://" not in text
+    assert text.count("<transmission") == 4
+    assert "patient_upper_arm" in text
+
+
+def test_fit_cli_refuses_bad_patient(tmp_path: Path, capsys):
+    """exo-vsa fit with an impossible height exits 2 with the ParameterError message."""
+    code = main(["fit", "--height", "3.0", "--mass", "80", "--out", str(tmp_path / "x.urdf")])
+    assert code == 2
+    assert "height = 3.0 is invalid" in capsys.readouterr().err
+    assert not (tmp_path / "x.urdf").exists()
+
+
+def test_fit_needs_the_exoskeleton_parts():
+    """Fitting a URDF that lacks the elbow joint names the missing joint."""
+    text = default_urdf_path().read_text().replace('name="elbow_flexion"', 'name="elbow"')
+    with pytest.raises(URDFError, match="joint 'elbow_flexion': missing"):
+        fit_urdf(text, Patient())
+
+
+def test_fitted_file_refuses_a_second_patient(tmp_path: Path):
+    """A URDF that already carries an arm is not fitted again."""
+    out = tmp_path / "p.urdf"
+    main(["fit", "--out", str(out)])
+    with pytest.raises(URDFError, match="already carries a patient's arm"):
+        load_exoskeleton(out, patient=Patient())

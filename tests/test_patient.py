@@ -1,0 +1,81 @@
+"""Tests of exo_vsa.robot.patient: human-model segments and the scaling law."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from exo_vsa.exceptions import ParameterError
+from exo_vsa.robot.patient import REFERENCE_HEIGHT, Patient, human_urdf_path, reference_segments
+
+
+def test_reference_read_from_example_robot_data():
+    """The segments come from example-robot-data's human.urdf (right arm figures)."""
+    assert human_urdf_path().is_file()
+    total, segments = reference_segments()
+    assert total == pytest.approx(74.712)
+    assert segments["upper_arm"].mass == pytest.approx(1.8)
+    assert segments["forearm"].mass == pytest.approx(1.28)
+    assert segments["hand"].mass == pytest.approx(0.45)
+    assert segments["upper_arm"].length == pytest.approx(0.276)
+    assert segments["forearm"].length == pytest.approx(0.287)
+
+
+def test_reference_body_is_identity():
+    """A patient of the reference size gets the model's segments unchanged."""
+    total, segments = reference_segments()
+    patient = Patient(height=REFERENCE_HEIGHT, mass=total)
+    for name, ref in segments.items():
+        seg = patient.segment(name)
+        assert seg.mass == pytest.approx(ref.mass, rel=1e-12)
+        np.testing.assert_allclose(seg.com, ref.com, rtol=1e-12)
+        np.testing.assert_allclose(seg.inertia, ref.inertia, rtol=1e-12)
+
+
+def test_scaling_law():
+    """Mass ∝ M, lengths and centres of mass ∝ H, inertia ∝ M H² (Winter's proportional law)."""
+    small, big = Patient(1.60, 60.0), Patient(1.92, 90.0)
+    for name in ("upper_arm", "forearm", "hand"):
+        a, b = small.segment(name), big.segment(name)
+        assert b.mass / a.mass == pytest.approx(90.0 / 60.0)
+        assert b.length / a.length == pytest.approx(1.92 / 1.60)
+        np.testing.assert_allclose(b.com / a.com, 1.92 / 1.60)
+        np.testing.assert_allclose(b.inertia / a.inertia, (90.0 / 60.0) * (1.92 / 1.60) ** 2)
+
+
+def test_scaled_inertias_physical():
+    """Every scaled segment inertia is positive definite and obeys the triangle inequality."""
+    for patient in (Patient(), Patient(1.2, 35.0), Patient(2.2, 200.0)):
+        for name in ("upper_arm", "forearm", "hand"):
+            moments = np.linalg.eigvalsh(patient.segment(name).inertia)
+            assert moments[0] > 0 and moments[0] + moments[1] >= moments[2]
+
+
+def test_default_is_50th_percentile_adult():
+    """The default patient: 1.75 m, 75 kg; arm about 4.7 % of body mass, 0.59 m to the wrist."""
+    patient = Patient()
+    assert (patient.height, patient.mass) == (1.75, 75.0)
+    assert patient.arm_mass / patient.mass == pytest.approx(3.53 / 74.712, rel=1e-3)
+    assert patient.upper_arm_length + patient.forearm_length == pytest.approx(0.589, abs=1e-3)
+
+
+@pytest.mark.parametrize(
+    ("field", "kwargs", "match"),
+    [
+        ("height", {"height": 0.5}, r"height = 0.5 is invalid: expected a number in \[1.2, 2.2\]"),
+        ("height", {"height": float("nan")}, "height = nan is invalid"),
+        ("mass", {"mass": 500.0}, r"mass = 500.0 is invalid: expected a number in \[35.0, 200.0\]"),
+        ("mass", {"mass": True}, "mass = True is invalid"),
+    ],
+)
+def test_bad_patient_refused(field, kwargs, match):
+    """An out-of-range or non-numeric height or mass is a ParameterError naming the field."""
+    with pytest.raises(ParameterError, match=match) as info:
+        Patient(**kwargs)
+    assert info.value.field == field
+
+
+def test_unknown_segment_refused():
+    """Asking for a segment that does not exist lists the valid ones."""
+    with pytest.raises(ParameterError, match="segment = 'thigh'"):
+        Patient().segment("thigh")
