@@ -7,6 +7,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from exo_vsa.cli import main
 from exo_vsa.exceptions import URDFError
@@ -107,3 +109,19 @@ def test_fitted_file_refuses_a_second_patient(tmp_path: Path):
     main(["fit", "--out", str(out)])
     with pytest.raises(URDFError, match="already carries a patient's arm"):
         load_exoskeleton(out, patient=Patient())
+
+
+@settings(max_examples=15, deadline=None)
+@given(
+    height=st.floats(min_value=1.2, max_value=2.2),
+    mass=st.floats(min_value=35.0, max_value=200.0),
+)
+def test_fit_conserves_mass_and_reach(height, mass):
+    """For any patient: total mass = exoskeleton + arm, and q = 0 reach = the arm's length."""
+    patient = Patient(height, mass)
+    exo = load_exoskeleton(patient=patient)
+    alone = load_exoskeleton(patient=patient, attach_arm=False)
+    total = sum(i.mass for i in exo.model.inertias)
+    assert total == pytest.approx(sum(i.mass for i in alone.model.inertias) + patient.arm_mass)
+    reach = patient.upper_arm_length + patient.forearm_length + patient.hand_offset
+    assert exo.hand_position(np.zeros(4))[2] == pytest.approx(-reach, abs=1e-12)

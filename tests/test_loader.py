@@ -207,7 +207,7 @@ def test_neutral_is_safe(exo):
 def test_combined_dynamics_is_exo_plus_arm(exo):
     """Combined inverse dynamics = exoskeleton alone + arm alone (same layout)."""
     exo_alone = load_exoskeleton(attach_arm=False)
-    assert exo_alone.arm_model is None
+    assert exo_alone.arm_model is None and exo_alone.patient == exo.patient
     rng = np.random.default_rng(4)
     for _ in range(5):
         q = rng.uniform(exo.lower, exo.upper)
@@ -277,3 +277,20 @@ def test_patient_for_cuffless_urdf_refused():
     """Asking to strap a patient into a URDF without cuffs is refused."""
     with pytest.raises(URDFError, match="patient: the URDF has no cuff links"):
         load_exoskeleton(ur5_path(), patient=Patient())
+
+
+def test_ur5_neutral_inside_limits_and_regular():
+    """The UR5's neutral posture is inside its limits with a full-rank hand Jacobian."""
+    ur5 = load_exoskeleton(ur5_path())
+    q = ur5.neutral()
+    assert np.all(q >= ur5.lower) and np.all(q <= ur5.upper)
+    assert np.linalg.svd(ur5.hand_jacobian(q), compute_uv=False)[-1] > 0.02
+
+
+def test_limit_arrays_are_read_only(exo):
+    """The limit arrays cannot be modified in place (the model is shared by its users)."""
+    with pytest.raises(ValueError, match="read-only"):
+        exo.upper[0] = 10.0
+    q = exo.neutral()
+    q[0] = 1.0
+    assert exo.neutral()[0] != 1.0

@@ -249,3 +249,12 @@ def test_toml_override_applied(tmp_path: Path):
     params = load_exoskeleton(path).actuator_params[0]
     assert params.spring_constant == 50000.0
     assert params.nominal_torque == 55.7
+
+
+def test_toml_bad_value_refused(tmp_path: Path):
+    """A sidecar value DSOVSAParams refuses is a URDFError naming actuator and field."""
+    path = tmp_path / "arm.urdf"
+    path.write_text(arm_urdf(transmission_joint="joint1"))
+    (tmp_path / "arm.actuators.toml").write_text("[a1]\nspring_constant = -5.0\n")
+    with pytest.raises(URDFError, match=r"actuator 'a1'.spring_constant: spring_constant = -5.0"):
+        load_exoskeleton(path)

@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from exo_vsa.actuator import DSOVSAParams
-from exo_vsa.exceptions import URDFError
+from exo_vsa.exceptions import ParameterError, URDFError
 from exo_vsa.robot import fit
 from exo_vsa.robot.model import ExoModel
 from exo_vsa.robot.patient import Patient
@@ -140,7 +140,7 @@ def _prepare(
             "patient",
             f"the URDF has no cuff links {fit.CUFF_LINKS}: a patient's arm cannot be attached",
         )
-    fitted_patient = (patient or Patient()) if cuffs and attach_arm else None
+    fitted_patient = (patient or Patient()) if cuffs else None
     xml, arm_xml = checked.xml, None
     if any(link.startswith(fit.PATIENT_PREFIX) for link in checked.links):
         # Already fitted (e.g. written by ``exo-vsa fit``): load it unchanged.
@@ -164,8 +164,8 @@ def _prepare(
     for name in joint_names:
         try:
             params.append(DSOVSAParams(**overrides.get(actuated[name], {})))
-        except TypeError as error:  # pragma: no cover - keys were checked above
-            raise URDFError(f"actuator '{actuated[name]}'", str(error)) from None
+        except ParameterError as error:
+            raise URDFError(f"actuator '{actuated[name]}'.{error.field}", str(error)) from None
     if hand_frame is None:
         hand_frame = HAND_FRAME if HAND_FRAME in checked.links else _leaf_link(checked)
     if not model.existFrame(hand_frame):
@@ -191,15 +191,49 @@ def _prepare_file(
     return _prepare(text, Path(path), patient, attach_arm, hand_frame, package_dirs)
 
 
-def _neutral(model: pin.Model, joint_names: tuple[str, ...], q_idx: tuple[int, ...]) -> np.ndarray:
+#: Smallest singular value of the hand's linear Jacobian accepted for a neutral posture [m/rad].
+NEUTRAL_MIN_SINGULAR = 0.02
+#: Seeded candidate postures tried when Pinocchio's neutral is singular for the hand.
+NEUTRAL_CANDIDATES = 64
+
+
+def _hand_sigma_min(model: pin.Model, data: pin.Data, q: np.ndarray, frame_id: int) -> float:
+    jacobian = pin.computeFrameJacobian(model, data, q, frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
+    return float(np.linalg.svd(jacobian, compute_uv=False)[-1]) if model.nv >= 3 else 0.0
+
+
+def _neutral(
+    model: pin.Model, joint_names: tuple[str, ...], q_idx: tuple[int, ...], frame_id: int
+) -> np.ndarray:
+    """The exoskeleton's :data:`EXO_NEUTRAL`; for another arm, Pinocchio's neutral moved inside
+    the limits, or, if the hand Jacobian is (near) singular there, the best-conditioned of
+    :data:`NEUTRAL_CANDIDATES` seeded postures in the middle half of the joint ranges."""
     q = pin.neutral(model)
     if joint_names == EXO_JOINTS:
         q[list(q_idx)] = EXO_NEUTRAL
         return q
-    lower, upper = model.lowerPositionLimit, model.upperPositionLimit
-    outside = (q < lower) | (q > upper)
+    lower = np.maximum(model.lowerPositionLimit, -np.pi)
+    upper = np.minimum(model.upperPositionLimit, np.pi)
+    outside = (q < model.lowerPositionLimit) | (q > model.upperPositionLimit)
     q[outside] = 0.5 * (lower[outside] + upper[outside])
-    return q
+    data = model.createData()
+    best, best_sigma = q, _hand_sigma_min(model, data, q, frame_id)
+    if best_sigma >= NEUTRAL_MIN_SINGULAR:
+        return q
+    rng = np.random.default_rng(0)
+    middle, half = 0.5 * (lower + upper), 0.25 * (upper - lower)
+    for _ in range(NEUTRAL_CANDIDATES):
+        candidate = middle + half * rng.uniform(-1.0, 1.0, size=model.nq)
+        sigma = _hand_sigma_min(model, data, candidate, frame_id)
+        if sigma > best_sigma:
+            best, best_sigma = candidate, sigma
+    return best
+
+
+def _frozen(values: np.ndarray) -> np.ndarray:
+    array = np.array(values, dtype=float)
+    array.flags.writeable = False
+    return array
 
 
 def load_exoskeleton(
@@ -257,23 +291,24 @@ def load_exoskeleton(
     q_idx = tuple(int(model.joints[j].idx_q) for j in joint_ids)
     v_idx = tuple(int(model.joints[j].idx_v) for j in joint_ids)
     arm_model = pin.buildModelFromXML(built.arm_xml) if built.arm_xml is not None else None
+    hand_frame_id = int(model.getFrameId(built.hand_frame))
     return ExoModel(
         model=model,
         data=model.createData(),
         joint_names=built.joint_names,
         actuator_params=built.actuator_params,
         hand_frame=built.hand_frame,
-        hand_frame_id=int(model.getFrameId(built.hand_frame)),
+        hand_frame_id=hand_frame_id,
         q_indices=q_idx,
         v_indices=v_idx,
-        lower=np.array(model.lowerPositionLimit[list(q_idx)]),
-        upper=np.array(model.upperPositionLimit[list(q_idx)]),
-        effort=np.array(model.effortLimit[list(v_idx)]),
-        velocity=np.array(model.velocityLimit[list(v_idx)]),
+        lower=_frozen(model.lowerPositionLimit[list(q_idx)]),
+        upper=_frozen(model.upperPositionLimit[list(q_idx)]),
+        effort=_frozen(model.effortLimit[list(v_idx)]),
+        velocity=_frozen(model.velocityLimit[list(v_idx)]),
         arm_model=arm_model,
         arm_data=arm_model.createData() if arm_model is not None else None,
         urdf_path=source,
         urdf_xml=built.xml,
         patient=built.patient,
-        neutral_q=_neutral(model, built.joint_names, q_idx),
+        neutral_q=_neutral(model, built.joint_names, q_idx, hand_frame_id),
     )

@@ -31,7 +31,8 @@ class ExoModel:
         hand_frame_id: Its Pinocchio frame index.
         q_indices: ``idx_q`` of each actuated joint in the configuration vector.
         v_indices: ``idx_v`` of each actuated joint in the velocity vector.
-        lower: Lower position limits of the actuated joints [rad].
+        lower: Lower position limits of the actuated joints [rad] (this and the three limit
+            arrays below are read-only).
         upper: Upper position limits [rad].
         effort: Effort limits [N·m] (the actuator's nominal torque for the exoskeleton).
         velocity: Velocity limits [rad/s] (the actuator's nominal speed for the exoskeleton).
@@ -42,8 +43,10 @@ class ExoModel:
         arm_data: Pinocchio workspace for ``arm_model`` (or None).
         urdf_path: The URDF file the model was built from (before fitting), or None for text.
         urdf_xml: The exact URDF text of ``model`` (fitted, arm attached): rebuild visuals from it.
-        patient: The patient the exoskeleton was fitted to, or None (no arm attached).
-        neutral_q: The default posture returned by :meth:`neutral` [rad].
+        patient: The patient the exoskeleton's lengths were fitted to (arm attached unless
+            ``attach_arm=False``), or None: no cuffs (e.g. a UR5), or a URDF that already
+            carries an arm (e.g. written by ``exo-vsa fit``; loaded unchanged).
+        neutral_q: The default posture returned by :meth:`neutral` [rad] (a copy each call).
     """
 
     model: pin.Model
@@ -74,7 +77,9 @@ class ExoModel:
         """A safe default configuration (nq,) [rad]: inside the limits, away from singularities.
 
         For the exoskeleton: 20 deg abduction, 30 deg flexion, no rotation, 90 deg elbow.
-        For another arm: Pinocchio's neutral, moved to mid-range where it is outside the limits.
+        For another arm: Pinocchio's neutral inside the limits, or, where the hand's linear
+        Jacobian is near singular there (e.g. a UR5 stretched out at q = 0), the
+        best-conditioned of a few seeded postures in the middle of the ranges.
         """
         return self.neutral_q.copy()
 
