@@ -8,16 +8,20 @@ from exo_vsa.exceptions import (
     SimulationError,
     URDFError,
 )
+from exo_vsa.robot import ExoModel, Patient, load_exoskeleton
 
 __version__ = "0.1.0"
 
 __all__ = [
     "CommandError",
     "DSOVSAParams",
+    "ExoModel",
     "ExoVsaError",
     "ParameterError",
+    "Patient",
     "SimulationError",
     "URDFError",
     "__version__",
     "datasheet",
+    "load_exoskeleton",
 ]

@@ -18,14 +18,17 @@ from __future__ import annotations
 import copy
 import io
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
-import yourdfpy
 from lxml import etree
 
 from exo_vsa.exceptions import URDFError
 from exo_vsa.robot.patient import Patient, Segment
 from exo_vsa.robot.urdf_guard import parse_xml
+
+if TYPE_CHECKING:
+    import yourdfpy
 
 #: Links whose presence marks a URDF as an exoskeleton a patient can be strapped into.
 CUFF_LINKS = ("upper_arm_cuff", "forearm_cuff")
@@ -36,11 +39,22 @@ PATIENT_PREFIX = "patient_"
 #: Rotation from the human model's segment frame to the exoskeleton's link frame [rad].
 HUMAN_TO_EXO_RPY = (math.pi / 2, 0.0, 0.0)
 
-_SKIN = yourdfpy.Material(name="skin", color=yourdfpy.Color(rgba=np.array([0.9, 0.75, 0.65, 1])))
+#: Colour of the patient's links (RGBA).
+SKIN_RGBA = (0.9, 0.75, 0.65, 1.0)
+
+# yourdfpy pulls in trimesh (about 1.5 s to import): it is imported only when a fit runs.
+
+
+def _skin() -> yourdfpy.Material:
+    import yourdfpy
+
+    return yourdfpy.Material(name="skin", color=yourdfpy.Color(rgba=np.array(SKIN_RGBA)))
 
 
 def load_urdf_xml(xml: str) -> yourdfpy.URDF:
     """Build a yourdfpy model from URDF text that already passed the guard (no meshes loaded)."""
+    import yourdfpy
+
     return yourdfpy.URDF.load(
         io.BytesIO(xml.encode("utf-8")),
         build_scene_graph=False,
@@ -128,6 +142,8 @@ def has_cuffs(link_names: tuple[str, ...] | list[str]) -> bool:
 
 
 def _patient_link(segment: Segment, radius: float) -> yourdfpy.Link:
+    import yourdfpy
+
     origin = np.eye(4)
     origin[:3, 3] = segment.com
     inertial = yourdfpy.Inertial(origin=origin, mass=segment.mass, inertia=segment.inertia.copy())
@@ -138,7 +154,7 @@ def _patient_link(segment: Segment, radius: float) -> yourdfpy.Link:
         geometry=yourdfpy.Geometry(
             cylinder=yourdfpy.Cylinder(radius=radius, length=segment.length)
         ),
-        material=_SKIN,
+        material=_skin(),
     )
     return yourdfpy.Link(
         name=f"{PATIENT_PREFIX}{segment.name}", inertial=inertial, visuals=[visual]
@@ -175,7 +191,9 @@ def fit_urdf(xml: str, patient: Patient, attach_arm: bool = True) -> str:
         robot = urdf.robot
         if any(link.name.startswith(PATIENT_PREFIX) for link in robot.links):
             raise URDFError("patient_upper_arm", "the URDF already carries a patient's arm")
-        robot.materials.append(_SKIN)
+        import yourdfpy
+
+        robot.materials.append(_skin())
         for segment, parent, z, radius in (
             (upper_arm, "upper_arm_link", 0.0, 0.045),
             (forearm, "forearm_link", 0.0, 0.035),
