@@ -258,3 +258,8 @@ def test_toml_bad_value_refused(tmp_path: Path):
     (tmp_path / "arm.actuators.toml").write_text("[a1]\nspring_constant = -5.0\n")
     with pytest.raises(URDFError, match=r"actuator 'a1'.spring_constant: spring_constant = -5.0"):
         load_exoskeleton(path)
+
+
+def test_floating_joint_refused():
+    """A floating joint (mobile base) is refused: the loader takes fixed-base arms."""
+    refused(arm_urdf(joint_type="floating"), r"joint 'joint1': type 'floating' is not supported")

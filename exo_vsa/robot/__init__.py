@@ -36,7 +36,7 @@ Actuators: abduction on the base (back frame), flexion 120 mm lateral of the sho
 rotation on the flexion bracket, elbow 100 mm lateral of the elbow axis. Brackets 0.40 kg
 each; aluminium bars 0.45 kg (upper arm) and 0.30 kg (forearm), solid rods r = 15 mm, 70 mm
 lateral; cuffs 0.25 kg (upper arm, at half length, thin ring r = 55 mm) and 0.20 kg (forearm,
-at 0.6 of its length, r = 45 mm): moving exoskeleton mass 11.04 kg (13.04 kg with the base
+at 0.6 of its length, r = 45 mm): moving exoskeleton mass 8.03 kg (13.04 kg with the base
 and abduction actuator, which do not move). Segment lengths follow the patient
 (:mod:`exo_vsa.robot.patient`); the shipped URDF has 0.289 m and 0.300 m.
 """

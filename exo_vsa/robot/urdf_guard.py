@@ -25,6 +25,8 @@ from exo_vsa.exceptions import URDFError
 MAX_URDF_BYTES = 2_000_000
 #: Deepest element nesting accepted (a URDF needs 5: robot/link/inertial/inertia).
 MAX_XML_DEPTH = 16
+#: Joint types of a fixed-base arm (``floating`` and ``planar`` would make a mobile base).
+JOINT_TYPES = frozenset({"revolute", "continuous", "prismatic", "fixed"})
 #: Relative tolerance of the inertia triangle inequality (principal moments).
 TRIANGLE_TOLERANCE = 1e-9
 
@@ -181,6 +183,10 @@ def _check_joint(joint: etree._Element) -> tuple[str, str]:
         raise URDFError("joint", "a joint has no name")
     element = f"joint '{name}'"
     kind = joint.get("type", "")
+    if kind not in JOINT_TYPES:
+        raise URDFError(
+            element, f"type {kind!r} is not supported (fixed-base arms: {sorted(JOINT_TYPES)})"
+        )
     for tag in ("parent", "child"):
         node = joint.find(tag)
         if node is None or not node.get("link"):
