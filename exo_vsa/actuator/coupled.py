@@ -1,0 +1,76 @@
+"""A coupled baseline: a variable-lever VSA whose stiffness depends on the deflection.
+
+Template: AwAS-II's law ``tau = 2 K n^2 sin(phi) cos(phi)``, stiffness
+``2 K n^2 (2 cos^2 phi - 1)`` (Jafari et al., AwAS-II, ICRA 2011), with ``phi`` the
+deflection. Parameterised to match the DSO-VSA at zero deflection: ``2 K n(l_s)^2 = k(l_s)``
+(the DSO-VSA's stiffness at the same pivot), so ``tau = k(l_s) sin(2 phi) / 2`` and the
+stiffness is ``k(l_s) cos(2 phi)``. It keeps the same motors and DTM, so only the spring law
+differs; and as in a lever design whose spring energy ``E = k(l_s) sin^2(phi) / 2`` depends on
+the pivot, the load back-drives the pivot with ``-dE/dtheta_pivot``.
+
+Holding a constant stiffness therefore needs the pivot to follow the deflection
+(``k(l_s) = delta_d / cos(2 phi)``): :class:`CoupledCascadePI` does so with the same cascade
+structure, and the pivot motion and the torque ripple it causes are what the decoupling
+experiment compares. Sign convention as :mod:`exo_vsa.actuator.dynamics` (torque on the link).
+"""
+
+from __future__ import annotations
+
+import math
+
+from exo_vsa.actuator.controller import CascadePI
+from exo_vsa.actuator.dynamics import DSOVSA
+
+
+class CoupledVSA(DSOVSA):
+    """The coupled baseline plant (same state layout and API as :class:`DSOVSA`)."""
+
+    def _stiffness_slope(self, lever: float) -> float:
+        """d k / d l_s [N·m/rad/m] of the series stiffness at a pivot [m]."""
+        gain, ks = self._gain, self._ks
+        gap = self._lt - lever
+        num = gain * lever * lever
+        den = num + ks * gap * gap
+        dnum = 2.0 * gain * lever
+        dden = dnum - 2.0 * ks * gap
+        return ks * (dnum * den - num * dden) / (den * den)
+
+    def _spring(self, state: list[float], q_out: float, v_out: float) -> tuple[float, float, bool]:
+        lever = self.pivot(state)
+        stiffness = self._stiffness_at(lever)
+        deflection = q_out - state[0]
+        rate = v_out - state[2]
+        d = self.dynamics
+        sine, cosine = math.sin(deflection), math.cos(deflection)
+        elastic = stiffness * sine * cosine + d.deflection_damping * rate
+        limit = self._contact_deflection(lever)
+        contact = False
+        if deflection > limit:
+            elastic += d.stop_stiffness * (deflection - limit) + d.stop_damping * rate
+            contact = True
+        elif deflection < -limit:
+            elastic += d.stop_stiffness * (deflection + limit) + d.stop_damping * rate
+            contact = True
+        angle = min(max(state[1], 0.0), math.pi)
+        back_drive = -self._stiffness_slope(lever) * 0.5 * sine * sine * self._r0 * math.sin(angle)
+        return -elastic, back_drive, contact
+
+    def local_stiffness(self, state: list[float], q_out: float) -> float:
+        """Stiffness ``k(l_s) cos(2 phi)`` felt at the current deflection [N·m/rad]."""
+        return self.stiffness(state) * math.cos(2.0 * (q_out - state[0]))
+
+
+class CoupledCascadePI(CascadePI):
+    """The same cascade PI, with the set points of the coupled law.
+
+    The pivot set point makes the local stiffness ``k(l_s) cos(2 phi_meas)`` equal the
+    desired one; the deflection set point inverts ``torque = -k sin(2 phi) / 2``.
+    """
+
+    def _pivot_target(self, stiffness: float, deflection: float) -> float:
+        cosine = math.cos(2.0 * deflection)
+        return self._pivot_angle_for(stiffness / max(cosine, 0.1))
+
+    def _deflection_target(self, torque: float, stiffness: float) -> float:
+        ratio = max(-1.0, min(1.0, 2.0 * torque / stiffness))
+        return -0.5 * math.asin(ratio)

@@ -1,0 +1,365 @@
+"""Rigid-body dynamics of one DSO-VSA: two motors, the planetary DTM, the pivot and the spring.
+
+State layout (4 Python floats, a list): ``[theta_pos, theta_pivot, rate_pos, rate_pivot]``
+[rad, rad, rad/s, rad/s]: the internal gear (carrier) angle, the pivot gear's revolution angle
+(``l_s = R0 (1 - cos theta_pivot)``) and their rates. The motor rotor angles follow from the
+inverse DTM kinematics, ``phi_1 = n1 (theta_pos + (r/R) theta_pivot)``,
+``phi_2 = n2 (theta_pos - theta_pivot)`` (:meth:`DSOVSA.motor_angles`).
+
+Equations of motion (Lagrange, generalised coordinates ``(theta_pos, theta_pivot)``):
+``M qdd = Q`` with ``M = J1 n1^2 [[1, rho], [rho, rho^2]] + J2 n2^2 [[1, -1], [-1, 1]]
++ diag(J_carrier, J_pivot)`` (rho = r/R), ``Q_pos = tau_r + tau_s - tau_link``,
+``Q_pivot = rho tau_r - tau_s - friction_pivot``, ``tau_r = n1 tau_M1``, ``tau_s = n2 tau_M2``
+(:func:`exo_vsa.actuator.dtm.generalized_torques`). The spring's reaction acts on
+``theta_pos`` only: the spring force is normal to the pivot's travel, so the load does not
+back-drive the pivot (reference section 3).
+
+Sign convention: ``tau_link`` is the torque the actuator applies to the output link [N·m],
+``tau_link = -k(l_s) (q_out - theta_pos)`` (pulls the link toward ``theta_pos``), i.e. the
+negative of the paper's spring torque ``tau = delta theta_tau``.
+
+Rigid mode and the stiff end. The stiffness law diverges at ``l_s = l_t``; the model puts the
+lever in series with a structural stiffness ``k_struct`` (gears, lever, bearings), so the
+stiffness acting is ``k = delta k_struct / (delta + k_struct)``: equal to the law below ~40 mm
+(0.3 % at 45 mm, 0.5 % at 50 mm), 39,000 N·m/rad at 59 mm, and ``k_struct`` at ``l_t`` (the
+rigid mode: the lever locks the link to ``theta_pos`` through the structure). Pivot travel
+ends at ``theta_pivot = 0`` and ``pi`` (0 and l_t) are stiff damped stops.
+
+Deflection hard stop. The spring's travel (or the 30 deg stop) ends where the spring torque
+reaches ``delta * max_deflection(l_s)``; beyond it a stiff, damped contact
+(``stop_stiffness``, ``stop_damping``) adds to the spring and the event is reported.
+
+Integrating it. The stiffest mode is the spring against the internal gear's reflected inertia
+(and the link's inertia in a multi-joint simulator). RK4 is stable for ``omega h < 2.8`` and
+accurate (< 0.1 % per cycle) for ``omega h < 0.5``, with
+``omega^2 = k (1/M_pos + 1/J_link)``. :meth:`DSOVSA.step` substeps RK4 at
+``h <= max_substep`` (0.5/omega_max with the output held, about 0.9 ms with the defaults,
+:attr:`DSOVSA.max_substep`); a simulator coupling a link of inertia J should integrate at
+``h <= 0.5 / sqrt((k_struct + stop_stiffness) (1/M_pos + 1/J))`` (:meth:`DSOVSA.stable_dt`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from exo_vsa.actuator.motor import MotorParams, m1_dt50, m2_ec60
+from exo_vsa.actuator.params import DSOVSAParams
+from exo_vsa.exceptions import ParameterError
+
+State = list  # [theta_pos, theta_pivot, rate_pos, rate_pivot] floats
+
+
+@dataclass(frozen=True)
+class DynamicsParams:
+    """Inertias, friction and contacts of one DSO-VSA beyond the static model (SI units).
+
+    Attributes:
+        motor_1: M1 (ring gear) parameters; default :func:`~exo_vsa.actuator.motor.m1_dt50`.
+        motor_2: M2 (sun gear) parameters; default :func:`~exo_vsa.actuator.motor.m2_ec60`.
+        carrier_inertia: Carrier + internal gear + lever assembly about the output axis
+            [kg·m^2]; 1.24 kg without motors (Table I) at ~30 mm radius of gyration -> ~1e-3.
+        pivot_inertia: Pivot gear + slider about the pivot gear axis [kg·m^2]; small (1e-5).
+        structural_stiffness: Stiffness in series with the lever [N·m/rad]: gear mesh, rack and
+            bearings of a compact 50 N·m train, 1e4-1e5 class; 1e5 taken (it is the rigid mode's
+            stiffness).
+        stop_stiffness: Deflection hard stop contact stiffness [N·m/rad]; the coil-bound spring
+            or the 30 deg stop acts through the same structure: equal to structural_stiffness.
+        stop_damping: Contact damping [N·m·s/rad] (coefficient of restitution ~0.5 against the
+            internal gear's inertia).
+        deflection_damping: Viscous damping of the deflection [N·m·s/rad] (rack, spring guides).
+        pivot_friction: Coulomb friction on the pivot gear [N·m]: the slider carries the spring
+            preload normal to its travel (~0.1 friction x the spring preload at the
+            pivot gear radius, ~2 N·m).
+        pivot_viscous: Viscous friction on the pivot gear [N·m·s/rad].
+        friction_speed: Smoothing rate [rad/s] of the pivot's Coulomb friction (tanh).
+        travel_stiffness: Pivot travel end stops (theta_pivot = 0, pi) [N·m/rad].
+        travel_damping: Their damping [N·m·s/rad].
+    """
+
+    motor_1: MotorParams = field(default_factory=m1_dt50)
+    motor_2: MotorParams = field(default_factory=m2_ec60)
+    carrier_inertia: float = 1.0e-3
+    pivot_inertia: float = 1.0e-5
+    structural_stiffness: float = 1.0e5
+    stop_stiffness: float = 1.0e5
+    stop_damping: float = 100.0
+    deflection_damping: float = 0.05
+    pivot_friction: float = 2.0
+    pivot_viscous: float = 0.05
+    friction_speed: float = 0.05
+    travel_stiffness: float = 2.0e4
+    travel_damping: float = 40.0
+
+    def __post_init__(self) -> None:
+        for name in (
+            "carrier_inertia",
+            "pivot_inertia",
+            "structural_stiffness",
+            "stop_stiffness",
+            "stop_damping",
+            "deflection_damping",
+            "pivot_friction",
+            "pivot_viscous",
+            "friction_speed",
+            "travel_stiffness",
+            "travel_damping",
+        ):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0.0:
+                raise ParameterError(name, value, "a finite value >= 0")
+        for name in ("carrier_inertia", "pivot_inertia", "structural_stiffness", "friction_speed"):
+            if getattr(self, name) <= 0.0:
+                raise ParameterError(name, getattr(self, name), "a value > 0")
+
+
+class DSOVSA:
+    """One DSO-VSA: parameters, a state, its derivative and a convenience integrator.
+
+    Args:
+        params: Static parameters (geometry, springs); default the paper's prototype.
+        dynamics: Inertias, friction, contacts; default :class:`DynamicsParams`.
+        state: Initial state ``[theta_pos, theta_pivot, rate_pos, rate_pivot]``
+            [rad, rad, rad/s, rad/s]; default all zero (pivot at 0: zero stiffness).
+
+    Attributes:
+        state: Current state (a list of 4 floats, see module docstring).
+        max_substep: Largest RK4 substep :meth:`step` uses [s].
+    """
+
+    def __init__(
+        self,
+        params: DSOVSAParams | None = None,
+        dynamics: DynamicsParams | None = None,
+        state: list[float] | None = None,
+    ) -> None:
+        self.params = params or DSOVSAParams()
+        self.dynamics = dynamics or DynamicsParams()
+        p, d = self.params, self.dynamics
+        self.state = [0.0, 0.0, 0.0, 0.0] if state is None else [float(x) for x in state]
+        if len(self.state) != 4 or not all(math.isfinite(x) for x in self.state):
+            raise ParameterError("state", state, "4 finite floats")
+        rho = p.sun_radius / p.ring_radius
+        m1, m2 = d.motor_1, d.motor_2
+        j1 = m1.rotor_inertia * p.ratio_ring**2
+        j2 = m2.rotor_inertia * p.ratio_sun**2
+        a = j1 + j2 + d.carrier_inertia
+        b = j1 * rho - j2
+        c = j1 * rho * rho + j2 + d.pivot_inertia
+        det = a * c - b * b
+        #: Mass matrix of (theta_pos, theta_pivot) [kg·m^2] and its inverse.
+        self.mass_matrix = ((a, b), (b, c))
+        self._inv = (c / det, -b / det, a / det)
+        self._rho = rho
+        self._r0 = p.internal_gear_radius
+        self._lt = p.stroke
+        self._gain = p.lever_gain
+        self._ks = d.structural_stiffness
+        self._hr = p.spring_max_compression / p.output_radius
+        omega_max = math.sqrt((d.structural_stiffness + d.stop_stiffness) * c / det)
+        omega_max = max(omega_max, math.sqrt(d.travel_stiffness * a / det))
+        self.max_substep = 0.5 / omega_max
+
+    # ---------------------------------------------------------------- accessors (floats only)
+    def pivot(self, state: list[float]) -> float:
+        """Pivot position l_s [m] of a state (travel clamped to [0, l_t])."""
+        angle = min(max(state[1], 0.0), math.pi)
+        return self._r0 * (1.0 - math.cos(angle))
+
+    def stiffness(self, state: list[float]) -> float:
+        """Stiffness acting on the link [N·m/rad]: the law in series with the structure."""
+        return self._stiffness_at(self.pivot(state))
+
+    def theta_pos(self, state: list[float]) -> float:
+        """Internal gear angle theta_pos [rad]."""
+        return state[0]
+
+    def motor_angles(self, state: list[float]) -> tuple[float, float]:
+        """Motor rotor angles ``(phi_1, phi_2)`` [rad] of a state (inverse DTM kinematics)."""
+        p = self.params
+        return (
+            p.ratio_ring * (state[0] + self._rho * state[1]),
+            p.ratio_sun * (state[0] - state[1]),
+        )
+
+    def motor_rates(self, state: list[float]) -> tuple[float, float]:
+        """Motor rotor rates ``(omega_1, omega_2)`` [rad/s] of a state."""
+        p = self.params
+        return (
+            p.ratio_ring * (state[2] + self._rho * state[3]),
+            p.ratio_sun * (state[2] - state[3]),
+        )
+
+    def _stiffness_at(self, lever: float) -> float:
+        num = self._gain * lever * lever
+        gap = self._lt - lever
+        return num * self._ks / (num + self._ks * gap * gap)
+
+    # ---------------------------------------------------------------------- spring and contact
+    def _contact_deflection(self, lever: float) -> float:
+        """Deflection [rad] where the hard stop engages: the spring torque reaches
+        ``delta * max_deflection`` (spring and structure in series)."""
+        gap = self._lt - lever
+        if gap <= 0.0:
+            return math.inf
+        theta_mech = self.params.max_deflection_mech
+        if lever <= 0.0:
+            return theta_mech
+        bound = min(theta_mech, self._hr * gap / lever)
+        delta = self._gain * lever * lever / (gap * gap)
+        return bound * (1.0 + delta / self._ks)
+
+    def _spring(self, state: list[float], q_out: float, v_out: float) -> tuple[float, float, bool]:
+        """(torque on link [N·m], generalised force on theta_pivot [N·m], contact flag)."""
+        lever = self.pivot(state)
+        stiffness = self._stiffness_at(lever)
+        deflection = q_out - state[0]
+        rate = v_out - state[2]
+        d = self.dynamics
+        elastic = stiffness * deflection + d.deflection_damping * rate
+        limit = self._contact_deflection(lever)
+        contact = False
+        if deflection > limit:
+            elastic += d.stop_stiffness * (deflection - limit) + d.stop_damping * rate
+            contact = True
+        elif deflection < -limit:
+            elastic += d.stop_stiffness * (deflection + limit) + d.stop_damping * rate
+            contact = True
+        return -elastic, 0.0, contact
+
+    def spring_torque(self, state: list[float], q_out: float, v_out: float) -> float:
+        """Torque the actuator applies to the output link [N·m] (spring, damping, hard stop).
+
+        Args:
+            state: Actuator state (module docstring).
+            q_out: Output link angle [rad].
+            v_out: Output link rate [rad/s].
+        """
+        return self._spring(state, q_out, v_out)[0]
+
+    def in_contact(self, state: list[float], q_out: float) -> bool:
+        """Whether the deflection is beyond the hard stop at this state [-]."""
+        return abs(q_out - state[0]) > self._contact_deflection(self.pivot(state))
+
+    # ------------------------------------------------------------------------------ dynamics
+    def derivative(
+        self, state: list[float], current_1: float, current_2: float, q_out: float, v_out: float
+    ) -> tuple[tuple[float, float, float, float], float, bool]:
+        """Continuous-time state derivative (floats only, no numpy).
+
+        Args:
+            state: ``[theta_pos, theta_pivot, rate_pos, rate_pivot]`` [rad, rad, rad/s, rad/s].
+            current_1: M1 current command [A] (the driver saturates it).
+            current_2: M2 current command [A].
+            q_out: Output link angle [rad].
+            v_out: Output link rate [rad/s].
+
+        Returns:
+            ``(state_dot, torque_on_link, contact)``: the derivative (4 floats), the torque the
+            actuator applies to the link [N·m] and whether the deflection hard stop is engaged.
+        """
+        p, d = self.params, self.dynamics
+        m1, m2 = d.motor_1, d.motor_2
+        rho = self._rho
+        rate_pos, rate_pivot = state[2], state[3]
+        omega_1 = p.ratio_ring * (rate_pos + rho * rate_pivot)
+        omega_2 = p.ratio_sun * (rate_pos - rate_pivot)
+        lim = m1.continuous_current
+        i1 = lim if current_1 > lim else (-lim if current_1 < -lim else current_1)
+        lim = m2.continuous_current
+        i2 = lim if current_2 > lim else (-lim if current_2 < -lim else current_2)
+        t1 = (
+            m1.torque_constant * i1
+            - m1.viscous_friction * omega_1
+            - m1.coulomb_friction * math.tanh(omega_1 / m1.friction_speed)
+        )
+        t2 = (
+            m2.torque_constant * i2
+            - m2.viscous_friction * omega_2
+            - m2.coulomb_friction * math.tanh(omega_2 / m2.friction_speed)
+        )
+        tau_ring = p.ratio_ring * t1
+        tau_sun = p.ratio_sun * t2
+        torque_link, pivot_force, contact = self._spring(state, q_out, v_out)
+        q_pos = tau_ring + tau_sun - torque_link
+        q_pivot = (
+            rho * tau_ring
+            - tau_sun
+            + pivot_force
+            - d.pivot_viscous * rate_pivot
+            - d.pivot_friction * math.tanh(rate_pivot / d.friction_speed)
+        )
+        angle = state[1]
+        if angle < 0.0:
+            q_pivot -= d.travel_stiffness * angle + d.travel_damping * rate_pivot
+        elif angle > math.pi:
+            q_pivot -= d.travel_stiffness * (angle - math.pi) + d.travel_damping * rate_pivot
+        inv_pp, inv_pv, inv_vv = self._inv
+        return (
+            (
+                rate_pos,
+                rate_pivot,
+                inv_pp * q_pos + inv_pv * q_pivot,
+                inv_pv * q_pos + inv_vv * q_pivot,
+            ),
+            torque_link,
+            contact,
+        )
+
+    def step(
+        self, dt: float, current_1: float, current_2: float, q_out: float, v_out: float = 0.0
+    ) -> tuple[float, bool]:
+        """Advance :attr:`state` by ``dt`` [s] with currents [A] held and the link at
+        ``q_out + v_out t`` [rad] (RK4, substeps of at most :attr:`max_substep`).
+
+        Returns:
+            ``(torque_on_link, contact)`` at the end of the step [N·m], [-].
+
+        Raises:
+            ParameterError: If ``dt`` is not a positive finite number.
+        """
+        if not (dt > 0.0 and math.isfinite(dt)):
+            raise ParameterError("dt", dt, "a finite value > 0 s")
+        count = max(1, math.ceil(dt / self.max_substep - 1e-9))
+        h = dt / count
+        s = self.state
+        q = q_out
+        f = self.derivative
+        for _ in range(count):
+            k1 = f(s, current_1, current_2, q, v_out)[0]
+            s2 = [s[i] + 0.5 * h * k1[i] for i in range(4)]
+            k2 = f(s2, current_1, current_2, q + 0.5 * h * v_out, v_out)[0]
+            s3 = [s[i] + 0.5 * h * k2[i] for i in range(4)]
+            k3 = f(s3, current_1, current_2, q + 0.5 * h * v_out, v_out)[0]
+            s4 = [s[i] + h * k3[i] for i in range(4)]
+            k4 = f(s4, current_1, current_2, q + h * v_out, v_out)[0]
+            s = [s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) for i in range(4)]
+            q += h * v_out
+        self.state = s
+        torque, _, contact = self._spring(s, q, v_out)
+        return torque, contact
+
+    def stable_dt(self, link_inertia: float) -> float:
+        """Largest accurate step [s] for an integrator that also carries a link of inertia
+        ``link_inertia`` [kg·m^2] (RK4, ``omega h = 0.5`` at the stiffest contact)."""
+        d = self.dynamics
+        a, _ = self.mass_matrix[0]
+        omega = math.sqrt(
+            (d.structural_stiffness + d.stop_stiffness) * (1.0 / a + 1.0 / link_inertia)
+        )
+        return min(self.max_substep, 0.5 / omega)
+
+
+def series_stiffness(params: DSOVSAParams, dynamics: DynamicsParams, pivot: float) -> float:
+    """Stiffness acting on the link [N·m/rad] at a pivot [m] in [0, l_t]: the stiffness law
+    in series with ``structural_stiffness`` (finite at the rigid end). Floats only.
+
+    Raises:
+        ParameterError: If ``pivot`` is NaN or outside [0, l_t].
+    """
+    if not 0.0 <= pivot <= params.stroke:
+        raise ParameterError("pivot", pivot, f"a value in [0, {params.stroke!r}] m")
+    num = params.lever_gain * pivot * pivot
+    gap = params.stroke - pivot
+    ks = dynamics.structural_stiffness
+    return num * ks / (num + ks * gap * gap)
