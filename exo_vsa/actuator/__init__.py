@@ -1,7 +1,31 @@
-"""DSO-VSA actuator physics: parameters, stiffness mechanism, differential transmission."""
+"""DSO-VSA actuator physics: parameters, stiffness mechanism, differential transmission,
+motors, dynamics, sensors, the cascade PI and a coupled baseline."""
 
-from exo_vsa.actuator import dtm, vsm
+from exo_vsa.actuator import dtm, sensors, vsm
+from exo_vsa.actuator.controller import CascadeGains, CascadePI, ControlStatus
+from exo_vsa.actuator.coupled import CoupledCascadePI, CoupledVSA
 from exo_vsa.actuator.datasheet import datasheet
+from exo_vsa.actuator.dynamics import DSOVSA, DynamicsParams, series_stiffness
+from exo_vsa.actuator.motor import MotorParams, m1_dt50, m2_ec60
 from exo_vsa.actuator.params import DSOVSAParams
+from exo_vsa.actuator.sensors import quantise
 
-__all__ = ["DSOVSAParams", "datasheet", "dtm", "vsm"]
+__all__ = [
+    "DSOVSA",
+    "CascadeGains",
+    "CascadePI",
+    "ControlStatus",
+    "CoupledCascadePI",
+    "CoupledVSA",
+    "DSOVSAParams",
+    "DynamicsParams",
+    "MotorParams",
+    "datasheet",
+    "dtm",
+    "m1_dt50",
+    "m2_ec60",
+    "quantise",
+    "sensors",
+    "series_stiffness",
+    "vsm",
+]

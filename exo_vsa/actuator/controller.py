@@ -69,6 +69,9 @@ class CascadeGains:
         pivot_acceleration: Limit on the pivot rate reference's slew [rad/s^2]. The motors
             can accelerate the pivot at ~100 rad/s^2 (37 N·m of pivot torque at the continuous
             currents on 0.33 kg·m^2); 60 rad/s^2 leaves current for the position loop.
+        position_deceleration: Deceleration [rad/s^2] the internal-gear approach is shaped
+            for (``|rate| <= sqrt(2 a |error|)``); the motors can brake it at ~80 rad/s^2
+            (55.7 N·m on 0.71 kg·m^2), half is used.
         min_stiffness: Below this measured stiffness the deflection loop is inactive
             [N·m/rad] (pivot near 0: no stiffness to act through).
         envelope_margin: Fraction of the deflection envelope a set point may use [-].
@@ -78,12 +81,13 @@ class CascadeGains:
     rate: float = 1000.0
     pivot_kp: float = 25.0
     pivot_ki: float = 0.0
-    deflection_kp: float = 40.0
-    deflection_ki: float = 200.0
+    deflection_kp: float = 60.0
+    deflection_ki: float = 20.0
     velocity_bandwidth: float = 300.0
     velocity_ti: float = 0.02
     pivot_acceleration: float = 60.0
     pivot_rate_limit: float = 3.95
+    position_deceleration: float = 40.0
     min_stiffness: float = 0.05
     envelope_margin: float = 0.98
     rate_filter: float = 0.001
@@ -392,7 +396,17 @@ class CascadePI:
         # e_tau = theta_tau,d - theta_tau = -(theta_pos,d - theta_pos), and
         # thetadot_pos,d = thetadot_o - PI_p(e_tau) = thetadot_o + PI_p(theta_pos,d - theta_pos).
         error_pos = pos_d - theta_pos
-        rate_pos_d = feedforward + g.deflection_kp * error_pos + self._int_pos
+        correction = g.deflection_kp * error_pos + self._int_pos
+        # braking-distance limit: the internal gear's reflected inertia (~0.7 kg·m^2) at the
+        # motors' speed limit stores more energy than the spring holds, so the approach rate
+        # is capped at sqrt(2 a |e|) to stop at the set point, not in the hard stop
+        braking = math.sqrt(2.0 * g.position_deceleration * abs(error_pos))
+        position_clamped = False
+        if correction > braking:
+            correction, position_clamped = braking, True
+        elif correction < -braking:
+            correction, position_clamped = -braking, True
+        rate_pos_d = feedforward + correction
         # 3. allocation (inverse DTM kinematics) and speed saturation
         w1_d = p.ratio_ring * (rate_pos_d + rho * rate_pivot_d)
         w2_d = p.ratio_sun * (rate_pos_d - rate_pivot_d)
@@ -408,7 +422,8 @@ class CascadePI:
                 self._int_pivot = 0.0
             elif not pivot_clamped:
                 self._int_pivot += g.pivot_ki * error_pivot * dt
-            self._int_pos += g.deflection_ki * error_pos * dt
+            if not position_clamped:
+                self._int_pos += g.deflection_ki * error_pos * dt
         if scale > 1.0:
             rate_pos_d /= scale
             rate_pivot_d /= scale

@@ -42,7 +42,7 @@ class CoupledVSA(DSOVSA):
         rate = v_out - state[2]
         d = self.dynamics
         sine, cosine = math.sin(deflection), math.cos(deflection)
-        elastic = stiffness * sine * cosine + d.deflection_damping * rate
+        elastic = stiffness * (sine * cosine + d.damping_time * rate) + d.deflection_damping * rate
         limit = self._contact_deflection(lever)
         contact = False
         if deflection > limit:

@@ -68,6 +68,9 @@ class DynamicsParams:
         stop_damping: Contact damping [N·m·s/rad] (coefficient of restitution ~0.5 against the
             internal gear's inertia).
         deflection_damping: Viscous damping of the deflection [N·m·s/rad] (rack, spring guides).
+        damping_time: Stiffness-proportional (Rayleigh) damping ``damping_time * k`` of the
+            deflection [s]: 1e-4 s gives the rigid mode ~2 % of critical damping (a typical
+            structural figure) and is negligible on the soft spring.
         pivot_friction: Coulomb friction on the pivot gear [N·m]: the slider carries the spring
             preload normal to its travel (~0.1 friction x the spring preload at the
             pivot gear radius, ~2 N·m).
@@ -85,6 +88,7 @@ class DynamicsParams:
     stop_stiffness: float = 1.0e5
     stop_damping: float = 100.0
     deflection_damping: float = 0.05
+    damping_time: float = 1.0e-4
     pivot_friction: float = 2.0
     pivot_viscous: float = 0.05
     friction_speed: float = 0.05
@@ -99,6 +103,7 @@ class DynamicsParams:
             "stop_stiffness",
             "stop_damping",
             "deflection_damping",
+            "damping_time",
             "pivot_friction",
             "pivot_viscous",
             "friction_speed",
@@ -216,7 +221,7 @@ class DSOVSA:
         deflection = q_out - state[0]
         rate = v_out - state[2]
         d = self.dynamics
-        elastic = stiffness * deflection + d.deflection_damping * rate
+        elastic = stiffness * (deflection + d.damping_time * rate) + d.deflection_damping * rate
         limit = self._contact_deflection(lever)
         contact = False
         if deflection > limit:

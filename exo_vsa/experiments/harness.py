@@ -61,6 +61,7 @@ def run(
     output: Output = held,
     impedance: bool = False,
     free_output: bool = False,
+    resolution: float | None = None,
 ) -> Trace:
     """Simulate ``duration`` [s]; the plant is integrated by :meth:`DSOVSA.step` per tick.
 
@@ -72,10 +73,12 @@ def run(
         output: Prescribed output motion (ignored if ``free_output``).
         impedance: Use :meth:`CascadePI.update_impedance` instead of :meth:`CascadePI.update`.
         free_output: The output is unloaded and turns with the internal gear (q_out = theta_pos).
+        resolution: Encoder resolution [rad/pulse]; default ``params.encoder_resolution``;
+            0 for ideal sensors.
     """
     dt = controller.dt
     steps = int(round(duration / dt))
-    res = actuator.params.encoder_resolution
+    res = actuator.params.encoder_resolution if resolution is None else resolution
     p = actuator.params
     m1, m2 = actuator.dynamics.motor_1, actuator.dynamics.motor_2
     rows = np.zeros((steps, 12))

@@ -231,7 +231,8 @@ def decoupling(params: DSOVSAParams | None = None, duration: float = 3.0) -> Res
 def load_sharing(params: DSOVSAParams | None = None, duration: float = 4.0) -> Result:
     """Constant stiffness (l_s = 40 mm), internal gear held (impedance, q_eq = 0), output turned
     slowly through 80 % of the deflection range and back: ratio of the least-squares slopes of
-    the ring-gear and sun-gear drive torques against the spring torque (expected 2:1 from R:r)."""
+    the ring-gear and sun-gear drive torques against the torque on the link (expected 2:1,
+    R:r)."""
     p = params or DSOVSAParams()
     dyn = DynamicsParams()
     pivot = 0.040
@@ -246,7 +247,7 @@ def load_sharing(params: DSOVSAParams | None = None, duration: float = 4.0) -> R
     )
     # regress each gear torque on the link torque (both are noisy from the encoders, so a
     # regression of one on the other would be biased low: errors in variables)
-    link = -trace.torque
+    link = trace.torque
     ring_slope = float(np.dot(trace.ring_torque, link) / np.dot(link, link))
     sun_slope = float(np.dot(trace.sun_torque, link) / np.dot(link, link))
     ratio = ring_slope / sun_slope

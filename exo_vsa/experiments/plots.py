@@ -136,14 +136,14 @@ def load_sharing(series: dict[str, Any], directory: Path) -> Path:
     """Ring and sun drive torques against the spring torque, with the model's 2/3 and 1/3."""
     plt = _pyplot()
     trace = series["trace"]
-    link = -trace.torque
+    link = trace.torque
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(link, trace.ring_torque, ".", ms=2, label="ring (simulated)")
     ax.plot(link, trace.sun_torque, ".", ms=2, label="sun (simulated)")
     line = np.linspace(link.min(), link.max(), 2)
     ax.plot(line, 2.0 / 3.0 * line, "k--", label="model 2/3")
     ax.plot(line, 1.0 / 3.0 * line, "k:", label="model 1/3")
-    ax.set_xlabel("spring torque (paper sign) [N·m]")
+    ax.set_xlabel("torque on link [N·m]")
     ax.set_ylabel("gear drive torque [N·m]")
     ax.set_title("Dual-motor load sharing (40 mm)")
     ax.legend()
