@@ -105,7 +105,10 @@ def test_rigid_mode_by_infinite_stiffness():
     assert np.mean(trace.torque[-200:]) == pytest.approx(D.structural_stiffness * 2e-4, rel=0.05)
     controller = CascadePI()
     _, _, status = controller.update(math.inf, 0.0, 0.0, 0.0, 0.0, 0.0)
-    assert status.rigid and not status.deflection_active
+    assert status.rigid and not status.deflection_active and not status.envelope_cut
+    # a finite stiffness beyond the structure's is brought to the rigid end and reported
+    _, _, status = controller.update(2.0 * D.structural_stiffness, 0.0, 0.0, 0.0, 0.0, 0.0)
+    assert status.envelope_cut and controller.rate_references[1] > 0.0
 
 
 def test_impedance_renders_spring_about_equilibrium():

@@ -103,6 +103,21 @@ def test_hard_stop_is_stiff_damped_contact():
     assert act.spring_torque(state, 1.01 * limit, 1.0) < act.spring_torque(state, 1.01 * limit, 0.0)
 
 
+def test_spring_gradient_matches_finite_differences():
+    """spring_gradient = -d torque / d q_out and -d torque / d v_out, in and out of contact."""
+    act = DSOVSA()
+    state = [0.0, angle(0.040), 0.0, 0.0]
+    for q_out in (0.05, 0.25):
+        h = 1e-7
+        slope = -(
+            act.spring_torque(state, q_out + h, 0.0) - act.spring_torque(state, q_out - h, 0.0)
+        )
+        damping = -(act.spring_torque(state, q_out, 1e-3) - act.spring_torque(state, q_out, 0.0))
+        k, c = act.spring_gradient(state, q_out)
+        assert slope / (2 * h) == pytest.approx(k, rel=1e-5)
+        assert damping / 1e-3 == pytest.approx(c, rel=1e-6)
+
+
 def test_rigid_mode_is_structural_stiffness():
     """At l_t the lever locks the link to theta_pos through k_struct; no hard stop there."""
     act = DSOVSA()

@@ -27,7 +27,7 @@ Modes. ``stiffness = inf`` is the rigid mode: the pivot is driven to its end (l_
 becomes position control of theta_pos. :meth:`CascadePI.update_impedance` renders the physical
 spring about an equilibrium: with the link at ``q_eq`` the delivered torque is
 ``-delta (q_eq - theta_pos,d) = tau_ff``, so ``theta_pos,d = q_eq + tau_ff / delta``
-(``q_eq`` in the rigid mode).
+(with ``delta = structural_stiffness`` in the rigid mode).
 
 Bad commands. :meth:`CascadePI.check_command` raises :class:`~exo_vsa.exceptions.CommandError`
 (NaN, negative stiffness, non-finite torque or equilibrium). :meth:`update` and
@@ -290,8 +290,9 @@ class CascadePI:
     ) -> tuple[float, float, ControlStatus]:
         """One tick rendering the physical spring about an equilibrium (never raises).
 
-        ``theta_pos,d = q_eq + torque_ff / delta_meas`` (``q_eq`` in the rigid mode): the link
-        then feels ``torque = torque_ff - delta (q_out - q_eq)`` at every frequency.
+        ``theta_pos,d = q_eq + torque_ff / delta_meas`` (``delta = structural_stiffness`` in the
+        rigid mode): the link then feels ``torque = torque_ff - delta (q_out - q_eq)`` at every
+        frequency.
 
         Args:
             stiffness: Desired stiffness [N·m/rad] (inf: rigid mode).
@@ -343,6 +344,10 @@ class CascadePI:
         delta_meas = self._stiffness_at(lever)
         # 1. set points
         rigid = stiffness == math.inf
+        if not rigid and stiffness >= self._ks:
+            # a finite stiffness the lever cannot give (>= k_struct): the rigid end is the
+            # closest; brought inside and reported
+            status.envelope_cut = True
         status.rigid = rigid
         pivot_d = math.pi if rigid else self._pivot_target(stiffness, q_out - theta_pos)
         if not rigid:
@@ -375,7 +380,7 @@ class CascadePI:
         feedforward = 0.0 if impedance else v_out
         if rigid or delta_meas >= self._ks * 0.999:
             # rigid mode: position control of theta_pos through the structure
-            pos_d = equilibrium if impedance else q_out + torque / self._ks
+            pos_d = (equilibrium if impedance else q_out) + torque / self._ks
         elif not active:
             # no stiffness to act through: the deflection loop only keeps theta_tau = 0
             if torque != 0.0:

@@ -242,6 +242,22 @@ class DSOVSA:
         """
         return self._spring(state, q_out, v_out)[0]
 
+    def spring_gradient(self, state: list[float], q_out: float) -> tuple[float, float]:
+        """``(-d tau_link / d q_out, -d tau_link / d v_out)`` [N·m/rad, N·m·s/rad] at a state.
+
+        The total stiffness and damping the link feels (spring, structure, hard stop if
+        engaged): what a linearly implicit integrator needs to treat the stiff coupling
+        implicitly (e.g. ``(J + h c + h^2 k) dv = h (tau + ...)`` per joint).
+        """
+        lever = self.pivot(state)
+        d = self.dynamics
+        stiffness = self._stiffness_at(lever)
+        damping = d.deflection_damping + d.damping_time * stiffness
+        if abs(q_out - state[0]) > self._contact_deflection(lever):
+            stiffness += d.stop_stiffness
+            damping += d.stop_damping
+        return stiffness, damping
+
     def in_contact(self, state: list[float], q_out: float) -> bool:
         """Whether the deflection is beyond the hard stop at this state [-]."""
         return abs(q_out - state[0]) > self._contact_deflection(self.pivot(state))

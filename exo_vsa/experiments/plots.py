@@ -57,12 +57,14 @@ def calibration(series: dict[str, Any], directory: Path) -> Path:
         if index % 2:
             continue
         color = f"C{index // 2}"
-        ax.plot(np.degrees(x), -y, color=color, lw=1.5, label=f"simulated {pivot * 1e3:.0f} mm")
+        ax.plot(
+            np.degrees(x), -y, color=color, lw=4, alpha=0.5, label=f"simulated {pivot * 1e3:.0f} mm"
+        )
         line = np.linspace(x.min(), x.max(), 2)
-        ax.plot(np.degrees(line), float(vsm.stiffness(p, pivot)) * line, "--", color=color)
+        ax.plot(np.degrees(line), float(vsm.stiffness(p, pivot)) * line, "k--", lw=1)
     ax.set_xlabel("deflection theta_tau [deg]")
     ax.set_ylabel("spring torque (paper sign) [N·m]")
-    ax.set_title("Stiffness calibration (dashed: model)")
+    ax.set_title("Stiffness calibration (black dashed: model law)")
     ax.legend(fontsize=7)
     ax.grid(True, alpha=0.3)
     return _save(fig, directory / "calibration.png")
