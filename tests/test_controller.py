@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from exo_vsa.actuator import dtm
+from exo_vsa.actuator import dtm, vsm
 from exo_vsa.actuator.controller import CascadeGains, CascadePI
 from exo_vsa.actuator.dynamics import DSOVSA, DynamicsParams, series_stiffness
 from exo_vsa.actuator.params import DSOVSAParams
@@ -186,3 +186,16 @@ def test_bad_gains_raise():
         CascadeGains(rate=0.0)
     with pytest.raises(ParameterError, match="envelope_margin"):
         CascadeGains(envelope_margin=1.5)
+
+
+def test_impedance_deflection_kept_inside_the_spring_travel():
+    """An equilibrium far from the output is brought inside the deflection envelope, flagged."""
+    trace = run(
+        at(0.045),
+        CascadePI(),
+        lambda t: (k(0.045), 0.0, 0.5),
+        1.0,
+        impedance=True,
+    )
+    assert trace.envelope_cut[-1] and not trace.contact.any()
+    assert np.abs(trace.deflection).max() <= float(vsm.max_deflection(P, 0.045))

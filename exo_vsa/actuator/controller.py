@@ -388,6 +388,12 @@ class CascadePI:
             pos_d = q_out if not impedance else equilibrium
         elif impedance:
             pos_d = equilibrium + torque / delta_meas
+            # the spring's travel bounds the deflection the rendered spring may reach
+            bound = g.envelope_margin * self._max_deflection(lever)
+            if q_out - pos_d > bound:
+                pos_d, status.envelope_cut = q_out - bound, True
+            elif q_out - pos_d < -bound:
+                pos_d, status.envelope_cut = q_out + bound, True
         else:
             deflection_d = self._deflection_target(torque, delta_meas)
             bound = g.envelope_margin * self._max_deflection(lever)
