@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from exo_vsa.actuator import dtm, vsm
 from exo_vsa.actuator.controller import CascadeGains, CascadePI
@@ -48,6 +50,32 @@ def test_pure_stiffness_command_moves_both_motors_not_theta_pos():
     trace = run(at(0.030), CascadePI(), lambda t: (k(0.045), 0.0, 0.0), 1.0)
     assert np.abs(trace.theta_pos).max() < 1e-4
     assert trace.pivot[-1] == pytest.approx(0.045, abs=5e-5)
+
+
+@given(
+    pivot=st.floats(0.001, 0.059),
+    target=st.floats(0.0, 0.059),
+    torque=st.floats(-5.0, 5.0),
+    v_out=st.floats(-2.0, 2.0),
+)
+@settings(max_examples=60, deadline=None)
+def test_allocation_inverts_the_dtm(pivot, target, torque, v_out):
+    """For any command the motor rate references map back (forward DTM) to the outer loops'
+    (thetadot_pos,d, thetadot_pivot,d), and without a torque error thetadot_pos,d = v_out."""
+    act = at(pivot)
+    controller = CascadePI()
+    phi_1, phi_2 = exact_measurements(act)
+    _, _, status = controller.update(k(target), 0.0, phi_1, phi_2, 0.0, v_out)
+    pos_d, pivot_d, w1, w2 = controller.rate_references
+    pos_rate, pivot_rate = dtm.outputs(P, w1 / P.ratio_ring, w2 / P.ratio_sun)
+    assert pos_rate == pytest.approx(pos_d, abs=1e-9)
+    assert pivot_rate == pytest.approx(pivot_d, abs=1e-9)
+    if not status.speed_saturated:
+        assert pos_d == pytest.approx(v_out, abs=1e-9)
+    controller.update(k(target), torque, phi_1, phi_2, 0.0, v_out)
+    pos_d, pivot_d, w1, w2 = controller.rate_references
+    pos_rate, pivot_rate = dtm.outputs(P, w1 / P.ratio_ring, w2 / P.ratio_sun)
+    assert pos_rate == pytest.approx(pos_d, abs=1e-9)
 
 
 def test_pure_torque_command_leaves_pivot_still():

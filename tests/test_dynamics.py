@@ -137,7 +137,11 @@ def test_pivot_travel_end_pushes_back():
 
 
 def test_step_rejects_bad_dt():
-    """dt must be positive and finite."""
+    """dt must be positive and finite; a state must be 4 finite floats."""
+    with pytest.raises(ParameterError, match="state"):
+        DSOVSA(state=[0.0, math.nan, 0.0, 0.0])
+    with pytest.raises(ParameterError, match="pivot_friction"):
+        DynamicsParams(pivot_friction=-1.0)
     with pytest.raises(ParameterError, match="dt"):
         DSOVSA().step(0.0, 0.0, 0.0, 0.0)
     with pytest.raises(ParameterError, match="pivot"):

@@ -344,8 +344,8 @@ class CascadePI:
         delta_meas = self._stiffness_at(lever)
         # 1. set points
         rigid = stiffness == math.inf
-        if not rigid and stiffness >= self._ks:
-            # a finite stiffness the lever cannot give (>= k_struct): the rigid end is the
+        if not rigid and stiffness > self._ks:
+            # a finite stiffness the lever cannot give (> k_struct): the rigid end is the
             # closest; brought inside and reported
             status.envelope_cut = True
         status.rigid = rigid

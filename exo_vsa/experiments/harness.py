@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -50,7 +50,6 @@ class Trace:
     contact: np.ndarray
     envelope_cut: np.ndarray
     rejected: np.ndarray
-    extra: dict = field(default_factory=dict)
 
 
 def run(
