@@ -1,6 +1,6 @@
 """exo_vsa: a shoulder/elbow exoskeleton driven by DSO-VSA variable stiffness actuators."""
 
-from exo_vsa.actuator import DSOVSAParams, datasheet
+from exo_vsa.actuator import DSOVSA, CascadePI, DSOVSAParams, datasheet
 from exo_vsa.exceptions import (
     CommandError,
     ExoVsaError,
@@ -13,6 +13,8 @@ from exo_vsa.robot import ExoModel, Patient, load_exoskeleton
 __version__ = "0.1.0"
 
 __all__ = [
+    "DSOVSA",
+    "CascadePI",
     "CommandError",
     "DSOVSAParams",
     "ExoModel",
