@@ -1,0 +1,122 @@
+"""What the therapy asks of the allocator each tick: an impedance target at a frame."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from exo_vsa.exceptions import ParameterError
+
+#: Eigenvalues of K_d down to ``-PSD_TOLERANCE * max(1, max|eig|)`` are accepted (and zeroed).
+PSD_TOLERANCE = 1e-9
+#: Relative asymmetry ``|K - K^T| / max(1, |K|)`` accepted (and symmetrised).
+SYMMETRY_TOLERANCE = 1e-9
+
+
+def _finite_array(name: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
+    array = np.array(value, dtype=float)
+    if array.shape != shape:
+        raise ParameterError(name, array.shape, f"an array of shape {shape}")
+    if not np.isfinite(array).all():
+        raise ParameterError(name, value, "finite values (no NaN or inf)")
+    return array
+
+
+@dataclass(frozen=True)
+class ImpedanceTarget:
+    """Task-space impedance goal for one allocator tick (validated at construction).
+
+    Attributes:
+        cartesian_stiffness: Desired Cartesian stiffness K_d at ``frame`` [N/m], 3x3, symmetric
+            positive semi-definite, expressed in the world-aligned frame at the frame's origin.
+            Zero eigenvalues are free directions. Default: zeros (no Cartesian task).
+        wrench: Desired wrench at ``frame`` [N, N·m], shape (6,) = (force, moment) in the
+            world-aligned frame, or (3,) = force only. Mapped to joints by ``J^T wrench``.
+        joint_torque: Desired joint torque feed-forward [N·m], shape (n,), added to ``J^T wrench``
+            (e.g. gravity compensation plus assistance). Sign: torque applied to the link.
+        joint_stiffness: Optional per-joint stiffness targets [N·m/rad], shape (n,), > 0.
+        frame: Name of the frame the Cartesian terms refer to; ``None`` means the hand frame.
+        cartesian_weight: Weight of the relative Cartesian stiffness match [-].
+        joint_stiffness_weight: Weight of each joint-stiffness target [-], scalar or (n,);
+            0 disables a joint's target.
+        torque_weight: Weight of the torque match, relative to the nominal torque [-].
+    """
+
+    cartesian_stiffness: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
+    wrench: np.ndarray | None = None
+    joint_torque: np.ndarray | None = None
+    joint_stiffness: np.ndarray | None = None
+    frame: str | None = None
+    cartesian_weight: float = 1.0
+    joint_stiffness_weight: float | np.ndarray = 1.0
+    torque_weight: float = 1.0
+
+    def __post_init__(self) -> None:
+        stiffness = _finite_array("cartesian_stiffness", self.cartesian_stiffness, (3, 3))
+        scale = max(1.0, float(np.abs(stiffness).max()))
+        if np.abs(stiffness - stiffness.T).max() > SYMMETRY_TOLERANCE * scale:
+            raise ParameterError(
+                "cartesian_stiffness", stiffness.tolist(), "a symmetric 3x3 matrix [N/m]"
+            )
+        stiffness = 0.5 * (stiffness + stiffness.T)
+        eigenvalues, eigenvectors = np.linalg.eigh(stiffness)
+        if eigenvalues.min() < -PSD_TOLERANCE * max(1.0, float(np.abs(eigenvalues).max())):
+            raise ParameterError(
+                "cartesian_stiffness",
+                eigenvalues.tolist(),
+                "positive semi-definite (eigenvalues >= 0) [N/m]",
+                "eigenvalues shown",
+            )
+        eigenvalues = np.where(eigenvalues > PSD_TOLERANCE * max(1.0, eigenvalues.max()), eigenvalues, 0.0)
+        object.__setattr__(self, "cartesian_stiffness", stiffness)
+        # K_d^(1/2) and the projector onto K_d's range: the weighted, scale-free match (ref. s. 8).
+        root = (eigenvectors * np.sqrt(eigenvalues)) @ eigenvectors.T
+        object.__setattr__(self, "_sqrt_stiffness", root)
+        object.__setattr__(self, "_rank", int(np.count_nonzero(eigenvalues)))
+        if self.wrench is not None:
+            wrench = np.array(self.wrench, dtype=float)
+            if wrench.shape not in ((3,), (6,)):
+                raise ParameterError("wrench", wrench.shape, "an array of shape (6,) or (3,)")
+            wrench = _finite_array("wrench", wrench, wrench.shape)
+            if wrench.shape == (3,):
+                wrench = np.concatenate([wrench, np.zeros(3)])
+            object.__setattr__(self, "wrench", wrench)
+        if self.joint_torque is not None:
+            torque = np.array(self.joint_torque, dtype=float)
+            object.__setattr__(
+                self, "joint_torque", _finite_array("joint_torque", torque, torque.shape[:1])
+            )
+        if self.joint_stiffness is not None:
+            target = np.array(self.joint_stiffness, dtype=float)
+            target = _finite_array("joint_stiffness", target, target.shape[:1])
+            if (target <= 0.0).any():
+                raise ParameterError("joint_stiffness", target.tolist(), "values > 0 [N·m/rad]")
+            object.__setattr__(self, "joint_stiffness", target)
+        for name in ("cartesian_weight", "torque_weight"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                raise ParameterError(name, value, "a finite value >= 0")
+        weight = np.array(self.joint_stiffness_weight, dtype=float)
+        if not (np.isfinite(weight).all() and (weight >= 0.0).all()):
+            raise ParameterError("joint_stiffness_weight", self.joint_stiffness_weight, ">= 0")
+
+    @property
+    def sqrt_stiffness(self) -> np.ndarray:
+        """K_d^(1/2) [N^0.5/m^0.5], 3x3 symmetric."""
+        return self._sqrt_stiffness  # type: ignore[attr-defined,no-any-return]
+
+    @property
+    def rank(self) -> int:
+        """Number of constrained (non-free) Cartesian directions."""
+        return self._rank  # type: ignore[attr-defined,no-any-return]
+
+    def check_size(self, n: int) -> None:
+        """Raise :class:`ParameterError` if a per-joint array does not have ``n`` entries."""
+        for name in ("joint_torque", "joint_stiffness"):
+            value = getattr(self, name)
+            if value is not None and value.shape != (n,):
+                raise ParameterError(name, value.shape, f"shape ({n},), one per actuated joint")
+        weight = np.asarray(self.joint_stiffness_weight)
+        if weight.ndim and weight.shape != (n,):
+            raise ParameterError("joint_stiffness_weight", weight.shape, f"a scalar or ({n},)")
