@@ -15,8 +15,7 @@ from exo_vsa.allocation import (
     loaded_cartesian_stiffness,
 )
 from exo_vsa.exceptions import ParameterError
-
-from ._dev_exo import dev_exo as load_exo
+from exo_vsa.robot import load_exoskeleton
 
 RNG_SEED = 20261213
 ELBOW_BENT = np.array([0.3, 0.5, 0.2, 1.0])  # [rad]
@@ -24,7 +23,8 @@ ELBOW_BENT = np.array([0.3, 0.5, 0.2, 1.0])  # [rad]
 
 @pytest.fixture(scope="module")
 def exo():
-    return load_exo()
+    """The default exoskeleton with its 50th-percentile patient."""
+    return load_exoskeleton()
 
 
 def random_posture(exo, rng):
@@ -237,7 +237,9 @@ def test_load_term_of_the_congruence_is_first_order_in_the_load(exo):
     """The omitted load term vanishes with the load and grows linearly with it (measured)."""
     stiffness = np.full(4, 200.0)  # [N·m/rad]
     allocator = ImpedanceAllocator(exo)
-    unloaded = np.linalg.inv((allocator.jacobian(ELBOW_BENT)[:3] / stiffness) @ allocator.jacobian(ELBOW_BENT)[:3].T)
+    unloaded = np.linalg.inv(
+        (allocator.jacobian(ELBOW_BENT)[:3] / stiffness) @ allocator.jacobian(ELBOW_BENT)[:3].T
+    )
     changes = []
     for force in (0.0, 10.0, 20.0):  # [N] downward hand load
         wrench = np.array([0.0, 0.0, -force, 0.0, 0.0, 0.0])

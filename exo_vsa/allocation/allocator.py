@@ -12,8 +12,18 @@ the rate limit) and command the demanded torque limited to the true envelope at 
 Load-dependent term. The conservative congruence transform says that under a load wrench F the
 joint stiffness seen at the frame is ``J^T K J + (dJ^T/dq) F``. The allocator uses the unloaded
 map (the geometric term is omitted); :func:`loaded_cartesian_stiffness` computes the loaded one
-with Pinocchio so the omission can be measured (``tests/test_allocator.py`` bounds it for the
-wrenches a rehabilitation task asks for).
+with Pinocchio so the omission can be measured: on the default exoskeleton at
+q = (0.3, 0.5, 0.2, 1.0) rad with 200 N·m/rad joints, a 10 N (20 N) downward hand load changes
+the Cartesian stiffness by 0.54 % (1.08 %) in Frobenius norm, linearly in the load
+(``tests/test_allocator.py``).
+
+What the metric does with unreachable targets. Four joints cannot realise every 3x3 stiffness.
+The relative (weighted) compliance match penalises a direction that is too soft without bound
+but one that is too stiff by at most 1, so an unreachable target is met by making some direction
+stiffer, not softer, than asked: on the default exoskeleton at the neutral posture an isotropic
+500 N/m target gives eigenvalues of about (465, 500, 5650) N/m, the stiff one roughly along the
+shoulder-to-hand line, which only the elbow can make compliant. ``Allocation`` reports the
+achieved stiffness so a task can see the miss.
 """
 
 from __future__ import annotations
@@ -29,7 +39,7 @@ import pinocchio as pin
 import scipy.sparse as sparse
 
 from exo_vsa.actuator import DSOVSAParams, vsm
-from exo_vsa.allocation.envelope import envelope_constants, true_envelope
+from exo_vsa.allocation.envelope import envelope_constants
 from exo_vsa.allocation.problem import (
     ROWS_PER_JOINT,
     TORQUE_PRIORITY,
@@ -50,7 +60,7 @@ ACCEPTED_STATUS = ("solved",)
 TORQUE_CUT_TOLERANCE = 1e-3
 
 
-class FrameNotFound(ParameterError):
+class FrameNotFound(ParameterError):  # noqa: N818 - pink's name for the same error
     """A frame name is not in the model (the message lists the frames)."""
 
     def __init__(self, name: str, frames: list[str]) -> None:
@@ -141,7 +151,7 @@ class Allocation:
         status: OSQP status name (``"solved"``, ...) or ``"not_run"``.
         iterations: OSQP iterations.
         solve_time: Wall time of the whole ``solve`` call [s].
-        osqp_time: OSQP's own run time (update excluded) [s].
+        osqp_time: Wall time of OSQP's update and solve [s] (setup included on the first call).
         objective: Objective value [-].
         fallback: The safe command was used (solver failure).
         torque_cut: Per joint: the torque differs from its demand (infeasible demand).
@@ -179,7 +189,7 @@ class Allocation:
 class _Joints:
     """Per-joint constants, computed once."""
 
-    constants: tuple[np.ndarray, np.ndarray, np.ndarray]
+    constants: tuple[np.ndarray, ...]
     stroke: np.ndarray
     gain: np.ndarray
     pivot_min: np.ndarray
@@ -196,12 +206,7 @@ def _joints(params: tuple[DSOVSAParams, ...], settings: AllocatorSettings) -> _J
                 "pivot_max", settings.pivot_max, f"< stroke {p.stroke} m of actuator {index}"
             )
     stroke = np.array([p.stroke for p in params])
-    rate = np.array(
-        [
-            settings.pivot_rate or p.stroke / p.stiffness_variation_time
-            for p in params
-        ]
-    )
+    rate = np.array([settings.pivot_rate or p.stroke / p.stiffness_variation_time for p in params])
     stiff = np.array([vsm.stiffness(p, settings.pivot_max) for p in params])
     soft = np.array([vsm.stiffness(p, settings.pivot_min) for p in params])
     return _Joints(
@@ -217,7 +222,7 @@ def _joints(params: tuple[DSOVSAParams, ...], settings: AllocatorSettings) -> _J
 
 
 def pivot_of_compliance(compliance: np.ndarray, stroke: np.ndarray, gain: np.ndarray) -> np.ndarray:
-    """Pivot [m] of a compliance [rad/(N·m)]: ``l_t / (1 + sqrt(r_tau^2 k_s c))`` (stiffness law)."""
+    """Pivot [m] of a compliance [rad/(N·m)]: ``l_t / (1 + sqrt(r_tau^2 k_s c))``."""
     return stroke / (1.0 + np.sqrt(gain * compliance))
 
 
@@ -262,8 +267,10 @@ class ImpedanceAllocator:
         self.joints = _joints(self.params, self.settings)
         pattern_p, pattern_a = sparsity(n)
         # CSC order (column-major) of the structural entries.
-        self._p_index = tuple(np.nonzero(pattern_p.T)[::-1])
-        self._a_index = tuple(np.nonzero(pattern_a.T)[::-1])
+        columns_p, rows_p = np.nonzero(pattern_p.T)
+        columns_a, rows_a = np.nonzero(pattern_a.T)
+        self._p_index: tuple[np.ndarray, np.ndarray] = (rows_p, columns_p)
+        self._a_index: tuple[np.ndarray, np.ndarray] = (rows_a, columns_a)
         self._osqp_settings = {
             "verbose": False,
             "eps_abs": self.settings.eps,
@@ -427,8 +434,7 @@ class ImpedanceAllocator:
 
     def _load_target(self, target: ImpedanceTarget) -> None:
         """Per-target constants (recomputed only when the target object changes)."""
-        w_cart, w_joint, w_torque, w_soft, w_prox = self._weights(target)
-        n = self.n
+        w_cart, w_joint, w_torque, _, _ = self._weights(target)
         self._w_cart = w_cart
         self._joint_target = None
         constant = w_cart * target.rank
@@ -510,11 +516,13 @@ class ImpedanceAllocator:
         jacobian = self.jacobian(q, target.frame)
         demand, bounds = self._fill(jacobian, target)
         previous = self.compliance
-        status, iterations, osqp_time, obj_val, x = "not_run", 0, 0.0, math.nan, None
+        status, iterations, obj_val, x = "not_run", 0, math.nan, None
+        osqp_start = time.perf_counter()
         try:
-            x, status, iterations, osqp_time, obj_val = self._osqp()
+            x, status, iterations, obj_val = self._osqp()
         except Exception as error:  # noqa: BLE001 - a loop never dies on a solver failure
             status = f"error: {type(error).__name__}"
+        osqp_time = time.perf_counter() - osqp_start
         if status in ACCEPTED_STATUS and x is not None and bool(np.isfinite(x).all()):
             self._cold = False
             n = self.n
@@ -541,11 +549,20 @@ class ImpedanceAllocator:
             torque = demand.copy()
             objective, fallback = math.nan, True
         return self._record(
-            jacobian, demand, bounds, compliance, torque, status, iterations, osqp_time,
-            start, objective, fallback,
+            jacobian,
+            demand,
+            bounds,
+            compliance,
+            torque,
+            status,
+            iterations,
+            osqp_time,
+            start,
+            objective,
+            fallback,
         )
 
-    def _osqp(self) -> tuple[np.ndarray, str, int, float, float]:
+    def _osqp(self) -> tuple[np.ndarray, str, int, float]:
         if self._solver is None:
             n2, m = 2 * self.n, len(self._l)
             solver = osqp.OSQP()
@@ -566,7 +583,7 @@ class ImpedanceAllocator:
         engine.solve()
         info = engine.info
         status = str(info.status)
-        return engine.solution.x, status, int(info.iter), float(info.run_time), float(info.obj_val)
+        return engine.solution.x, status, int(info.iter), float(info.obj_val)
 
     def _record(
         self,
@@ -656,7 +673,11 @@ def _inverse_spd(matrix: np.ndarray) -> tuple[np.ndarray, bool]:
 
 
 def loaded_cartesian_stiffness(
-    exo: Any, q: np.ndarray, stiffness: np.ndarray, wrench: np.ndarray, frame: str | None = None,
+    exo: Any,
+    q: np.ndarray,
+    stiffness: np.ndarray,
+    wrench: np.ndarray,
+    frame: str | None = None,
     step: float = 1e-6,
 ) -> np.ndarray:
     r"""Cartesian stiffness [N/m] including the load term of the congruence transform.

@@ -18,9 +18,10 @@ Objective (OSQP form ``1/2 x^T P x + q^T x``), each term dimensionless:
   first; the difference is the slack where a demand is infeasible.
 - Softness: :math:`-w_{s,i}\, xc_i`, a push toward compliance relative to the current command,
   on *free* joints only: :math:`w_{s,i} = w_s / (1 + (r_i/\kappa)^4)` with :math:`r_i` the
-  joint's share of the constrained compliance (``c_prev |u_i|^2`` plus its joint-target term) and
-  ``kappa = SOFTNESS_KAPPA``: it vanishes (to 1e-8 of w_s) once a joint carries 1 % of it. A joint no task constrains (e.g. every joint when K_d = 0) drifts
-  toward the softest stiffness that still holds its torque; a constrained joint is not biased.
+  joint's share of the constrained compliance (``c_prev |u_i|^2`` plus its joint-target term)
+  and ``kappa = SOFTNESS_KAPPA``: it vanishes (to 1e-8 of w_s) once a joint carries 1 % of it.
+  A joint no task constrains (e.g. every joint when K_d = 0) drifts toward the softest stiffness
+  that still holds its torque; a constrained joint is not biased.
 - Proximal (Levenberg-Marquardt style): :math:`w_{p,i} (xc_i - 1)^2` with
   :math:`w_{p,i} = w_p (h_{ii} + \delta)`, ``h_ii`` the diagonal curvature of the other terms and
   ``delta = PROXIMAL_FLOOR``. It keeps the QP well conditioned where the other terms leave a flat
@@ -144,7 +145,7 @@ def build_problem(
     weights: tuple[float, np.ndarray, float, float, float],
     compliance_bounds: np.ndarray,
     previous_compliance: np.ndarray,
-    constants: tuple[np.ndarray, np.ndarray, np.ndarray],
+    constants: tuple[np.ndarray, ...],
     envelope_use: float,
     margin: float,
 ) -> AllocationProblem:

@@ -68,7 +68,9 @@ class ImpedanceTarget:
                 "positive semi-definite (eigenvalues >= 0) [N/m]",
                 "eigenvalues shown",
             )
-        eigenvalues = np.where(eigenvalues > PSD_TOLERANCE * max(1.0, eigenvalues.max()), eigenvalues, 0.0)
+        eigenvalues = np.where(
+            eigenvalues > PSD_TOLERANCE * max(1.0, eigenvalues.max()), eigenvalues, 0.0
+        )
         object.__setattr__(self, "cartesian_stiffness", stiffness)
         # K_d^(1/2) and the projector onto K_d's range: the weighted, scale-free match (ref. s. 8).
         root = (eigenvectors * np.sqrt(eigenvalues)) @ eigenvectors.T
