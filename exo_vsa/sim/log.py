@@ -1,0 +1,113 @@
+"""``SimLog``: named arrays over time from one simulation, saved as ``.npz`` + ``metrics.json``.
+
+Arrays (N samples, n actuated joints; SI units):
+
+- ``t`` (N,) [s]; ``q``, ``v``, ``a`` (N, nv) [rad, rad/s, rad/s^2] (nq = nv for revolute arms)
+- ``q_ref`` (N, n) [rad] and ``hand_ref`` (N, 3) [m]: the task's references (NaN where none)
+- ``hand_position`` (N, 3) [m]: the hand frame in the world (computed from ``q`` with Pinocchio)
+- ``q_eq`` (N, n) [rad], ``torque_ff`` (N, n) [N·m]: what the task commanded each tick
+- ``stiffness`` (N, n) [N·m/rad] (allocated), ``pivot`` (N, n) [m] (actuator state),
+  ``deflection`` (N, n) [rad] (``q - theta_pos``), ``spring_torque`` (N, n) [N·m] (actuator
+  torque on the link, spring + damping + hard stop)
+- ``patient_torque`` (N, n) [N·m], ``limit_torque`` (N, n) [N·m] (range-of-motion stops)
+- ``interaction_torque`` (N, n) [N·m]: torque the exoskeleton applies to the arm, from the
+  arm-alone inverse dynamics minus the patient's own torques (NaN without an arm)
+- ``current`` (N, 2n) [A] (M1, M2 per joint), ``motor_speed`` (N, 2n) [rad/s]
+- ``hard_stop`` (N, n), ``limit_contact`` (N, n), ``envelope_cut`` (N, n), ``rejected`` (N, n):
+  event flags (0/1)
+- ``allocator_status`` (N,) 1 = solved, 0 = safe command (failure), -1 = not solved this tick;
+  ``allocator_time`` (N,) [s] (NaN where not solved); ``cartesian_stiffness`` (N, 3, 3) [N/m]
+  achieved at the last solve; ``tick_time`` (N,) [s] wall time per tick
+
+Metadata: ``task``, ``joint_names``, ``hand_frame``, ``urdf_xml``, ``dt``, and ``metrics``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from exo_vsa.exceptions import ParameterError
+from exo_vsa.units import jsonable
+
+#: File names inside an output directory.
+LOG_FILE, METRICS_FILE = "log.npz", "metrics.json"
+
+
+@dataclass
+class SimLog:
+    """Named arrays over time plus metadata and metrics (see the module docstring).
+
+    Attributes:
+        arrays: Name -> array (first axis: time).
+        task: Task id.
+        joint_names: Actuated joints, in order.
+        hand_frame: Hand frame name.
+        urdf_xml: Exact URDF of the simulated model (a viewer rebuilds it).
+        dt: Control period [s].
+        metrics: Metrics (``metrics.json``).
+        error: The error that stopped the run early, or None.
+    """
+
+    arrays: dict[str, np.ndarray]
+    task: str
+    joint_names: tuple[str, ...]
+    hand_frame: str
+    urdf_xml: str
+    dt: float
+    metrics: dict[str, Any] = field(default_factory=dict)
+    error: str | None = None
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        arrays = self.__dict__.get("arrays")
+        if arrays is not None and name in arrays:
+            return arrays[name]
+        raise AttributeError(name)
+
+    def __len__(self) -> int:
+        return len(self.arrays["t"])
+
+    @property
+    def hand(self) -> np.ndarray:
+        """Alias of ``hand_position`` (N, 3) [m]."""
+        return self.arrays["hand_position"]
+
+    def save(self, directory: str | Path) -> tuple[Path, Path]:
+        """Write ``log.npz`` and ``metrics.json`` into ``directory``; returns both paths."""
+        out = Path(directory)
+        out.mkdir(parents=True, exist_ok=True)
+        log_path, metrics_path = out / LOG_FILE, out / METRICS_FILE
+        np.savez_compressed(
+            log_path,
+            **self.arrays,
+            task=np.array(self.task),
+            joint_names=np.array(self.joint_names),
+            hand_frame=np.array(self.hand_frame),
+            urdf_xml=np.array(self.urdf_xml),
+            dt=np.array(self.dt),
+            error=np.array(self.error or ""),
+        )
+        metrics_path.write_text(json.dumps(jsonable(self.metrics), indent=2, allow_nan=False))
+        return log_path, metrics_path
+
+    @classmethod
+    def load(cls, path: str | Path) -> SimLog:
+        """Read a log back: ``path`` is a ``log.npz`` file or the directory holding it."""
+        path = Path(path)
+        if path.is_dir():
+            path = path / LOG_FILE
+        if not path.is_file():
+            raise ParameterError("path", str(path), "an existing log.npz file or its directory")
+        meta = ("task", "joint_names", "hand_frame", "urdf_xml", "dt", "error")
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {key: data[key] for key in data.files if key not in meta}
+            task, names = str(data["task"]), tuple(str(n) for n in data["joint_names"])
+            hand, urdf = str(data["hand_frame"]), str(data["urdf_xml"])
+            dt, error = float(data["dt"]), str(data["error"]) or None
+        metrics_path = path.parent / METRICS_FILE
+        metrics = json.loads(metrics_path.read_text()) if metrics_path.is_file() else {}
+        return cls(arrays, task, names, hand, urdf, dt, metrics, error)

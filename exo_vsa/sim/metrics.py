@@ -1,0 +1,167 @@
+"""Finishing a run: derived arrays (hand position, interaction torque) and the metrics.
+
+Common metrics (``metrics.json``; SI unless the key names a unit):
+
+- ``task``, ``duration_s``, ``real_time_factor`` (simulated time / wall time)
+- ``tracking_rms_joint_rad``: RMS over time and joints of ``q - q_ref`` (null without a
+  reference); ``tracking_rms_hand_m``: RMS distance of the hand to ``hand_ref``
+- ``interaction_torque_peak_Nm`` / ``interaction_torque_rms_Nm``: torque the exoskeleton applies
+  to the arm (arm-alone inverse dynamics minus the patient's torques), max |.| and RMS
+- ``max_deflection_fraction``: largest ``|deflection| / max_deflection(pivot)`` (1 = the hard stop)
+- ``allocator_failures``: solves that returned the safe command; plus ``allocator_rejected``
+  (invalid targets held), ``allocator_solve_median_us`` / ``_p99_us``
+- ``exo_work_J``: work done by the actuators on the links, ``sum tau_spring * v dt``;
+  ``patient_work_J`` likewise; ``assistance_ratio`` = exo positive work / total positive work
+- ``stiffness_*``: per-joint mean, min, max [N·m/rad]
+- events: ``hard_stop_ticks``, ``limit_contact_ticks``, ``envelope_cut_ticks``,
+  ``rejected_command_ticks``; ``tick_median_us``, ``tick_p99_us``
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from exo_vsa.sim.log import SimLog
+
+
+def finish_log(sim: Any, wall_time: float | None, error: str | None) -> SimLog:
+    """Build the :class:`SimLog` of ``sim`` (a :class:`Simulator`) and its metrics."""
+    from exo_vsa.sim.simulator import _JOINT_COLUMNS
+
+    ticks, n, nv = sim.tick, sim.n, sim.model.nv
+    rows = sim._rows[:ticks]
+    arrays: dict[str, np.ndarray] = {}
+    for c, name in enumerate(_JOINT_COLUMNS):
+        arrays[name] = rows[:, c * n : (c + 1) * n].copy()
+    state = sim._state[:ticks]
+    arrays["t"] = state[:, 0].copy()
+    arrays["q"] = state[:, 1 : 1 + nv].copy()
+    arrays["v"] = state[:, 1 + nv : 1 + 2 * nv].copy()
+    arrays["a"] = state[:, 1 + 2 * nv :].copy()
+    arrays["current"] = np.concatenate([arrays.pop("current_1"), arrays.pop("current_2")], 1)
+    arrays["motor_speed"] = np.concatenate(
+        [arrays.pop("motor_speed_1"), arrays.pop("motor_speed_2")], 1
+    )
+    arrays["q_ref"] = sim._refs[:ticks, :n].copy()
+    arrays["hand_ref"] = sim._refs[:ticks, n:].copy()
+    arrays["allocator_status"] = sim._alloc[:ticks, 0].copy()
+    arrays["allocator_time"] = sim._alloc[:ticks, 1].copy()
+    arrays["tick_time"] = sim._alloc[:ticks, 2].copy()
+    arrays["cartesian_stiffness"] = sim._cartesian[:ticks].copy()
+    exo = sim.exo
+    arrays["hand_position"] = hand_positions(exo, arrays["q"])
+    arrays["interaction_torque"] = interaction_torques(
+        exo, arrays["q"], arrays["v"], arrays["a"], arrays["patient_torque"]
+    )
+    log = SimLog(
+        arrays=arrays,
+        task=sim.task.name,
+        joint_names=tuple(exo.joint_names),
+        hand_frame=exo.hand_frame,
+        urdf_xml=getattr(exo, "urdf_xml", "") or "",
+        dt=sim.dt,
+        error=error,
+    )
+    log.metrics = common_metrics(log, sim, wall_time)
+    try:
+        log.metrics.update(sim.task.metrics(log))
+    except Exception as task_error:  # noqa: BLE001 - a task's extra metrics never lose the log
+        log.metrics["task_metrics_error"] = repr(task_error)
+    return log
+
+
+def hand_positions(exo: Any, q: np.ndarray) -> np.ndarray:
+    """Hand frame positions [m] (N, 3) for configurations (N, nq), with Pinocchio."""
+    model, data = exo.model, exo.model.createData()
+    out = np.empty((len(q), 3))
+    for k, config in enumerate(q):
+        pin.forwardKinematics(model, data, config)
+        out[k] = pin.updateFramePlacement(model, data, exo.hand_frame_id).translation
+    return out
+
+
+def interaction_torques(
+    exo: Any, q: np.ndarray, v: np.ndarray, a: np.ndarray, patient: np.ndarray
+) -> np.ndarray:
+    """Torque the exoskeleton applies to the arm [N·m] (N, n): arm-alone inverse dynamics
+    (Pinocchio ``rnea`` of ``exo.arm_model``) minus the patient's own joint torques; NaN when
+    no arm is attached."""
+    n = len(exo.joint_names)
+    if exo.arm_model is None:
+        return np.full((len(q), n), np.nan)
+    model, data = exo.arm_model, exo.arm_model.createData()
+    v_idx = list(exo.v_indices)
+    out = np.empty((len(q), n))
+    for k in range(len(q)):
+        out[k] = pin.rnea(model, data, q[k], v[k], a[k])[v_idx]
+    return out - patient
+
+
+def _rms(x: np.ndarray) -> float | None:
+    x = x[np.isfinite(x)]
+    return float(np.sqrt(np.mean(x**2))) if x.size else None
+
+
+def common_metrics(log: SimLog, sim: Any, wall_time: float | None) -> dict[str, Any]:
+    """The metrics every task reports (module docstring)."""
+    exo, dt = sim.exo, log.dt
+    duration = len(log) * dt
+    q_act = log.q[:, list(exo.q_indices)]
+    tracking_joint = _rms(q_act - log.q_ref) if np.isfinite(log.q_ref).any() else None
+    hand_error = np.linalg.norm(log.hand_position - log.hand_ref, axis=1)
+    tracking_hand = _rms(hand_error) if np.isfinite(hand_error).any() else None
+    interaction = log.interaction_torque
+    finite = interaction[np.isfinite(interaction)]
+    bounds = np.empty_like(log.pivot)
+    for i, params in enumerate(exo.actuator_params):
+        pivot = np.clip(log.pivot[:, i], 0.0, params.stroke)
+        bounds[:, i] = np.asarray(vsm_max_deflection(params, pivot))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        fraction = np.where(bounds > 0, np.abs(log.deflection) / bounds, 0.0)
+    v_act = log.v[:, list(exo.v_indices)]
+    exo_power = np.sum(log.spring_torque * v_act, axis=1)
+    patient_power = np.sum(log.patient_torque * v_act, axis=1)
+    positive_exo = float(np.sum(np.clip(exo_power, 0, None)) * dt)
+    positive_patient = float(np.sum(np.clip(patient_power, 0, None)) * dt)
+    solve = log.allocator_time[np.isfinite(log.allocator_time)]
+    ticks = log.tick_time[np.isfinite(log.tick_time)]
+    stiffness = log.stiffness
+    return {
+        "task": log.task,
+        "duration_s": duration,
+        "real_time_factor": duration / wall_time if wall_time else None,
+        "tracking_rms_joint_rad": tracking_joint,
+        "tracking_rms_hand_m": tracking_hand,
+        "interaction_torque_peak_Nm": float(np.abs(finite).max()) if finite.size else None,
+        "interaction_torque_rms_Nm": _rms(finite) if finite.size else None,
+        "max_deflection_fraction": float(np.nanmax(fraction)) if fraction.size else None,
+        "allocator_failures": int(sim.failures),
+        "allocator_rejected": int(sim.rejected_targets),
+        "allocator_solve_median_us": float(np.median(solve) * 1e6) if solve.size else None,
+        "allocator_solve_p99_us": float(np.percentile(solve, 99) * 1e6) if solve.size else None,
+        "exo_work_J": float(np.sum(exo_power) * dt),
+        "patient_work_J": float(np.sum(patient_power) * dt),
+        "assistance_ratio": positive_exo / (positive_exo + positive_patient)
+        if positive_exo + positive_patient > 0
+        else None,
+        "stiffness_mean_Nm_per_rad": stiffness.mean(axis=0).tolist(),
+        "stiffness_min_Nm_per_rad": stiffness.min(axis=0).tolist(),
+        "stiffness_max_Nm_per_rad": stiffness.max(axis=0).tolist(),
+        "hard_stop_ticks": int(log.hard_stop.sum()),
+        "limit_contact_ticks": int(log.limit_contact.sum()),
+        "envelope_cut_ticks": int(log.envelope_cut.sum()),
+        "rejected_command_ticks": int(log.rejected.sum()),
+        "tick_median_us": float(np.median(ticks) * 1e6) if ticks.size else None,
+        "tick_p99_us": float(np.percentile(ticks, 99) * 1e6) if ticks.size else None,
+        "error": log.error,
+    }
+
+
+def vsm_max_deflection(params: Any, pivot: np.ndarray) -> np.ndarray:
+    """:func:`exo_vsa.actuator.vsm.max_deflection` on an array of pivots [m] -> [rad]."""
+    from exo_vsa.actuator import vsm
+
+    return np.asarray(vsm.max_deflection(params, pivot))

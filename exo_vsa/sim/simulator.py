@@ -1,0 +1,510 @@
+"""The closed-loop multi-joint simulator: exo + arm, DSO-VSAs, allocator, cascade PIs.
+
+One tick (period ``dt``, default 1 ms):
+
+1. Sensors: each actuator's two motor encoders and the output encoder, quantised.
+2. Task: at the allocator rate (default 200 Hz) :meth:`Task.target` -> allocator -> each
+   joint's stiffness; every tick :meth:`Task.command` -> ``(q_eq, tau_ff)``.
+3. Each joint's :class:`~exo_vsa.actuator.CascadePI` renders the allocated stiffness through
+   the equilibrium (reference section 4) -> motor currents.
+4. Dynamics: the actuators' state derivatives (:meth:`DSOVSA.derivative`) together with
+   Pinocchio's forward dynamics (``aba``) of exo + arm under spring torques, patient torques,
+   range-of-motion stops and external forces -> integration.
+
+Integration (linearly implicit in the springs). The spring between link ``q_i`` and internal
+gear ``theta_i`` reaches 39,000 N·m/rad near the rigid end (1e5 in rigid mode), against link
+inertias of ~0.01-0.1 kg·m^2: far beyond what an explicit 1 ms step can carry. The simulator
+integrates links and actuators together with symplectic (semi-implicit) Euler and treats each
+spring torque implicitly, linearised with :meth:`DSOVSA.spring_gradient` (stiffness k, damping
+c, hard-stop contact included):
+
+    s+ = s0 - (h k + c) w+ + c w,    w = v_i - thetadot_i (relative rate),
+
+with the link accelerations ``M^-1 (tau_other + s+)`` (Pinocchio ``aba`` and
+``computeMinverse``) and the actuators' ``e - a_pp s+``. Eliminating the rates leaves one
+n x n linear system per tick, ``(I + h D (M^-1 + A)) s+ = s0 + c w - D (w + h b)``. It is stable
+at any stiffness (the rigid mode included) and first-order accurate; the soft spring and the
+link dynamics are resolved at 1 kHz (``tests/test_sim.py`` checks convergence in dt).
+
+Range-of-motion stops: the URDF's joint limits are the exoskeleton's mechanical stops, stiff
+damped contacts on the link (explicit; ``SimSettings.limit_stiffness``), logged when touched.
+
+Output rate: the controllers get the quantised output angle and the true output rate (a
+tachometer or a well-filtered encoder difference); documented simplification.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from exo_vsa.actuator import DSOVSA, CascadePI, DynamicsParams, vsm
+from exo_vsa.actuator.sensors import _quantise_unchecked as quantise
+from exo_vsa.allocation import Allocation, AllocatorSettings, ImpedanceAllocator
+from exo_vsa.exceptions import ExoVsaError, ParameterError, SimulationError
+from exo_vsa.patients import NoPatient, PatientModel
+from exo_vsa.sim.log import SimLog
+from exo_vsa.tasks import Task
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    """Simulator parameters (SI).
+
+    Attributes:
+        dt: Control and integration period [s]. Default 1 ms (the cascade PI's 1 kHz).
+        allocator_rate: Allocator solves per second [Hz]. Default 200 Hz: the pivot moves at
+            most 73 mm/s, 0.37 mm per 5 ms (see ``tests/test_sim.py`` for 200 Hz vs 1 kHz).
+        initial_pivot: Pivot of every actuator (and the allocator's assumption) at t = 0 [m].
+            Default 45 mm (165 N·m/rad, 22 N·m envelope): holds the arm's weight from the start.
+        output_encoder_resolution: Output encoder [rad/pulse]; default 14 bit (0.022 deg).
+        motor_encoder_resolution: Motor encoders [rad/pulse]; None = each actuator's
+            ``encoder_resolution`` (0.088 deg, the paper).
+        limit_stiffness: Range-of-motion stop contact stiffness [N·m/rad] (padded stop).
+        limit_damping: Its damping [N·m·s/rad] (only while in contact).
+        actuators: False removes the actuators (zero torque on the links): passive physics.
+        max_speed: A joint or motor-side rate beyond this [rad/s] is a divergence.
+        progress: Show a progress bar; None = only when stderr is a terminal.
+    """
+
+    dt: float = 1e-3
+    allocator_rate: float = 200.0
+    initial_pivot: float = 0.045
+    output_encoder_resolution: float = 2.0 * math.pi / 2**14
+    motor_encoder_resolution: float | None = None
+    limit_stiffness: float = 1000.0
+    limit_damping: float = 5.0
+    actuators: bool = True
+    max_speed: float = 200.0
+    progress: bool | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("dt", "allocator_rate", "initial_pivot", "max_speed"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ParameterError(name, value, "a finite value > 0")
+        for name in ("output_encoder_resolution", "limit_stiffness", "limit_damping"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ParameterError(name, value, "a finite value >= 0")
+        if self.allocator_rate * self.dt > 1.0 + 1e-12:
+            raise ParameterError(
+                "allocator_rate", self.allocator_rate, f"<= 1/dt = {1.0 / self.dt} Hz"
+            )
+
+
+#: Log columns per actuated joint, in buffer order.
+_JOINT_COLUMNS = (
+    "q_eq",
+    "torque_ff",
+    "stiffness",
+    "pivot",
+    "deflection",
+    "spring_torque",
+    "patient_torque",
+    "limit_torque",
+    "current_1",
+    "current_2",
+    "motor_speed_1",
+    "motor_speed_2",
+    "hard_stop",
+    "limit_contact",
+    "envelope_cut",
+    "rejected",
+)
+
+
+class Simulator:
+    """Step-by-step closed-loop simulation of an exoskeleton with DSO-VSAs.
+
+    Args:
+        exo: The ``ExoModel`` (any fixed-base serial arm from :func:`load_exoskeleton`).
+        task: The task (therapy mode).
+        patient: The patient model; default: ``task.patient()``.
+        settings: Simulator parameters.
+        allocator_settings: Allocator parameters (its period follows ``allocator_rate``).
+        dynamics: Actuator dynamics parameters (motors, inertias, contacts), for every joint.
+        duration: Planned duration [s] (sizes the log; :meth:`step` may go beyond it, the log
+            grows).
+        on_tick: Optional callback ``f(t, q, extras)`` after every tick (a viewer subscribes
+            here; it should return quickly).
+    """
+
+    def __init__(
+        self,
+        exo: Any,
+        task: Task,
+        patient: PatientModel | None = None,
+        settings: SimSettings | None = None,
+        allocator_settings: AllocatorSettings | None = None,
+        dynamics: DynamicsParams | None = None,
+        duration: float = 10.0,
+        on_tick: Callable[[float, np.ndarray, dict[str, Any]], None] | None = None,
+    ) -> None:
+        if not (math.isfinite(duration) and duration > 0.0):
+            raise ParameterError("duration", duration, "a finite value > 0 s")
+        self.exo, self.task = exo, task
+        self.settings = s = settings or SimSettings()
+        self.on_tick = on_tick
+        model = exo.model
+        self.model, self.data = model, model.createData()
+        self.n = n = len(exo.joint_names)
+        self.v_idx = list(exo.v_indices)
+        self.q_idx = list(exo.q_indices)
+        self.dt = s.dt
+        self.duration = duration
+        q0 = np.array(task.setup(exo, duration, s.dt), dtype=float)
+        if q0.shape != (model.nq,) or not np.isfinite(q0).all():
+            raise ParameterError("initial q", q0, f"({model.nq},) finite angles [rad]")
+        self.patient = patient if patient is not None else task.patient()
+        self.patient.reset(exo)
+        period = 1.0 / s.allocator_rate
+        base = allocator_settings or AllocatorSettings()
+        self.allocator = ImpedanceAllocator(
+            exo,
+            AllocatorSettings(
+                **{**base.__dict__, "period": period, "initial_pivot": s.initial_pivot}
+            ),
+        )
+        self.allocate_every = max(1, round(period / s.dt))
+        self.dynamics = dynamics or DynamicsParams()
+        self.actuators = [DSOVSA(p, self.dynamics) for p in exo.actuator_params]
+        self.controllers = [
+            CascadePI(p, self.dynamics, _gains_for(s.dt)) for p in exo.actuator_params
+        ]
+        self.motor_resolution = [
+            p.encoder_resolution if s.motor_encoder_resolution is None
+            else s.motor_encoder_resolution
+            for p in exo.actuator_params
+        ]
+        self.lower = [float(x) for x in exo.lower]
+        self.upper = [float(x) for x in exo.upper]
+        # actuator mass-matrix inverses (pos-pos, pos-pivot entries)
+        self._a_pp = [act._inv[0] for act in self.actuators]
+        self._a_pv = [act._inv[1] for act in self.actuators]
+        self.q = q0
+        self.v = np.zeros(model.nv)
+        self.t = 0.0
+        self.tick = 0
+        self.allocation: Allocation | None = None
+        self.stiffness = [
+            float(vsm.stiffness(p, s.initial_pivot)) for p in exo.actuator_params
+        ]
+        self._init_actuators()
+        self._arm = exo.arm_model is not None
+        self._buffers(max(1, math.ceil(duration / s.dt)))
+        self.failures = 0
+        self.rejected_targets = 0
+
+    # ------------------------------------------------------------------------------ setup
+    def _init_actuators(self) -> None:
+        """Pivots at ``initial_pivot``; internal gears pre-deflected to hold the task's
+        feed-forward torque at t = 0 (the run starts in static equilibrium)."""
+        _, torque = self.task.command(0.0, self.q, self.v)
+        for i, act in enumerate(self.actuators):
+            p = act.params
+            theta_pivot = float(vsm.angle_from_pivot(p, self.settings.initial_pivot))
+            k = act._stiffness_at(self.settings.initial_pivot)
+            q_i = float(self.q[self.q_idx[i]])
+            # torque on link = -k (q - theta_pos) = tau_ff  ->  theta_pos = q + tau_ff / k
+            theta_pos = q_i + float(torque[i]) / k if self.settings.actuators else q_i
+            act.state = [theta_pos, theta_pivot, 0.0, 0.0]
+            phi_1, phi_2 = act.motor_angles(act.state)
+            self.controllers[i].reset()
+
+    def _buffers(self, ticks: int) -> None:
+        n, nv = self.n, self.model.nv
+        self._rows = np.empty((ticks, len(_JOINT_COLUMNS) * n))
+        self._state = np.empty((ticks, 3 * nv + 1))  # t, q, v, a
+        self._refs = np.full((ticks, n + 3), np.nan)
+        self._alloc = np.full((ticks, 3), np.nan)  # status, time, tick wall time
+        self._cartesian = np.full((ticks, 3, 3), np.nan)
+
+    def _grow(self) -> None:
+        for name in ("_rows", "_state", "_refs", "_alloc"):
+            old = getattr(self, name)
+            new = np.full((2 * len(old),) + old.shape[1:], np.nan)
+            new[: len(old)] = old
+            setattr(self, name, new)
+        old = self._cartesian
+        self._cartesian = np.full((2 * len(old), 3, 3), np.nan)
+        self._cartesian[: len(old)] = old
+
+    # ------------------------------------------------------------------------------ one tick
+    def step(self) -> None:
+        """Advance the simulation by one tick.
+
+        Raises:
+            SimulationError: On a NaN or a divergence (naming the joint and the time); the
+                log up to the previous tick is kept (:meth:`log`).
+        """
+        start = time.perf_counter()
+        s, n, h = self.settings, self.n, self.dt
+        q, v, t, k = self.q, self.v, self.t, self.tick
+        if k >= len(self._rows):
+            self._grow()
+        alloc_row = self._alloc[k]
+        # -- allocator (at its rate)
+        if k % self.allocate_every == 0:
+            try:
+                target = self.task.target(t, q, v)
+                allocation = self.allocator.solve(q, target)
+            except ExoVsaError:
+                # a task handed an invalid target: hold the last stiffness, record it
+                self.rejected_targets += 1
+                alloc_row[0] = 0.0
+            else:
+                self.allocation = allocation
+                self.stiffness = allocation.stiffness.tolist()
+                alloc_row[0] = 0.0 if allocation.fallback else 1.0
+                alloc_row[1] = allocation.solve_time
+                self.failures += int(allocation.fallback)
+                self._cartesian[k] = allocation.cartesian_stiffness
+        elif self.allocation is not None:
+            alloc_row[0] = -1.0
+            self._cartesian[k] = self._cartesian[k - 1] if k else np.nan
+        else:
+            alloc_row[0] = -1.0
+        # -- task torque path (every tick)
+        q_eq, torque_ff = self.task.command(t, q, v)
+        q_ref, hand_ref = self.task.reference(t)
+        refs = self._refs[k]
+        if q_ref is not None:
+            refs[:n] = q_ref
+        if hand_ref is not None:
+            refs[n:] = hand_ref
+        patient = self.patient.torque(t, q, v)
+        # -- sensors, controllers, actuator derivatives (floats)
+        q_list, v_list = q.tolist(), v.tolist()
+        q_eq_list, ff_list = q_eq.tolist(), torque_ff.tolist()
+        out_res = s.output_encoder_resolution
+        row = [0.0] * (len(_JOINT_COLUMNS) * n)
+        e_pos, e_piv, s0, grad_k, grad_c, rel = ([0.0] * n for _ in range(6))
+        tau_other = np.zeros(self.model.nv)
+        limit = [0.0] * n
+        for i in range(n):
+            act, ctrl = self.actuators[i], self.controllers[i]
+            qi, vi = q_list[self.q_idx[i]], v_list[self.v_idx[i]]
+            state = act.state
+            if s.actuators:
+                phi_1, phi_2 = act.motor_angles(state)
+                res = self.motor_resolution[i]
+                i1, i2, status = ctrl.update_impedance(
+                    self.stiffness[i],
+                    q_eq_list[i],
+                    ff_list[i],
+                    quantise(phi_1, res),
+                    quantise(phi_2, res),
+                    quantise(qi, out_res),
+                    vi,
+                )
+                deriv, torque_link, contact = act.derivative(state, i1, i2, qi, vi)
+                kk, cc = act.spring_gradient(state, qi)
+                e_pos[i] = deriv[2] + self._a_pp[i] * torque_link
+                e_piv[i] = deriv[3] + self._a_pv[i] * torque_link
+                s0[i], grad_k[i], grad_c[i] = torque_link, kk, cc
+                rel[i] = vi - state[2]
+                w1, w2 = act.motor_rates(state)
+                row[8 * n + i], row[9 * n + i] = i1, i2
+                row[10 * n + i], row[11 * n + i] = w1, w2
+                row[12 * n + i] = 1.0 if contact else 0.0
+                row[14 * n + i] = 1.0 if status.envelope_cut else 0.0
+                row[15 * n + i] = 1.0 if status.rejected else 0.0
+            # range-of-motion stops (explicit, stiff damped contact on the link)
+            if qi < self.lower[i]:
+                limit[i] = s.limit_stiffness * (self.lower[i] - qi) - s.limit_damping * min(vi, 0.0)
+                row[13 * n + i] = 1.0
+            elif qi > self.upper[i]:
+                limit[i] = s.limit_stiffness * (self.upper[i] - qi) - s.limit_damping * max(vi, 0.0)
+                row[13 * n + i] = 1.0
+            tau_other[self.v_idx[i]] = patient[i] + limit[i]
+        wrench = self.task.external_wrench(t, q, v)
+        if wrench is not None:
+            jac = pin.computeFrameJacobian(
+                self.model, self.data, q, self.exo.hand_frame_id, pin.LOCAL_WORLD_ALIGNED
+            )
+            tau_other += jac.T @ wrench
+        # -- links: explicit part, then the implicit spring solve
+        acc_other = pin.aba(self.model, self.data, q, v, tau_other)
+        if s.actuators:
+            minv = pin.computeMinverse(self.model, self.data, q)
+            minv_a = minv[np.ix_(self.v_idx, self.v_idx)] if self._subset else minv
+            damping = [h * grad_k[i] + grad_c[i] for i in range(n)]
+            system = h * (np.array(damping)[:, None] * minv_a)
+            system[np.diag_indices(n)] += 1.0 + h * np.array(damping) * np.array(self._a_pp)
+            b = [float(acc_other[self.v_idx[i]]) - e_pos[i] for i in range(n)]
+            rhs = [
+                s0[i] + grad_c[i] * rel[i] - damping[i] * (rel[i] + h * b[i]) for i in range(n)
+            ]
+            spring = np.linalg.solve(system, rhs)
+            if self._subset:
+                acc = acc_other + minv[:, self.v_idx] @ spring
+            else:
+                acc = acc_other + minv @ spring
+            spring_list = spring.tolist()
+        else:
+            acc = acc_other
+            spring_list = [0.0] * n
+        v_new = v + h * acc
+        q_new = q + h * v_new if self._flat else pin.integrate(self.model, q, h * v_new)
+        # -- actuators: same implicit spring torque
+        if s.actuators:
+            for i in range(n):
+                state = self.actuators[i].state
+                acc_pos = e_pos[i] - self._a_pp[i] * spring_list[i]
+                acc_piv = e_piv[i] - self._a_pv[i] * spring_list[i]
+                rate_pos = state[2] + h * acc_pos
+                rate_piv = state[3] + h * acc_piv
+                self.actuators[i].state = [
+                    state[0] + h * rate_pos,
+                    state[1] + h * rate_piv,
+                    rate_pos,
+                    rate_piv,
+                ]
+        # -- log (one row per tick) and checks
+        for i in range(n):
+            state = self.actuators[i].state
+            row[i], row[n + i] = q_eq_list[i], ff_list[i]
+            row[2 * n + i] = self.stiffness[i]
+            row[3 * n + i] = self.actuators[i].pivot(state)
+            row[4 * n + i] = q_list[self.q_idx[i]] - state[0]
+            row[5 * n + i] = spring_list[i]
+            row[6 * n + i] = float(patient[i])
+            row[7 * n + i] = limit[i]
+        self._check(v_new, t + h)
+        self._rows[k] = row
+        nv = self.model.nv
+        state_row = self._state[k]
+        state_row[0] = t
+        state_row[1 : 1 + nv] = q
+        state_row[1 + nv : 1 + 2 * nv] = v
+        state_row[1 + 2 * nv :] = acc
+        self.q, self.v = q_new, v_new
+        self.t = (k + 1) * h
+        self.tick = k + 1
+        alloc_row[2] = time.perf_counter() - start
+        if self.on_tick is not None:
+            self.on_tick(self.t, self.q, {"stiffness": self.stiffness, "spring": spring_list})
+
+    @property
+    def _flat(self) -> bool:
+        return bool(self.model.nq == self.model.nv)
+
+    @property
+    def _subset(self) -> bool:
+        return self.v_idx != list(range(self.model.nv))
+
+    def _check(self, v_new: np.ndarray, t: float) -> None:
+        """Raise :class:`SimulationError` on NaN or divergence, naming the joint and time."""
+        limit = self.settings.max_speed
+        if np.isfinite(v_new).all() and float(np.abs(v_new).max()) < limit:
+            fast = [
+                i for i, act in enumerate(self.actuators)
+                if not all(math.isfinite(x) for x in act.state) or abs(act.state[2]) > limit
+            ]
+            if not fast:
+                return
+            joint = self.exo.joint_names[fast[0]]
+            raise SimulationError(
+                f"actuator of joint {joint!r} diverged at t = {t:.4f} s", joint=joint, time=t
+            )
+        bad = int(np.argmax(~np.isfinite(v_new) | (np.abs(v_new) >= limit)))
+        names = [self.model.names[j] for j in range(1, self.model.njoints)]
+        joint = names[bad] if bad < len(names) else str(bad)
+        raise SimulationError(
+            f"joint {joint!r} diverged at t = {t:.4f} s (rate {v_new[bad]!r} rad/s, limit "
+            f"{limit} rad/s)",
+            joint=joint,
+            time=t,
+        )
+
+    # ------------------------------------------------------------------------------ running
+    def run(self, duration: float | None = None) -> SimLog:
+        """Step until ``duration`` [s] (default: the planned one); returns the log.
+
+        Raises:
+            SimulationError: On divergence; the partial log is on the exception as ``log``.
+        """
+        ticks = round((duration or self.duration) / self.dt) - self.tick
+        show = self.settings.progress
+        if show is None:
+            show = sys.stderr.isatty()
+        bar = _progress(ticks, show, self.task.name)
+        wall = time.perf_counter()
+        try:
+            for j in range(ticks):
+                self.step()
+                if bar is not None and j % 100 == 99:
+                    bar.update(100)
+        except SimulationError as error:
+            error.log = self.log(time.perf_counter() - wall, str(error))  # type: ignore[attr-defined]
+            raise
+        finally:
+            if bar is not None:
+                bar.close()
+        return self.log(time.perf_counter() - wall)
+
+    def log(self, wall_time: float | None = None, error: str | None = None) -> SimLog:
+        """The log of every tick so far, with derived arrays and metrics."""
+        from exo_vsa.sim.metrics import finish_log
+
+        return finish_log(self, wall_time, error)
+
+
+def _gains_for(dt: float) -> Any:
+    from exo_vsa.actuator import CascadeGains
+
+    return CascadeGains(rate=1.0 / dt)
+
+
+def _progress(total: int, show: bool, name: str) -> Any:
+    if not show or total < 1000:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=f"simulating {name}", unit="tick", leave=False)
+
+
+def simulate(
+    exo: Any,
+    task: Task,
+    duration: float | None = None,
+    patient: PatientModel | None = None,
+    settings: SimSettings | None = None,
+    allocator_settings: AllocatorSettings | None = None,
+    out_dir: Any = None,
+    on_tick: Callable[[float, np.ndarray, dict[str, Any]], None] | None = None,
+) -> SimLog:
+    """Run ``task`` on ``exo`` for ``duration`` [s] (default: the task's) and return the log.
+
+    Args:
+        exo: The ``ExoModel``.
+        task: The task (therapy mode).
+        duration: Simulated time [s]; default ``task.default_duration``.
+        patient: Patient model; default ``task.patient()``.
+        settings: Simulator parameters.
+        allocator_settings: Allocator parameters.
+        out_dir: If given, the log and metrics are saved there (``SimLog.save``).
+        on_tick: Per-tick callback (e.g. a viewer), see :class:`Simulator`.
+
+    Raises:
+        SimulationError: On divergence (the partial log is kept on the exception as ``log``).
+    """
+    duration = task.default_duration if duration is None else duration
+    sim = Simulator(
+        exo, task, patient, settings, allocator_settings, duration=duration, on_tick=on_tick
+    )
+    log = sim.run(duration)
+    if out_dir is not None:
+        log.save(out_dir)
+    return log
+
+
+__all__ = ["NoPatient", "SimSettings", "Simulator", "simulate"]
