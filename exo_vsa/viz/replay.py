@@ -1,0 +1,262 @@
+"""A run as one self-contained HTML file: a meshcat animation that plays in a browser, no server.
+
+:func:`write_html_replay` samples a SimLog at ``fps`` (default 30), draws the robot through
+Pinocchio's ``MeshcatVisualizer`` into a recording meshcat window, turns the per-frame placements
+of every moving visual into animation tracks, adds the overlays (stiffness ellipsoid at the hand,
+joint stiffness collars, spring torque bars, reference path, target), frames the camera on the
+robot and writes one HTML page with meshcat's viewer script inlined. Nothing in the page loads
+from the network.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from exo_vsa.exceptions import ParameterError
+from exo_vsa.viz import _meshcat
+from exo_vsa.viz import overlays as ov
+from exo_vsa.viz.scene import ELLIPSOID, JOINTS, RobotScene, load_log
+
+#: Collar colours in the replay (the log scale split in this many bins).
+COLOUR_BINS = 9
+#: Scale of a hidden node (three.js needs a non-singular matrix).
+HIDDEN = 1e-6
+
+
+@dataclass(frozen=True)
+class ReplayInfo:
+    """What :func:`write_html_replay` wrote.
+
+    Attributes:
+        path: The HTML file.
+        frames: Animation frames (samples of the log at ``fps``).
+        fps: Frame rate [Hz].
+        duration_s: Animated duration, ``(frames - 1) / fps`` [s].
+        size_bytes: File size [bytes].
+        animated_paths: meshcat paths with position/quaternion tracks (the moving visuals and
+            overlay nodes).
+        ellipsoid_invalid_frames: Frames whose stiffness had inf/NaN or a negative eigenvalue
+            (ellipsoid hidden), or had no stiffness logged.
+        ellipsoid_clipped_frames: Frames with an ellipsoid radius capped at its maximum.
+        torque_clipped_frames: Frames with a torque bar capped (or a NaN torque).
+        stiffness_range: (k_min, k_max) of the collar colour scale [N·m/rad].
+    """
+
+    path: Path
+    frames: int
+    fps: float
+    duration_s: float
+    size_bytes: int
+    animated_paths: tuple[str, ...]
+    ellipsoid_invalid_frames: int
+    ellipsoid_clipped_frames: int
+    torque_clipped_frames: int
+    stiffness_range: tuple[float, float]
+
+
+def frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
+    """Return the log sample nearest to each frame time ``t[0] + k / fps``, k = 0 .. floor(D fps).
+
+    Args:
+        t: Sample times (N,) [s], non-decreasing.
+        fps: Frame rate [Hz], > 0.
+    """
+    duration = float(t[-1] - t[0])
+    count = int(math.floor(duration * fps + 1e-9)) + 1
+    times = t[0] + np.arange(count) / fps
+    right = np.clip(np.searchsorted(t, times), 1, max(len(t) - 1, 1))
+    left = right - 1
+    if len(t) == 1:
+        return np.zeros(count, dtype=int)
+    nearer_left = np.abs(times - t[left]) <= np.abs(t[right] - times)
+    return np.where(nearer_left, left, right)
+
+
+def _stiffness_range(log: Mapping[str, np.ndarray]) -> tuple[float, float]:
+    values = np.asarray(log.get("stiffness", []), dtype=float).ravel()
+    values = values[np.isfinite(values) & (values > 0)]
+    if len(values) == 0 or values.min() * 1.01 >= values.max():
+        return ov.STIFFNESS_COLOUR_RANGE
+    return float(values.min()), float(values.max())
+
+
+def _tracks_of_transforms(times: np.ndarray, matrices: np.ndarray) -> list[dict[str, Any]]:
+    return [
+        _meshcat.track("position", "vector3", times, matrices[:, :3, 3]),
+        _meshcat.track("quaternion", "quaternion", times, _meshcat.quaternions_xyzw(matrices[:, :3, :3])),
+    ]
+
+
+def write_html_replay(
+    path: str | Path,
+    urdf_xml_or_path: str | Path | None,
+    log: Mapping[str, Any] | str | Path,
+    fps: float = 30.0,
+    overlays: bool = True,
+    package_dirs: Sequence[str | Path] = (),
+    stiffness_range: tuple[float, float] | None = None,
+    show_model: bool = True,
+    title: str = "exo_vsa replay",
+) -> ReplayInfo:
+    """Write a self-contained HTML replay of a SimLog; return what was written.
+
+    Args:
+        path: Output ``.html`` file (its folder is created).
+        urdf_xml_or_path: URDF XML or path of the simulated model; None uses the log's
+            ``urdf_xml``.
+        log: SimLog mapping or ``.npz`` path (layout in :mod:`exo_vsa.viz.scene`).
+        fps: Animation frame rate [Hz], in (0, 120]; the log is sampled at the nearest sample.
+        overlays: Draw the stiffness ellipsoid, joint collars and torque bars.
+        package_dirs: Folders for ``package://`` mesh paths.
+        stiffness_range: Collar colour range (k_min, k_max) [N·m/rad]; default the log's
+            finite positive stiffness range.
+        show_model: False hides the robot and overlays (the same page with an empty scene; the
+            browser test's reference).
+        title: HTML page title.
+
+    Raises:
+        ParameterError: Bad ``fps``, log layout, or no URDF given or logged.
+        URDFError: The URDF does not load or lacks a logged joint or frame.
+    """
+    if not 0 < fps <= 120:
+        raise ParameterError("fps", fps, "(0, 120] [Hz]")
+    arrays = load_log(log)
+    if urdf_xml_or_path is None:
+        if "urdf_xml" not in arrays:
+            raise ParameterError("urdf_xml_or_path", None, "URDF XML/path, or a log with urdf_xml")
+        urdf_xml_or_path = str(arrays["urdf_xml"].item())
+    hand_frame = str(arrays["hand_frame"].item()) if "hand_frame" in arrays else None
+    joint_names = [str(n) for n in arrays["joint_names"]] if "joint_names" in arrays else None
+    scene = RobotScene(urdf_xml_or_path, package_dirs, joint_names, hand_frame)
+    if arrays["q"].shape[1] != scene.model.nq:
+        raise ParameterError("q", arrays["q"].shape, f"(N, nq={scene.model.nq}) for this URDF")
+    k_range = stiffness_range or _stiffness_range(arrays)
+
+    index = frame_indices(arrays["t"], fps)
+    times = np.arange(len(index)) / fps
+    vis, window = _meshcat.recording_visualizer()
+    viz = scene.attach(vis, show_overlays=overlays, colour_bins=COLOUR_BINS)
+    scene.draw_static(vis, arrays)
+
+    # Let Pinocchio place every visual at every frame; keep its set_transform commands as tracks.
+    start = len(window.commands)
+    placements: dict[str, list[np.ndarray]] = {}
+    joint_frames, hands = [], []
+    for i in index:
+        viz.display(arrays["q"][i])
+        joint_frames.append(scene.joint_transforms())
+        hands.append(scene.hand_position())
+    for command in window.commands[start:]:
+        placements.setdefault(command["path"], []).append(_meshcat.transform_from_command(command))
+    first = {cmd["path"]: cmd for cmd in window.commands[start:][::-1]}  # keeps the first of each
+    del window.commands[start:]
+    window.commands.extend(first.values())  # frame 0 pose (and any mesh scale) before playing
+
+    clips: dict[str, list[dict[str, Any]]] = {}
+    for node, matrices in placements.items():
+        stacked = np.array(matrices)
+        if np.ptp(stacked, axis=0).max() > 1e-9:
+            clips[node] = _tracks_of_transforms(times, stacked)
+
+    invalid = clipped = torque_clipped = 0
+    if overlays:
+        root = _meshcat.ROOT
+        hand = arrays["hand_position"][index] if "hand_position" in arrays else np.array(hands)
+        invalid, clipped = _ellipsoid_tracks(clips, times, arrays, index, hand)
+        torque_clipped = _joint_tracks(clips, times, arrays, index, scene, joint_frames, k_range)
+        clips = {(k if k.startswith("/") else f"{root}/{k}"): v for k, v in clips.items()}
+
+    sample = index[np.linspace(0, len(index) - 1, min(len(index), 24)).round().astype(int)]
+    extra = [np.array(hands)]
+    for key in ("hand_reference", "hand_position"):
+        if key in arrays:
+            extra.append(arrays[key][index])
+    if "target" in arrays:
+        extra.append(arrays["target"][None, :])
+    centre, offset = scene.framing(arrays["q"][sample], np.vstack(extra))
+    _meshcat.frame_scene(vis, centre, offset)
+    if not show_model:
+        _meshcat.set_property(vis, _meshcat.ROOT, "visible", False)
+    window.commands.append(_meshcat.animation_command(clips, fps))
+
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(_meshcat.static_html(window.commands, title=title), encoding="utf-8")
+    return ReplayInfo(
+        path=out,
+        frames=len(index),
+        fps=float(fps),
+        duration_s=(len(index) - 1) / fps,
+        size_bytes=out.stat().st_size,
+        animated_paths=tuple(sorted(clips)),
+        ellipsoid_invalid_frames=invalid,
+        ellipsoid_clipped_frames=clipped,
+        torque_clipped_frames=torque_clipped,
+        stiffness_range=k_range,
+    )
+
+
+def _ellipsoid_tracks(clips, times, arrays, index, hand) -> tuple[int, int]:
+    """Add the ellipsoid's pose and scale tracks; return (invalid, clipped) frame counts."""
+    count = len(index)
+    rotations = np.tile(np.eye(3), (count, 1, 1))
+    radii = np.full((count, 3), HIDDEN)
+    invalid = clipped = 0
+    stiffness = arrays.get("cartesian_stiffness")
+    for f, i in enumerate(index):
+        if stiffness is None:
+            invalid += 1
+            continue
+        ellipsoid = ov.stiffness_ellipsoid(stiffness[i])
+        rotations[f] = ellipsoid.axes if ellipsoid.valid else rotations[f - 1]
+        if ellipsoid.valid:
+            radii[f] = np.maximum(ellipsoid.radii, HIDDEN)
+        invalid += not ellipsoid.valid
+        clipped += ellipsoid.clipped
+    matrices = np.tile(np.eye(4), (count, 1, 1))
+    matrices[:, :3, :3] = rotations
+    matrices[:, :3, 3] = np.where(np.isfinite(hand), hand, 0.0)
+    clips[ELLIPSOID] = _tracks_of_transforms(times, matrices)
+    clips[f"{ELLIPSOID}/shape"] = [_meshcat.track("scale", "vector3", times, radii)]
+    return invalid, clipped
+
+
+def _joint_tracks(clips, times, arrays, index, scene, joint_frames, k_range) -> int:
+    """Add collar (colour bin) and torque bar tracks per joint; return the capped-bar frames."""
+    torque_clipped = 0
+    for j, joint in enumerate(scene.joints):
+        base = f"{JOINTS}/{joint.name}"
+        clips[base] = _tracks_of_transforms(times, np.array([frames[j] for frames in joint_frames]))
+        if "stiffness" in arrays:
+            bins = np.array(
+                [
+                    min(int(ov.stiffness_fraction(k, *k_range) * COLOUR_BINS), COLOUR_BINS - 1)
+                    if math.isfinite(k) or k == math.inf
+                    else -1
+                    for k in arrays["stiffness"][index, j].astype(float)
+                ]
+            )
+            for b in range(COLOUR_BINS):
+                shown = np.where(bins == b, 1.0, HIDDEN)
+                change = np.flatnonzero(np.diff(shown, prepend=np.nan))
+                scale = np.repeat(shown[change, None], 3, axis=1)
+                track = _meshcat.track("scale", "vector3", times[change], scale, discrete=True)
+                clips[f"{base}/collar/bin{b}"] = [track]
+        if "spring_torque" in arrays:
+            lengths = np.zeros(len(index))
+            for f, tau in enumerate(arrays["spring_torque"][index, j].astype(float)):
+                lengths[f], capped = ov.torque_bar_length(tau)
+                torque_clipped += capped
+            position = np.column_stack([np.zeros((len(index), 2)), 0.5 * lengths])
+            scale = np.column_stack([np.ones((len(index), 2)), np.maximum(np.abs(lengths), HIDDEN)])
+            clips[f"{base}/torque"] = [
+                _meshcat.track("position", "vector3", times, position),
+                _meshcat.track("scale", "vector3", times, scale),
+            ]
+    return torque_clipped

@@ -1,0 +1,297 @@
+"""The robot and its overlays as a scene, shared by the live viewer and the static replay.
+
+A :class:`RobotScene` holds the Pinocchio model and visual model of a URDF, draws them through
+Pinocchio's ``MeshcatVisualizer`` into any meshcat visualizer (live or recording), adds the overlay
+nodes, and computes per-sample overlay placements. :func:`load_log` reads a SimLog (dict or
+``.npz``) and checks its layout.
+
+SimLog layout (N samples): ``t`` (N,) [s]; ``q`` (N, nq) [rad]; optional ``v`` (N, nv);
+``joint_names`` (n_act,); ``stiffness`` (N, n_act) [N·m/rad]; ``pivot`` (N, n_act) [m];
+``spring_torque`` (N, n_act) [N·m]; ``hand_position`` (N, 3) [m]; ``hand_reference`` (N, 3) [m];
+``cartesian_stiffness`` (N, 3, 3) [N/m] (rows may hold inf/NaN); ``target`` (3,) [m];
+``urdf_xml`` (0-d str); ``hand_frame`` (0-d str).
+
+Node layout (under meshcat's ``/meshcat`` root): ``pinocchio/visuals/<geometry>`` (Pinocchio's),
+``overlays/ellipsoid`` (+ ``/shape``), ``overlays/joints/<joint>`` (+ ``/collar``, ``/torque``),
+``overlays/reference``, ``overlays/target``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from exo_vsa.exceptions import ParameterError, URDFError
+from exo_vsa.viz import _meshcat, overlays
+
+OVERLAYS = "overlays"
+ELLIPSOID = f"{OVERLAYS}/ellipsoid"
+JOINTS = f"{OVERLAYS}/joints"
+REFERENCE = f"{OVERLAYS}/reference"
+TARGET = f"{OVERLAYS}/target"
+#: Collar (joint stiffness colour) radius and thickness [m].
+COLLAR_RADIUS, COLLAR_HEIGHT = 0.045, 0.012
+#: Torque bar cross-section [m].
+BAR_WIDTH = 0.012
+#: meshcat's default camera vertical field of view [deg].
+CAMERA_FOV_DEG = 75.0
+
+_REQUIRED = ("t", "q")
+_PER_JOINT = ("stiffness", "pivot", "spring_torque")
+
+
+def load_log(log: Mapping[str, Any] | str | Path) -> dict[str, np.ndarray]:
+    """Return a SimLog as a dict of arrays, checking the shapes of the keys it uses.
+
+    Args:
+        log: A mapping of named arrays or the path of an ``.npz`` file in the SimLog layout.
+
+    Raises:
+        ParameterError: A required key is missing or an array has the wrong shape.
+    """
+    if isinstance(log, (str, Path)):
+        path = Path(log)
+        if not path.is_file():
+            raise ParameterError("log", str(path), "an existing .npz file")
+        with np.load(path, allow_pickle=False) as npz:
+            arrays = {key: npz[key] for key in npz.files}
+    else:
+        arrays = {key: np.asarray(value) for key, value in log.items()}
+    for key in _REQUIRED:
+        if key not in arrays:
+            raise ParameterError("log", sorted(arrays), f"a SimLog with key {key!r}")
+    t, q = arrays["t"].astype(float), arrays["q"].astype(float)
+    n = len(t)
+    if t.ndim != 1 or n < 1 or not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
+        raise ParameterError("t", t.shape, "(N,) finite, non-decreasing times [s], N >= 1")
+    if q.ndim != 2 or len(q) != n:
+        raise ParameterError("q", q.shape, f"({n}, nq) [rad]")
+    arrays["t"], arrays["q"] = t, q
+    n_act = len(arrays["joint_names"]) if "joint_names" in arrays else None
+    for key in _PER_JOINT:
+        if key in arrays:
+            shape = arrays[key].shape
+            if len(shape) != 2 or shape[0] != n or (n_act is not None and shape[1] != n_act):
+                raise ParameterError(key, shape, f"({n}, n_act={n_act})")
+    for key in ("hand_position", "hand_reference"):
+        if key in arrays and arrays[key].shape != (n, 3):
+            raise ParameterError(key, arrays[key].shape, f"({n}, 3) [m]")
+    if "cartesian_stiffness" in arrays and arrays["cartesian_stiffness"].shape != (n, 3, 3):
+        raise ParameterError("cartesian_stiffness", arrays["cartesian_stiffness"].shape, f"({n}, 3, 3)")
+    if "target" in arrays and arrays["target"].shape != (3,):
+        raise ParameterError("target", arrays["target"].shape, "(3,) [m]")
+    return arrays
+
+
+def urdf_text(urdf: str | Path) -> str:
+    """Return URDF XML from XML text or a file path.
+
+    Raises:
+        URDFError: The path does not exist.
+    """
+    text = str(urdf)
+    if text.lstrip().startswith("<"):
+        return text
+    path = Path(text)
+    if not path.is_file():
+        raise URDFError("file", f"{path} does not exist and is not URDF XML")
+    return path.read_text(encoding="utf-8")
+
+
+def _as_str(value: Any) -> str:
+    return str(np.asarray(value).item()) if np.ndim(value) == 0 else str(value)
+
+
+@dataclass(frozen=True)
+class JointOverlay:
+    """Where an actuated joint's collar and torque bar are drawn.
+
+    Attributes:
+        name: Joint name in the URDF.
+        joint_id: Pinocchio joint index.
+        align: (3, 3) rotation from the joint frame to a frame whose z is the joint axis.
+    """
+
+    name: str
+    joint_id: int
+    align: np.ndarray
+
+
+def _rotation_z_to(axis: np.ndarray) -> np.ndarray:
+    """Return a rotation taking the z axis onto the unit vector ``axis``."""
+    z = axis / np.linalg.norm(axis)
+    helper = np.array([1.0, 0, 0]) if abs(z[0]) < 0.9 else np.array([0, 1.0, 0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])
+
+
+class RobotScene:
+    """A URDF's Pinocchio model and visual geometry, and the overlay nodes drawn with it.
+
+    Attributes:
+        model: Pinocchio kinematic model.
+        visual_model: Pinocchio visual geometry model.
+        joints: Overlay placement of each actuated joint, in ``joint_names`` order.
+        hand_frame_id: Pinocchio frame index of the hand, or None.
+    """
+
+    def __init__(
+        self,
+        urdf: str | Path,
+        package_dirs: Sequence[str | Path] = (),
+        joint_names: Sequence[str] | None = None,
+        hand_frame: str | None = None,
+    ) -> None:
+        """Build the models.
+
+        Args:
+            urdf: URDF XML text or path.
+            package_dirs: Folders searched for ``package://`` mesh paths.
+            joint_names: Actuated joints that get a collar and a torque bar (default: every
+                one-degree-of-freedom joint).
+            hand_frame: Frame whose origin is the hand (default: the last frame of the model).
+
+        Raises:
+            URDFError: The URDF does not parse, or a joint or frame name is not in it.
+        """
+        xml = urdf_text(urdf)
+        try:
+            self.model = pin.buildModelFromXML(xml)
+            self.visual_model = pin.buildGeomFromUrdfString(
+                self.model, xml, pin.GeometryType.VISUAL, package_dirs=[str(d) for d in package_dirs]
+            )
+        except (RuntimeError, ValueError) as error:
+            raise URDFError("robot", f"Pinocchio could not load it: {error}") from error
+        self.data = self.model.createData()
+        names = list(self.model.names)
+        if joint_names is None:
+            joint_names = [n for i, n in enumerate(names) if i > 0 and self.model.nvs[i] == 1]
+        q0 = pin.neutral(self.model)
+        pin.computeJointJacobians(self.model, self.data, q0)
+        joints = []
+        for name in joint_names:
+            name = _as_str(name)
+            if name not in names:
+                raise URDFError(f"joint {name!r}", f"not in the URDF; joints: {names[1:]}")
+            joint_id = names.index(name)
+            jacobian = pin.getJointJacobian(self.model, self.data, joint_id, pin.LOCAL)
+            axis = jacobian[3:, self.model.idx_vs[joint_id]]
+            if np.linalg.norm(axis) < 1e-9:  # prismatic joint: draw along its translation
+                axis = jacobian[:3, self.model.idx_vs[joint_id]]
+            joints.append(JointOverlay(name, joint_id, _rotation_z_to(axis)))
+        self.joints = joints
+        frames = [f.name for f in self.model.frames]
+        if hand_frame is not None and hand_frame not in frames:
+            raise URDFError(f"frame {hand_frame!r}", f"not in the URDF; frames: {frames}")
+        self.hand_frame_id = (
+            self.model.getFrameId(hand_frame) if hand_frame is not None else len(frames) - 1
+        )
+        self.viz: Any = None
+
+    # --- drawing ---------------------------------------------------------------------------
+
+    def attach(self, vis: Any, show_overlays: bool = True, colour_bins: int = 0) -> Any:
+        """Load the robot into meshcat visualizer ``vis`` through Pinocchio; return the visualizer.
+
+        Args:
+            vis: A ``meshcat.Visualizer`` (live or :func:`_meshcat.recording_visualizer`).
+            show_overlays: Also create the overlay nodes (collars, bars, ellipsoid).
+            colour_bins: 0 for one collar per joint whose colour is set live; n > 0 for n collars
+                of fixed colours (bin centres of the log scale) of which an animation shows one,
+                since a meshcat animation can move and scale nodes but not recolour them.
+        """
+        from pinocchio.visualize import MeshcatVisualizer
+
+        viz = MeshcatVisualizer(self.model, None, self.visual_model, data=self.data)
+        viz.initViewer(viewer=vis)
+        viz.loadViewerModel(rootNodeName="pinocchio")
+        self.viz = viz
+        if show_overlays:
+            self._draw_overlay_nodes(vis, colour_bins)
+        return viz
+
+    def _draw_overlay_nodes(self, vis: Any, colour_bins: int) -> None:
+        _meshcat.set_sphere(vis, f"{ELLIPSOID}/shape", 1.0, (0.95, 0.6, 0.1), opacity=0.45)
+        _meshcat.set_property(vis, f"{ELLIPSOID}/shape", "scale", [1e-6] * 3)
+        for joint in self.joints:
+            base = f"{JOINTS}/{joint.name}"
+            if colour_bins == 0:
+                _meshcat.set_ring(vis, f"{base}/collar", COLLAR_RADIUS, COLLAR_HEIGHT, (0.86,) * 3)
+            for k in range(colour_bins):
+                rgb = overlays.colour_at((k + 0.5) / colour_bins)
+                path = f"{base}/collar/bin{k}"
+                _meshcat.set_ring(vis, path, COLLAR_RADIUS, COLLAR_HEIGHT, rgb)
+                _meshcat.set_property(vis, path, "scale", [1e-6] * 3)
+            _meshcat.set_box(vis, f"{base}/torque", (BAR_WIDTH, BAR_WIDTH, 1.0), (0.1, 0.8, 0.2))
+            _meshcat.set_property(vis, f"{base}/torque", "scale", [1.0, 1.0, 1e-6])
+
+    def draw_static(self, vis: Any, log: Mapping[str, np.ndarray]) -> None:
+        """Draw the reference hand path and the target of ``log`` if it has them."""
+        if "hand_reference" in log:
+            points = overlays.hand_path(log["hand_reference"])
+            if len(points) >= 2:
+                _meshcat.set_polyline(vis, REFERENCE, points, (1.0, 1.0, 0.2), width=3)
+        if "target" in log and np.all(np.isfinite(log["target"])):
+            _meshcat.set_sphere(vis, TARGET, 0.025, (0.9, 0.1, 0.9))
+            matrix = np.eye(4)
+            matrix[:3, 3] = log["target"]
+            _meshcat.set_transform(vis, TARGET, matrix)
+
+    # --- per-sample geometry ---------------------------------------------------------------
+
+    def joint_transforms(self) -> list[np.ndarray]:
+        """Return each actuated joint's collar frame (4x4, world) after forward kinematics."""
+        out = []
+        for joint in self.joints:
+            placement = self.data.oMi[joint.joint_id]
+            matrix = np.eye(4)
+            matrix[:3, :3] = placement.rotation @ joint.align
+            matrix[:3, 3] = placement.translation
+            out.append(matrix)
+        return out
+
+    def hand_position(self) -> np.ndarray:
+        """Return the hand frame's origin [m] (world) after forward kinematics."""
+        pin.updateFramePlacement(self.model, self.data, self.hand_frame_id)
+        return np.array(self.data.oMf[self.hand_frame_id].translation)
+
+    def framing(self, q_samples: np.ndarray, extra_points: np.ndarray | None = None):
+        """Return (centre, camera offset) [m] so the swept robot fills most of the view.
+
+        The camera looks along the direction in which the swept visual origins spread least (so
+        the robot shows its widest side), lifted by 25 degrees, at a distance that fits their
+        bounding sphere (plus a margin for link thickness) in meshcat's 75-degree field of view.
+        """
+        points = []
+        geom_data = self.visual_model.createData()
+        for q in q_samples:
+            pin.forwardKinematics(self.model, self.data, q)
+            pin.updateGeometryPlacements(self.model, self.data, self.visual_model, geom_data)
+            points.extend(np.array(m.translation) for m in geom_data.oMg)
+            points.extend(np.array(m.translation) for m in self.data.oMi)
+        cloud = np.array(points)
+        if extra_points is not None and len(extra_points):
+            finite = extra_points[np.all(np.isfinite(extra_points), axis=1)]
+            cloud = np.vstack([cloud, finite])
+        low, high = cloud.min(axis=0), cloud.max(axis=0)
+        centre = 0.5 * (low + high)
+        radius = max(0.5 * float(np.linalg.norm(high - low)), 0.1) + 0.05
+        _, _, vt = np.linalg.svd(cloud - cloud.mean(axis=0), full_matrices=False)
+        view = vt[-1] if len(vt) == 3 else np.array([1.0, 0.0, 0.0])
+        view = view - view[2] * np.array([0, 0, 1.0])  # horizontal, then lift
+        if np.linalg.norm(view) < 1e-6:
+            view = np.array([1.0, 0.0, 0.0])
+        view /= np.linalg.norm(view)
+        if view @ np.array([1.0, -0.5, 0.0]) < 0:
+            view = -view
+        lift = math.radians(25.0)
+        direction = math.cos(lift) * view + math.sin(lift) * np.array([0, 0, 1.0])
+        distance = 1.15 * radius / math.tan(math.radians(CAMERA_FOV_DEG) / 2)
+        return centre, distance * direction

@@ -1,0 +1,250 @@
+"""The live viewer: Pinocchio's ``MeshcatVisualizer`` fed by a simulator callback at <= 30 Hz.
+
+:class:`LiveViewer` starts meshcat's server bound to ``127.0.0.1`` (unless a host is passed),
+prints the URL it really serves, and exposes :meth:`LiveViewer.on_state`, a callback a simulator
+calls every tick: it returns at once (two float comparisons) unless a frame is due, so the control
+loop is not slowed. The server process is stopped by its handle at :meth:`LiveViewer.close`, on
+leaving a ``with`` block, at interpreter exit and on Ctrl-C; it also exits by itself when its
+parent dies. :func:`start_live_viewer` returns None with a printed reason on a machine with no
+display and no browser, so headless runs never block. :func:`replay_loop` plays a SimLog in a loop
+until Ctrl-C (``exo-vsa view``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+import webbrowser
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from exo_vsa.exceptions import ParameterError
+from exo_vsa.viz import _meshcat
+from exo_vsa.viz import overlays as ov
+from exo_vsa.viz.replay import frame_indices
+from exo_vsa.viz.scene import ELLIPSOID, JOINTS, RobotScene, load_log
+
+#: Default refresh rate of the live viewer [Hz].
+DEFAULT_RATE_HZ = 30.0
+
+
+def display_available() -> tuple[bool, str]:
+    """Return whether a browser can show the viewer here, and why (not)."""
+    if sys.platform in ("darwin", "win32"):
+        return True, f"desktop platform {sys.platform}"
+    for variable in ("DISPLAY", "WAYLAND_DISPLAY"):
+        if os.environ.get(variable):
+            return True, f"${variable} is set"
+    try:
+        browser = webbrowser.get()
+    except webbrowser.Error:
+        return False, "no display ($DISPLAY/$WAYLAND_DISPLAY unset) and no web browser found"
+    name = getattr(browser, "name", type(browser).__name__)
+    if type(browser).__name__ in ("GenericBrowser", "BackgroundBrowser") or name in ("www-browser",):
+        return False, f"no display; only a console browser ({name}) found"
+    return True, f"browser {name}"
+
+
+class LiveViewer:
+    """A meshcat server plus Pinocchio's ``MeshcatVisualizer``, updated by :meth:`on_state`.
+
+    Attributes:
+        url: The URL the viewer page is served at (on ``host``).
+        host: The address the server's listeners are bound to.
+        period_s: Minimum time between two drawn frames [s] (1 / rate).
+        frames_drawn: Frames sent to the viewer so far.
+        failed: Why updates stopped (server gone), or "" while healthy; updates are then skipped.
+        server: The server process handle (``server.process.pid``).
+    """
+
+    def __init__(
+        self,
+        urdf: str | Path,
+        package_dirs: Sequence[str | Path] = (),
+        joint_names: Sequence[str] | None = None,
+        hand_frame: str | None = None,
+        host: str = "127.0.0.1",
+        port: int | None = None,
+        rate_hz: float = DEFAULT_RATE_HZ,
+        overlays: bool = True,
+        stiffness_range: tuple[float, float] = ov.STIFFNESS_COLOUR_RANGE,
+        quiet: bool = False,
+    ) -> None:
+        """Start the server, load the robot, print the URL.
+
+        Args:
+            urdf: URDF XML or path of the simulated model.
+            package_dirs: Folders for ``package://`` mesh paths.
+            joint_names: Actuated joints (order of ``extras`` arrays); default all 1-dof joints.
+            hand_frame: Frame of the hand (ellipsoid position when ``extras`` has none).
+            host: Address to bind; ``127.0.0.1`` unless the user asks for another.
+            port: HTTP port; default the first free one from 7000.
+            rate_hz: Maximum refresh rate [Hz], in (0, 120].
+            overlays: Draw the ellipsoid, joint collars and torque bars.
+            stiffness_range: Collar colour range (k_min, k_max) [N·m/rad].
+            quiet: Do not print the URL.
+
+        Raises:
+            ParameterError: ``rate_hz`` out of range.
+            URDFError: The URDF does not load.
+            ViewerError: The server did not start.
+        """
+        if not 0 < rate_hz <= 120:
+            raise ParameterError("rate_hz", rate_hz, "(0, 120] [Hz]")
+        self.scene = RobotScene(urdf, package_dirs, joint_names, hand_frame)
+        self.period_s = 1.0 / rate_hz
+        self.overlays = overlays
+        self.stiffness_range = stiffness_range
+        self.frames_drawn = 0
+        self.failed = ""
+        self._next_t = -math.inf
+        self._last_t = -math.inf
+        self.server = _meshcat.ServerProcess(host=host, port=port)
+        self.host = host
+        self.url = self.server.web_url
+        try:
+            self._vis = _meshcat.connect(self.server.zmq_url)
+            self._viz = self.scene.attach(self._vis, show_overlays=overlays)
+            q0 = pin.neutral(self.scene.model)
+            centre, offset = self.scene.framing(q0[None, :])
+            _meshcat.frame_scene(self._vis, centre, offset)
+        except Exception:
+            self.close()
+            raise
+        if not quiet:
+            print(f"exo_vsa viewer: open {self.url} (serving on {host} only)", flush=True)
+
+    def draw_static(self, log: Mapping[str, np.ndarray]) -> None:
+        """Draw the reference path and the target of a SimLog."""
+        self.scene.draw_static(self._vis, log)
+
+    def on_state(self, t: float, q: Any, extras: Mapping[str, Any] | None = None) -> bool:
+        """Draw the state if a frame is due (time ``t`` [s] past the last frame + period).
+
+        Cheap when not due: it returns False after two float comparisons. When ``t`` goes back
+        (a replay restarts), the next call draws.
+
+        Args:
+            t: Simulation time [s].
+            q: Configuration (nq,) [rad].
+            extras: Optional ``stiffness`` (n_act,) [N·m/rad], ``spring_torque`` (n_act,) [N·m],
+                ``hand_position`` (3,) [m], ``cartesian_stiffness`` (3, 3) [N/m].
+
+        Returns:
+            Whether a frame was drawn.
+        """
+        if self._last_t <= t < self._next_t or self.failed:
+            return False
+        self._last_t = t
+        self._next_t = t + self.period_s
+        try:
+            self._viz.display(np.asarray(q, dtype=float))
+            if self.overlays:
+                self._draw_overlays(extras or {})
+        except Exception as error:  # a dead server must not kill the simulation
+            self.failed = f"viewer stopped at t={t:.3f} s: {type(error).__name__}: {error}"
+            print(f"exo_vsa viewer: {self.failed}", file=sys.stderr)
+            return False
+        self.frames_drawn += 1
+        return True
+
+    def _draw_overlays(self, extras: Mapping[str, Any]) -> None:
+        vis = self._vis
+        for j, matrix in enumerate(self.scene.joint_transforms()):
+            base = f"{JOINTS}/{self.scene.joints[j].name}"
+            _meshcat.set_transform(vis, base, matrix)
+            if "stiffness" in extras:
+                rgb = ov.stiffness_colour(float(extras["stiffness"][j]), *self.stiffness_range)
+                _meshcat.set_property(vis, f"{base}/collar", "color", [*rgb, 1.0])
+            if "spring_torque" in extras:
+                length, _ = ov.torque_bar_length(float(extras["spring_torque"][j]))
+                bar = np.diag([1.0, 1.0, max(abs(length), 1e-6), 1.0])
+                bar[2, 3] = 0.5 * length
+                _meshcat.set_transform(vis, f"{base}/torque", bar)
+        if "cartesian_stiffness" in extras:
+            ellipsoid = ov.stiffness_ellipsoid(np.asarray(extras["cartesian_stiffness"]))
+            hand = extras.get("hand_position")
+            hand = self.scene.hand_position() if hand is None else np.asarray(hand, dtype=float)
+            pose = np.eye(4)
+            pose[:3, :3] = ellipsoid.axes
+            pose[:3, 3] = np.where(np.isfinite(hand), hand, 0.0)
+            _meshcat.set_transform(vis, ELLIPSOID, pose)
+            radii = ellipsoid.radii if ellipsoid.valid else np.zeros(3)
+            _meshcat.set_property(vis, f"{ELLIPSOID}/shape", "scale", [max(r, 1e-6) for r in radii])
+
+    def open_browser(self) -> bool:
+        """Open the viewer URL in a browser if one exists; return whether one was launched."""
+        ok, reason = display_available()
+        if not ok:
+            print(f"exo_vsa viewer: not opening a browser: {reason}")
+            return False
+        return webbrowser.open(self.url, new=2)
+
+    def close(self) -> None:
+        """Stop the server process (idempotent)."""
+        self.server.close()
+
+    def __enter__(self) -> LiveViewer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def start_live_viewer(urdf: str | Path, force: bool = False, **kwargs: Any) -> LiveViewer | None:
+    """Return a :class:`LiveViewer`, or None (with a printed reason) where nothing could show it.
+
+    Args:
+        urdf: URDF XML or path.
+        force: Start even with no display and no browser (e.g. to view through an SSH tunnel).
+        **kwargs: Passed to :class:`LiveViewer`.
+    """
+    ok, reason = display_available()
+    if not ok and not force:
+        print(f"exo_vsa viewer: skipped ({reason}); write an HTML replay instead")
+        return None
+    return LiveViewer(urdf, **kwargs)
+
+
+def replay_loop(
+    viewer: LiveViewer,
+    log: Mapping[str, Any] | str | Path,
+    loops: int | None = None,
+    speed: float = 1.0,
+) -> int:
+    """Play a SimLog in the live viewer at real time, looping until Ctrl-C; return frames drawn.
+
+    Args:
+        viewer: A started viewer on the log's model.
+        log: SimLog mapping or ``.npz`` path.
+        loops: Number of passes (None: until Ctrl-C).
+        speed: Playback speed factor (> 0).
+    """
+    if not speed > 0:
+        raise ParameterError("speed", speed, "> 0")
+    arrays = load_log(log)
+    viewer.draw_static(arrays)
+    index = frame_indices(arrays["t"], 1.0 / viewer.period_s)
+    names = ("stiffness", "spring_torque", "hand_position", "cartesian_stiffness")
+    drawn = 0
+    passes = 0
+    try:
+        while loops is None or passes < loops:
+            start = time.monotonic()
+            for i in index:
+                t = float(arrays["t"][i] - arrays["t"][0])
+                extras = {key: arrays[key][i] for key in names if key in arrays}
+                drawn += viewer.on_state(t, arrays["q"][i], extras)
+                delay = start + t / speed - time.monotonic()
+                if delay > 0:
+                    time.sleep(delay)
+            passes += 1  # t restarts at 0, so the next pass's first frame is drawn at once
+    except KeyboardInterrupt:
+        print("\nexo_vsa viewer: stopped")
+    return drawn
