@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT ?= out
 
-.PHONY: demo test lint typecheck pytest bench clean
+.PHONY: demo test lint typecheck pytest browser bench clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -16,7 +16,8 @@ $(STAMP): pyproject.toml constraints.txt
 
 demo: $(STAMP)
 	$(BIN)/exo-vsa datasheet --plot $(OUT)/datasheet
-	@echo "demo output: $(OUT)/datasheet/"
+	$(BIN)/python demos/arm4_replay.py $(OUT)/viz
+	@echo "demo output: $(OUT)/datasheet/ $(OUT)/viz/"
 
 lint: $(STAMP)
 	$(BIN)/ruff check exo_vsa tests bench demos
@@ -25,13 +26,21 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy exo_vsa
 
-pytest: $(STAMP)
+# The viz browser test needs Debian's chromium; install it if missing (CI runs as root on a
+# clean machine). Tolerant of failure: without it the browser test skips and says why.
+browser:
+	@command -v chromium >/dev/null 2>&1 || ( (apt-get update -qq && \
+		DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium) >/dev/null 2>&1 \
+		|| echo "warning: could not install chromium; the browser test will be skipped" )
+
+pytest: $(STAMP) browser
 	MPLBACKEND=Agg $(BIN)/pytest -q
 
 test: lint typecheck pytest
 
 bench: $(STAMP)
 	$(BIN)/python bench/allocator.py
+	$(BIN)/python bench/viz.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache .mypy_cache .ruff_cache

@@ -34,7 +34,9 @@ def test_ellipsoid_axes_are_the_eigendecomposition(values, scale):
     np.testing.assert_allclose(np.sort(np.linalg.eigvalsh(stiffness)), e.eigenvalues, rtol=1e-9)
     np.testing.assert_allclose(e.radii, 1e-4 * e.eigenvalues)
     # The ellipsoid rebuilt from its axes and eigenvalues is the matrix itself.
-    np.testing.assert_allclose(e.axes @ np.diag(e.eigenvalues) @ e.axes.T, stiffness, atol=1e-8 * scale)
+    np.testing.assert_allclose(
+        e.axes @ np.diag(e.eigenvalues) @ e.axes.T, stiffness, atol=1e-8 * scale
+    )
 
 
 def test_ellipsoid_of_a_diagonal_stiffness_lies_along_the_world_axes():
@@ -95,7 +97,9 @@ def test_colour_map_is_log_scaled_between_its_ends():
     assert ov.stiffness_colour(10.0, 1.0, 100.0) == pytest.approx((0.86, 0.86, 0.86))
     blue, red = ov.stiffness_colour(1.0, 1.0, 100.0), ov.stiffness_colour(100.0, 1.0, 100.0)
     assert blue[2] > blue[0] and red[0] > red[2]
-    warmth = [c[0] - c[2] for c in (ov.stiffness_colour(k, 1.0, 100.0) for k in np.geomspace(1, 100, 20))]
+    warmth = [
+        c[0] - c[2] for c in (ov.stiffness_colour(k, 1.0, 100.0) for k in np.geomspace(1, 100, 20))
+    ]
     assert np.all(np.diff(warmth) > 0)  # red minus blue grows with stiffness
     with pytest.raises(ParameterError):
         ov.stiffness_fraction(5.0, 10.0, 1.0)

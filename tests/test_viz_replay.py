@@ -97,7 +97,13 @@ def test_every_moving_body_is_animated_at_pinocchios_placement(replay):
             np.testing.assert_allclose(rotation, frame[g].rotation, atol=1e-5)
     # The post and plate are static; the shoulder sphere only rotates, and still counts.
     assert sorted(moving) == sorted(
-        ["shoulder_abduction_link_0", "shoulder_flexion_link_0", "upper_arm_0", "forearm_0", "hand_0"]
+        [
+            "shoulder_abduction_link_0",
+            "shoulder_flexion_link_0",
+            "upper_arm_0",
+            "forearm_0",
+            "hand_0",
+        ]
     )
 
 

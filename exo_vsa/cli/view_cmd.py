@@ -12,7 +12,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "view", help="replay a run's .npz log in the live meshcat viewer, looping until Ctrl-C"
     )
     parser.add_argument("log", type=Path, help="SimLog .npz written by a demo")
-    parser.add_argument("--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1)")
+    parser.add_argument(
+        "--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1)"
+    )
     parser.add_argument("--port", type=int, default=None, help="HTTP port (default: from 7000)")
     parser.add_argument("--open", action="store_true", help="open a browser if one exists")
     parser.add_argument(

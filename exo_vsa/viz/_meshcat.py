@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import atexit
 import base64
+import contextlib
+import io
 import os
 import selectors
 import subprocess
@@ -33,7 +35,6 @@ import meshcat
 import meshcat.geometry as mg
 import numpy as np
 import umsgpack
-from meshcat.commands import SetObject, SetProperty, SetTransform
 
 from exo_vsa.exceptions import ExoVsaError
 
@@ -93,7 +94,8 @@ def connect(zmq_url: str, timeout_s: float = 5.0) -> meshcat.Visualizer:
     """
     import zmq
 
-    visualizer = meshcat.Visualizer(zmq_url=zmq_url)
+    with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL; callers print it
+        visualizer = meshcat.Visualizer(zmq_url=zmq_url)
     socket = visualizer.window.zmq_socket
     socket.setsockopt(zmq.RCVTIMEO, int(timeout_s * 1000))
     socket.setsockopt(zmq.SNDTIMEO, int(timeout_s * 1000))
@@ -241,7 +243,7 @@ def quaternions_xyzw(rotations: np.ndarray) -> np.ndarray:
 
 
 def transform_from_command(command: dict[str, Any]) -> np.ndarray:
-    """Return the 4x4 matrix of a lowered ``set_transform`` command (meshcat stores it col-major)."""
+    """Return the 4x4 matrix of a lowered ``set_transform`` command (stored column-major)."""
     return np.asarray(command["matrix"], dtype=float).reshape(4, 4).T
 
 
@@ -379,7 +381,7 @@ class ServerProcess:
         return self.process.poll() is None
 
     def close(self, timeout_s: float = 3.0) -> None:
-        """Stop the server by its handle (terminate, then kill after ``timeout_s`` [s]); idempotent."""
+        """Stop the server by its handle: terminate, kill after ``timeout_s`` [s]; idempotent."""
         if self.process.poll() is None:
             self.process.terminate()
             try:

@@ -45,7 +45,9 @@ def synthetic_log(
     offset = np.array([0.3, -0.4, 0.0, -0.9, 0.0, 0.0][:n_act])
     q = offset + amplitude * np.sin(2 * np.pi * 0.4 * t[:, None] + phase)  # [rad]
     v = amplitude * 2 * np.pi * 0.4 * np.cos(2 * np.pi * 0.4 * t[:, None] + phase)  # [rad/s]
-    stiffness = 10 ** (0.5 + 1.25 * (1 + np.sin(2 * np.pi * 0.25 * t[:, None] + phase)))  # [N·m/rad]
+    stiffness = 10 ** (
+        0.5 + 1.25 * (1 + np.sin(2 * np.pi * 0.25 * t[:, None] + phase))
+    )  # [N·m/rad]
     deflection = 0.02 * np.sin(2 * np.pi * 1.1 * t[:, None] + phase)  # [rad]
     hand = np.empty((len(t), 3))
     cartesian = np.empty((len(t), 3, 3))

@@ -39,7 +39,7 @@ class ReplayInfo:
         fps: Frame rate [Hz].
         duration_s: Animated duration, ``(frames - 1) / fps`` [s].
         size_bytes: File size [bytes].
-        animated_paths: meshcat paths with position/quaternion tracks (the moving visuals and
+        animated_paths: meshcat paths with animation tracks (every moving visual, and the
             overlay nodes).
         ellipsoid_invalid_frames: Frames whose stiffness had inf/NaN or a negative eigenvalue
             (ellipsoid hidden), or had no stiffness logged.
@@ -89,7 +89,9 @@ def _stiffness_range(log: Mapping[str, np.ndarray]) -> tuple[float, float]:
 def _tracks_of_transforms(times: np.ndarray, matrices: np.ndarray) -> list[dict[str, Any]]:
     return [
         _meshcat.track("position", "vector3", times, matrices[:, :3, 3]),
-        _meshcat.track("quaternion", "quaternion", times, _meshcat.quaternions_xyzw(matrices[:, :3, :3])),
+        _meshcat.track(
+            "quaternion", "quaternion", times, _meshcat.quaternions_xyzw(matrices[:, :3, :3])
+        ),
     ]
 
 
@@ -112,7 +114,8 @@ def write_html_replay(
             ``urdf_xml``.
         log: SimLog mapping or ``.npz`` path (layout in :mod:`exo_vsa.viz.scene`).
         fps: Animation frame rate [Hz], in (0, 120]; the log is sampled at the nearest sample.
-        overlays: Draw the stiffness ellipsoid, joint collars and torque bars.
+        overlays: Draw the stiffness ellipsoid, joint collars, torque bars, reference path and
+            target (False: the robot alone).
         package_dirs: Folders for ``package://`` mesh paths.
         stiffness_range: Collar colour range (k_min, k_max) [N·m/rad]; default the log's
             finite positive stiffness range.
@@ -142,7 +145,8 @@ def write_html_replay(
     times = np.arange(len(index)) / fps
     vis, window = _meshcat.recording_visualizer()
     viz = scene.attach(vis, show_overlays=overlays, colour_bins=COLOUR_BINS)
-    scene.draw_static(vis, arrays)
+    if overlays:
+        scene.draw_static(vis, arrays)
 
     # Let Pinocchio place every visual at every frame; keep its set_transform commands as tracks.
     start = len(window.commands)

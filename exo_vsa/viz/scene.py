@@ -83,7 +83,9 @@ def load_log(log: Mapping[str, Any] | str | Path) -> dict[str, np.ndarray]:
         if key in arrays and arrays[key].shape != (n, 3):
             raise ParameterError(key, arrays[key].shape, f"({n}, 3) [m]")
     if "cartesian_stiffness" in arrays and arrays["cartesian_stiffness"].shape != (n, 3, 3):
-        raise ParameterError("cartesian_stiffness", arrays["cartesian_stiffness"].shape, f"({n}, 3, 3)")
+        raise ParameterError(
+            "cartesian_stiffness", arrays["cartesian_stiffness"].shape, f"({n}, 3, 3)"
+        )
     if "target" in arrays and arrays["target"].shape != (3,):
         raise ParameterError("target", arrays["target"].shape, "(3,) [m]")
     return arrays
@@ -165,7 +167,10 @@ class RobotScene:
         try:
             self.model = pin.buildModelFromXML(xml)
             self.visual_model = pin.buildGeomFromUrdfString(
-                self.model, xml, pin.GeometryType.VISUAL, package_dirs=[str(d) for d in package_dirs]
+                self.model,
+                xml,
+                pin.GeometryType.VISUAL,
+                package_dirs=[str(d) for d in package_dirs],
             )
         except (RuntimeError, ValueError) as error:
             raise URDFError("robot", f"Pinocchio could not load it: {error}") from error
@@ -269,7 +274,7 @@ class RobotScene:
         the robot shows its widest side), lifted by 25 degrees, at a distance that fits their
         bounding sphere (plus a margin for link thickness) in meshcat's 75-degree field of view.
         """
-        points = []
+        points: list[np.ndarray] = []
         geom_data = self.visual_model.createData()
         for q in q_samples:
             pin.forwardKinematics(self.model, self.data, q)
@@ -293,5 +298,5 @@ class RobotScene:
             view = -view
         lift = math.radians(25.0)
         direction = math.cos(lift) * view + math.sin(lift) * np.array([0, 0, 1.0])
-        distance = 1.15 * radius / math.tan(math.radians(CAMERA_FOV_DEG) / 2)
+        distance = 1.1 * radius / math.tan(math.radians(CAMERA_FOV_DEG) / 2)
         return centre, distance * direction

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+import threading
 import time
 import webbrowser
 from collections.abc import Mapping, Sequence
@@ -46,7 +47,9 @@ def display_available() -> tuple[bool, str]:
     except webbrowser.Error:
         return False, "no display ($DISPLAY/$WAYLAND_DISPLAY unset) and no web browser found"
     name = getattr(browser, "name", type(browser).__name__)
-    if type(browser).__name__ in ("GenericBrowser", "BackgroundBrowser") or name in ("www-browser",):
+    if type(browser).__name__ in ("GenericBrowser", "BackgroundBrowser") or name in (
+        "www-browser",
+    ):
         return False, f"no display; only a console browser ({name}) found"
     return True, f"browser {name}"
 
@@ -59,6 +62,8 @@ class LiveViewer:
         host: The address the server's listeners are bound to.
         period_s: Minimum time between two drawn frames [s] (1 / rate).
         frames_drawn: Frames sent to the viewer so far.
+        frames_skipped: Due frames replaced by a newer one before the drawing thread got to
+            them (background mode; a viewer shows the latest state, the count says how many).
         failed: Why updates stopped (server gone), or "" while healthy; updates are then skipped.
         server: The server process handle (``server.process.pid``).
     """
@@ -75,6 +80,7 @@ class LiveViewer:
         overlays: bool = True,
         stiffness_range: tuple[float, float] = ov.STIFFNESS_COLOUR_RANGE,
         quiet: bool = False,
+        background: bool = True,
     ) -> None:
         """Start the server, load the robot, print the URL.
 
@@ -89,6 +95,8 @@ class LiveViewer:
             overlays: Draw the ellipsoid, joint collars and torque bars.
             stiffness_range: Collar colour range (k_min, k_max) [N·m/rad].
             quiet: Do not print the URL.
+            background: Draw in a thread, so a due :meth:`on_state` only copies the state
+                (microseconds) instead of waiting for about 20 ZeroMQ round trips (milliseconds).
 
         Raises:
             ParameterError: ``rate_hz`` out of range.
@@ -102,9 +110,16 @@ class LiveViewer:
         self.overlays = overlays
         self.stiffness_range = stiffness_range
         self.frames_drawn = 0
+        self.frames_skipped = 0
         self.failed = ""
+        self._draw_lock = threading.Lock()
+        self._pending: tuple[np.ndarray, dict[str, np.ndarray]] | None = None
+        self._wake = threading.Condition()
+        self._closing = False
+        self._worker: threading.Thread | None = None
         self._next_t = -math.inf
         self._last_t = -math.inf
+        self._grid_start, self._grid_count = 0.0, 0
         self.server = _meshcat.ServerProcess(host=host, port=port)
         self.host = host
         self.url = self.server.web_url
@@ -117,18 +132,23 @@ class LiveViewer:
         except Exception:
             self.close()
             raise
+        if background:
+            self._worker = threading.Thread(target=self._drain, name="exo_vsa-viewer", daemon=True)
+            self._worker.start()
         if not quiet:
             print(f"exo_vsa viewer: open {self.url} (serving on {host} only)", flush=True)
 
     def draw_static(self, log: Mapping[str, np.ndarray]) -> None:
         """Draw the reference path and the target of a SimLog."""
-        self.scene.draw_static(self._vis, log)
+        with self._draw_lock:  # one thread at a time on the ZeroMQ socket
+            self.scene.draw_static(self._vis, log)
 
     def on_state(self, t: float, q: Any, extras: Mapping[str, Any] | None = None) -> bool:
-        """Draw the state if a frame is due (time ``t`` [s] past the last frame + period).
+        """Draw the state if a frame is due; a simulator calls this every tick.
 
-        Cheap when not due: it returns False after two float comparisons. When ``t`` goes back
-        (a replay restarts), the next call draws.
+        Frames are due on a grid of ``period_s`` from the first call, so a 1 kHz stream is drawn
+        at 30 Hz on average. When not due it returns False after two float comparisons. When ``t``
+        goes back (a replay restarts), the call draws and the grid restarts.
 
         Args:
             t: Simulation time [s].
@@ -137,22 +157,74 @@ class LiveViewer:
                 ``hand_position`` (3,) [m], ``cartesian_stiffness`` (3, 3) [N/m].
 
         Returns:
-            Whether a frame was drawn.
+            Whether a frame was due (drawn, or queued for the drawing thread in background mode).
         """
         if self._last_t <= t < self._next_t or self.failed:
             return False
+        if t < self._last_t or t >= self._next_t + self.period_s:  # restart, first call, or lag
+            self._grid_start, self._grid_count = t, 0
+        self._grid_count += 1
+        # Due times start + n * period (counted, not summed, so they do not drift); 1 ns slack
+        # so a sample exactly on the grid is due despite rounding.
+        self._next_t = self._grid_start + self._grid_count * self.period_s - 1e-9
         self._last_t = t
-        self._next_t = t + self.period_s
-        try:
-            self._viz.display(np.asarray(q, dtype=float))
-            if self.overlays:
-                self._draw_overlays(extras or {})
-        except Exception as error:  # a dead server must not kill the simulation
-            self.failed = f"viewer stopped at t={t:.3f} s: {type(error).__name__}: {error}"
-            print(f"exo_vsa viewer: {self.failed}", file=sys.stderr)
-            return False
-        self.frames_drawn += 1
+        if self._worker is None:
+            return self.draw(q, extras)
+        state = np.array(q, dtype=float)
+        copied = {key: np.array(value, dtype=float) for key, value in (extras or {}).items()}
+        with self._wake:
+            if self._pending is not None:
+                self.frames_skipped += 1
+            self._pending = (state, copied)
+            self._wake.notify()
         return True
+
+    def _drain(self) -> None:
+        """Drawing thread: draw the latest pending state until closed."""
+        while True:
+            with self._wake:
+                while self._pending is None and not self._closing:
+                    self._wake.wait()
+                if self._closing:
+                    return
+                state, extras = self._pending  # type: ignore[misc]
+                self._pending = None
+            self.draw(state, extras)
+            with self._wake:
+                self._wake.notify_all()  # for flush()
+
+    def flush(self, timeout_s: float = 5.0) -> bool:
+        """Wait until the drawing thread has drawn the pending state; return whether it has."""
+        deadline = time.monotonic() + timeout_s
+        with self._wake:
+            while self._pending is not None and not self.failed:
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    return False
+                self._wake.wait(remaining)
+        with self._draw_lock:  # a draw in progress has finished
+            return not self.failed
+
+    def draw(self, q: Any, extras: Mapping[str, Any] | None = None) -> bool:
+        """Draw a configuration now (no rate limit); return False if the viewer has failed.
+
+        Args:
+            q: Configuration (nq,) [rad].
+            extras: As in :meth:`on_state`.
+        """
+        with self._draw_lock:
+            if self.failed:
+                return False
+            try:
+                self._viz.display(np.asarray(q, dtype=float))
+                if self.overlays:
+                    self._draw_overlays(extras or {})
+            except Exception as error:  # a dead server must not kill the simulation
+                self.failed = f"viewer stopped: {type(error).__name__}: {error}"
+                print(f"exo_vsa viewer: {self.failed}", file=sys.stderr)
+                return False
+            self.frames_drawn += 1
+            return True
 
     def _draw_overlays(self, extras: Mapping[str, Any]) -> None:
         vis = self._vis
@@ -187,7 +259,12 @@ class LiveViewer:
         return webbrowser.open(self.url, new=2)
 
     def close(self) -> None:
-        """Stop the server process (idempotent)."""
+        """Stop the drawing thread and the server process (idempotent)."""
+        with self._wake:
+            self._closing = True
+            self._wake.notify_all()
+        if self._worker is not None:
+            self._worker.join(timeout=5.0)
         self.server.close()
 
     def __enter__(self) -> LiveViewer:
@@ -240,11 +317,11 @@ def replay_loop(
             for i in index:
                 t = float(arrays["t"][i] - arrays["t"][0])
                 extras = {key: arrays[key][i] for key in names if key in arrays}
-                drawn += viewer.on_state(t, arrays["q"][i], extras)
+                drawn += viewer.draw(arrays["q"][i], extras)  # frames are already at the rate
                 delay = start + t / speed - time.monotonic()
                 if delay > 0:
                     time.sleep(delay)
-            passes += 1  # t restarts at 0, so the next pass's first frame is drawn at once
+            passes += 1
     except KeyboardInterrupt:
         print("\nexo_vsa viewer: stopped")
     return drawn

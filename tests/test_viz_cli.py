@@ -1,0 +1,46 @@
+"""Tests of ``exo-vsa view LOG``: serves the log headless with --serve, skips cleanly without."""
+
+import numpy as np
+import psutil
+import pytest
+from _viz_data import short_log
+
+from exo_vsa.cli import main
+
+
+@pytest.fixture()
+def log_path(tmp_path):
+    """The short synthetic log saved as an .npz (the layout a demo writes)."""
+    path = tmp_path / "run.npz"
+    np.savez(path, **short_log())
+    return path
+
+
+def test_view_without_display_skips_with_a_reason(log_path, capsys, monkeypatch):
+    """With no display and no browser, `view` prints why it skipped and exits 0 at once."""
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setenv("BROWSER", "")
+    from exo_vsa.viz import viewer
+
+    if viewer.display_available()[0]:
+        pytest.skip("this machine has a browser, so the viewer is not skipped")
+    assert main(["view", str(log_path)]) == 0
+    assert "skipped" in capsys.readouterr().out
+
+
+def test_view_serve_plays_the_log_on_loopback_and_cleans_up(log_path, capsys):
+    """`view --serve --loops 1` prints a 127.0.0.1 URL, plays once, and leaves no server."""
+    before = {p.pid for p in psutil.Process().children(recursive=True)}
+    assert main(["view", str(log_path), "--serve", "--loops", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "http://127.0.0.1:" in out and "serving on 127.0.0.1 only" in out
+    after = {p.pid for p in psutil.Process().children(recursive=True) if p.is_running()}
+    leftover = [psutil.Process(p) for p in after - before]
+    assert all(p.status() == psutil.STATUS_ZOMBIE for p in leftover), leftover
+
+
+def test_view_rejects_a_missing_log(tmp_path, capsys):
+    """A missing file is a typed error (exit 2) naming the log."""
+    assert main(["view", str(tmp_path / "none.npz"), "--serve"]) == 2
+    assert "log" in capsys.readouterr().err
