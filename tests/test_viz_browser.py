@@ -60,8 +60,9 @@ def screenshots(tmp_path_factory):
         pytest.skip("Chromium is not installed and `make test` could not install it (apt-get)")
     folder = tmp_path_factory.mktemp("browser")
     log = short_log()
-    write_html_replay(folder / "robot.html", ARM_URDF, log, overlays=False)  # the robot alone
-    write_html_replay(folder / "empty.html", ARM_URDF, log, show_model=False)
+    # Paused at frame 0, so the picture does not depend on when the screenshot is taken.
+    write_html_replay(folder / "robot.html", ARM_URDF, log, overlays=False, autoplay=False)
+    write_html_replay(folder / "empty.html", ARM_URDF, log, show_model=False, autoplay=False)
     with ThreadPoolExecutor(2) as pool:
         robot, empty = pool.map(
             lambda name: _screenshot(browser, folder / f"{name}.html", folder / f"{name}.png"),
@@ -89,6 +90,10 @@ def test_robot_is_drawn_and_framed(screenshots):
     changed = np.abs(robot - empty).sum(axis=2) > 30
     assert changed.mean() >= 0.02, f"only {changed.mean():.2%} of pixels show the robot"
     rows, cols = np.nonzero(changed)
-    # Framed: the robot spans at least half of the view's height, and is not cut to one side.
-    assert rows.max() - rows.min() >= 0.5 * HEIGHT
-    assert cols.min() > 0.1 * WIDTH and cols.max() < 0.9 * WIDTH
+    # Framed: the camera keeps the whole swept motion in view, so at frame 0 (arm level, below
+    # its highest reach) the robot spans at least a third of the view's height, and no part of
+    # it touches an edge of the view.
+    box = (rows.min(), rows.max(), cols.min(), cols.max())
+    assert rows.max() - rows.min() >= HEIGHT / 3, box
+    assert rows.min() > 0.02 * HEIGHT and rows.max() < 0.98 * HEIGHT, box
+    assert cols.min() > 0.02 * WIDTH and cols.max() < 0.98 * WIDTH, box

@@ -44,3 +44,31 @@ def test_view_rejects_a_missing_log(tmp_path, capsys):
     """A missing file is a typed error (exit 2) naming the log."""
     assert main(["view", str(tmp_path / "none.npz"), "--serve"]) == 2
     assert "log" in capsys.readouterr().err
+
+
+def test_ctrl_c_stops_view_and_its_server(log_path):
+    """SIGINT (Ctrl-C) to a running `exo-vsa view` exits 0 and leaves no server process."""
+    import signal
+    import subprocess
+    import sys
+
+    child = subprocess.Popen(
+        [sys.executable, "-m", "exo_vsa.cli", "view", str(log_path), "--serve"],
+        stdout=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),  # as in a terminal
+    )
+    try:
+        for line in child.stdout:
+            if "looping" in line:
+                break
+        servers = psutil.Process(child.pid).children(recursive=True)
+        assert servers, "view started no server"
+        child.send_signal(signal.SIGINT)
+        assert child.wait(timeout=20) == 0
+        assert "stopped" in child.stdout.read()
+    finally:
+        if child.poll() is None:
+            child.kill()
+    gone, alive = psutil.wait_procs(servers, timeout=5)
+    assert not alive, alive

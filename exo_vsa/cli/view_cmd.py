@@ -47,9 +47,12 @@ def run(args: argparse.Namespace) -> int:
     )
     if viewer is None:
         return 0
-    with viewer:
-        if args.open:
-            viewer.open_browser()
-        print("exo_vsa viewer: looping the replay; Ctrl-C to stop")
-        replay_loop(viewer, log, loops=args.loops)
+    try:
+        with viewer:  # the server is stopped on leaving, Ctrl-C included
+            if args.open:
+                viewer.open_browser()
+            print("exo_vsa viewer: looping the replay; Ctrl-C to stop", flush=True)
+            replay_loop(viewer, log, loops=args.loops)
+    except KeyboardInterrupt:  # Ctrl-C before the loop started: the same clean stop
+        print("\nexo_vsa viewer: stopped")
     return 0

@@ -206,12 +206,15 @@ def track(name: str, jstype: str, times: np.ndarray, values: np.ndarray, discret
     return lowered
 
 
-def animation_command(clips: dict[str, list[dict[str, Any]]], fps: float) -> dict[str, Any]:
-    """Return the lowered ``set_animation`` command for ``{node path: [tracks]}``; it autoplays.
+def animation_command(
+    clips: dict[str, list[dict[str, Any]]], fps: float, play: bool = True
+) -> dict[str, Any]:
+    """Return the lowered ``set_animation`` command for ``{node path: [tracks]}``.
 
     Args:
         clips: Tracks per node path (absolute, e.g. ``/meshcat/pinocchio/visuals/link1_0``).
         fps: Nominal frame rate written in each clip [Hz] (the key times carry the timing).
+        play: Start playing (looping) on load; False shows frame 0 until "play" is pressed.
     """
     return {
         "type": "set_animation",
@@ -220,7 +223,7 @@ def animation_command(clips: dict[str, list[dict[str, Any]]], fps: float) -> dic
             {"path": path, "clip": {"fps": float(fps), "name": "default", "tracks": tracks}}
             for path, tracks in clips.items()
         ],
-        "options": {"play": True, "repetitions": 1e9},
+        "options": {"play": bool(play), "repetitions": 1e9},
     }
 
 

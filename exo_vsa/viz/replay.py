@@ -104,6 +104,7 @@ def write_html_replay(
     package_dirs: Sequence[str | Path] = (),
     stiffness_range: tuple[float, float] | None = None,
     show_model: bool = True,
+    autoplay: bool = True,
     title: str = "exo_vsa replay",
 ) -> ReplayInfo:
     """Write a self-contained HTML replay of a SimLog; return what was written.
@@ -121,6 +122,8 @@ def write_html_replay(
             finite positive stiffness range.
         show_model: False hides the robot and overlays (the same page with an empty scene; the
             browser test's reference).
+        autoplay: Play (looping) when the page opens; False shows frame 0 until "play" in
+            meshcat's Animations panel is pressed (a deterministic picture, for tests).
         title: HTML page title.
 
     Raises:
@@ -187,7 +190,7 @@ def write_html_replay(
     _meshcat.frame_scene(vis, centre, offset)
     if not show_model:
         _meshcat.set_property(vis, _meshcat.ROOT, "visible", False)
-    window.commands.append(_meshcat.animation_command(clips, fps))
+    window.commands.append(_meshcat.animation_command(clips, fps, play=autoplay))
 
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)

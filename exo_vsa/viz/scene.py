@@ -36,9 +36,11 @@ JOINTS = f"{OVERLAYS}/joints"
 REFERENCE = f"{OVERLAYS}/reference"
 TARGET = f"{OVERLAYS}/target"
 #: Collar (joint stiffness colour) radius and thickness [m].
-COLLAR_RADIUS, COLLAR_HEIGHT = 0.045, 0.012
+COLLAR_RADIUS, COLLAR_HEIGHT = 0.06, 0.015
 #: Torque bar cross-section [m].
 BAR_WIDTH = 0.012
+#: Allowance for link thickness around the origins used for framing [m].
+LINK_MARGIN = 0.06
 #: meshcat's default camera vertical field of view [deg].
 CAMERA_FOV_DEG = 75.0
 
@@ -271,8 +273,9 @@ class RobotScene:
         """Return (centre, camera offset) [m] so the swept robot fills most of the view.
 
         The camera looks along the direction in which the swept visual origins spread least (so
-        the robot shows its widest side), lifted by 25 degrees, at a distance that fits their
-        bounding sphere (plus a margin for link thickness) in meshcat's 75-degree field of view.
+        the robot shows its widest side), lifted by 25 degrees, from the smallest distance that
+        keeps every point (grown by a link-thickness margin) inside meshcat's 75-degree vertical
+        field of view of a 4:3 or wider window, plus 5 %.
         """
         points: list[np.ndarray] = []
         geom_data = self.visual_model.createData()
@@ -287,7 +290,6 @@ class RobotScene:
             cloud = np.vstack([cloud, finite])
         low, high = cloud.min(axis=0), cloud.max(axis=0)
         centre = 0.5 * (low + high)
-        radius = max(0.5 * float(np.linalg.norm(high - low)), 0.1) + 0.05
         _, _, vt = np.linalg.svd(cloud - cloud.mean(axis=0), full_matrices=False)
         view = vt[-1] if len(vt) == 3 else np.array([1.0, 0.0, 0.0])
         view = view - view[2] * np.array([0, 0, 1.0])  # horizontal, then lift
@@ -298,5 +300,21 @@ class RobotScene:
             view = -view
         lift = math.radians(25.0)
         direction = math.cos(lift) * view + math.sin(lift) * np.array([0, 0, 1.0])
-        distance = 1.1 * radius / math.tan(math.radians(CAMERA_FOV_DEG) / 2)
+        # Fit every point (grown by LINK_MARGIN) in the view: a point at `up` above and `right`
+        # of the axis and `depth` towards the camera needs a distance >= depth + up / tan(fov/2)
+        # (vertically; horizontally with a 4:3 or wider view's half-angle).
+        right = np.cross(direction, [0, 0, 1.0])
+        right = (
+            right / np.linalg.norm(right) if np.linalg.norm(right) > 1e-9 else np.array([0, 1.0, 0])
+        )
+        up = np.cross(right, direction)
+        tan_v = math.tan(math.radians(CAMERA_FOV_DEG) / 2)
+        tan_h = tan_v * 4 / 3
+        rel = cloud - centre
+        depth = rel @ direction + LINK_MARGIN
+        needed = np.maximum(
+            depth + (np.abs(rel @ up) + LINK_MARGIN) / tan_v,
+            depth + (np.abs(rel @ right) + LINK_MARGIN) / tan_h,
+        )
+        distance = max(float(needed.max()) * 1.05, 0.3)  # [m] not inside a tiny model
         return centre, distance * direction

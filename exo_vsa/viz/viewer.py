@@ -54,6 +54,17 @@ def display_available() -> tuple[bool, str]:
     return True, f"browser {name}"
 
 
+def _reachable_samples(model: Any, count: int = 48) -> np.ndarray:
+    """Return ``count`` configurations spread over the joint limits (neutral where unbounded)."""
+    neutral = pin.neutral(model)
+    low, high = np.array(model.lowerPositionLimit), np.array(model.upperPositionLimit)
+    bounded = np.isfinite(low) & np.isfinite(high) & (high - low < 1e3)
+    rng = np.random.default_rng(0)  # the same framing every run
+    samples = np.tile(neutral, (count, 1))
+    samples[:, bounded] = rng.uniform(low[bounded], high[bounded], (count, int(bounded.sum())))
+    return np.vstack([neutral, samples])
+
+
 class LiveViewer:
     """A meshcat server plus Pinocchio's ``MeshcatVisualizer``, updated by :meth:`on_state`.
 
@@ -126,9 +137,7 @@ class LiveViewer:
         try:
             self._vis = _meshcat.connect(self.server.zmq_url)
             self._viz = self.scene.attach(self._vis, show_overlays=overlays)
-            q0 = pin.neutral(self.scene.model)
-            centre, offset = self.scene.framing(q0[None, :])
-            _meshcat.frame_scene(self._vis, centre, offset)
+            self.frame(_reachable_samples(self.scene.model))
         except Exception:
             self.close()
             raise
@@ -137,6 +146,20 @@ class LiveViewer:
             self._worker.start()
         if not quiet:
             print(f"exo_vsa viewer: open {self.url} (serving on {host} only)", flush=True)
+
+    def frame(self, q_samples: np.ndarray, extra_points: np.ndarray | None = None) -> None:
+        """Aim the camera so the robot at configurations ``q_samples`` (K, nq) fills the view.
+
+        The viewer starts framed on configurations spread over the joint limits; a caller that
+        knows the motion (a task's trajectory, a log) can frame it tighter.
+
+        Args:
+            q_samples: Configurations (K, nq) [rad].
+            extra_points: Other points (M, 3) [m] to keep in view (hand path, target).
+        """
+        centre, offset = self.scene.framing(np.atleast_2d(q_samples), extra_points)
+        with self._draw_lock:
+            _meshcat.frame_scene(self._vis, centre, offset)
 
     def draw_static(self, log: Mapping[str, np.ndarray]) -> None:
         """Draw the reference path and the target of a SimLog."""
@@ -307,6 +330,9 @@ def replay_loop(
         raise ParameterError("speed", speed, "> 0")
     arrays = load_log(log)
     viewer.draw_static(arrays)
+    step = max(1, len(arrays["q"]) // 24)
+    points = [arrays[key] for key in ("hand_position", "hand_reference") if key in arrays]
+    viewer.frame(arrays["q"][::step], np.vstack(points) if points else None)
     index = frame_indices(arrays["t"], 1.0 / viewer.period_s)
     names = ("stiffness", "spring_torque", "hand_position", "cartesian_stiffness")
     drawn = 0
@@ -323,5 +349,5 @@ def replay_loop(
                     time.sleep(delay)
             passes += 1
     except KeyboardInterrupt:
-        print("\nexo_vsa viewer: stopped")
+        print("\nexo_vsa viewer: stopped", flush=True)
     return drawn
