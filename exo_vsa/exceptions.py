@@ -62,3 +62,15 @@ class SimulationError(ExoVsaError, RuntimeError):
         self.joint = joint
         self.time = time
         super().__init__(message)
+
+
+class ViewerError(ExoVsaError, RuntimeError):
+    """The live viewer's meshcat server could not be started.
+
+    Attributes:
+        reason: What went wrong, in words.
+    """
+
+    def __init__(self, reason: str) -> None:
+        self.reason = reason
+        super().__init__(f"meshcat viewer: {reason}")

@@ -34,7 +34,7 @@ def test_view_serve_plays_the_log_on_loopback_and_cleans_up(log_path, capsys):
     before = {p.pid for p in psutil.Process().children(recursive=True)}
     assert main(["view", str(log_path), "--serve", "--loops", "1"]) == 0
     out = capsys.readouterr().out
-    assert "http://127.0.0.1:" in out and "serving on 127.0.0.1 only" in out
+    assert "http://127.0.0.1:" in out and "listening loopback only" in out
     after = {p.pid for p in psutil.Process().children(recursive=True) if p.is_running()}
     leftover = [psutil.Process(p) for p in after - before]
     assert all(p.status() == psutil.STATUS_ZOMBIE for p in leftover), leftover

@@ -4,7 +4,7 @@ meshcat is used only by :mod:`exo_vsa.viz._meshcat` (and the server entry point
 :mod:`exo_vsa.viz._server`); :mod:`exo_vsa.viz.overlays` is pure numpy.
 """
 
-from exo_vsa.viz._meshcat import ViewerError
+from exo_vsa.exceptions import ViewerError
 from exo_vsa.viz.overlays import (
     Ellipsoid,
     stiffness_colour,

@@ -26,7 +26,6 @@ import selectors
 import subprocess
 import sys
 import time
-import weakref
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -36,7 +35,7 @@ import meshcat.geometry as mg
 import numpy as np
 import umsgpack
 
-from exo_vsa.exceptions import ExoVsaError
+from exo_vsa.exceptions import ViewerError
 
 #: three.js ``InterpolateDiscrete``: a track that holds each key until the next (step changes).
 INTERPOLATE_DISCRETE = 2300
@@ -46,18 +45,6 @@ ROOT = "/meshcat"
 CAMERA_NODE = "/Cameras/default/rotated/<object>"
 
 _VIEWER_JS = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
-
-
-class ViewerError(ExoVsaError, RuntimeError):
-    """The live viewer's server could not be started or stopped talking.
-
-    Attributes:
-        reason: What went wrong, in words.
-    """
-
-    def __init__(self, reason: str) -> None:
-        self.reason = reason
-        super().__init__(f"meshcat viewer: {reason}")
 
 
 class RecordingWindow:
@@ -310,7 +297,8 @@ def decode_float32(ext: Any) -> np.ndarray:
 
 # --- server process ---------------------------------------------------------------------------
 
-_LIVE_SERVERS: weakref.WeakSet[ServerProcess] = weakref.WeakSet()
+#: Servers not closed yet; strong references, so one whose owner was dropped still stops at exit.
+_LIVE_SERVERS: set[ServerProcess] = set()
 
 
 def _close_all() -> None:

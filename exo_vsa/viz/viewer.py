@@ -12,6 +12,7 @@ until Ctrl-C (``exo-vsa view``).
 
 from __future__ import annotations
 
+import ipaddress
 import math
 import os
 import sys
@@ -145,7 +146,12 @@ class LiveViewer:
             self._worker = threading.Thread(target=self._drain, name="exo_vsa-viewer", daemon=True)
             self._worker.start()
         if not quiet:
-            print(f"exo_vsa viewer: open {self.url} (serving on {host} only)", flush=True)
+            try:
+                loopback = ipaddress.ip_address(host).is_loopback
+            except ValueError:
+                loopback = host == "localhost"
+            where = "loopback only" if loopback else f"on {host}: reachable from other machines"
+            print(f"exo_vsa viewer: open {self.url} (listening {where})", flush=True)
 
     def frame(self, q_samples: np.ndarray, extra_points: np.ndarray | None = None) -> None:
         """Aim the camera so the robot at configurations ``q_samples`` (K, nq) fills the view.
