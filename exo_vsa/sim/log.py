@@ -81,9 +81,8 @@ class SimLog:
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
         log_path, metrics_path = out / LOG_FILE, out / METRICS_FILE
-        np.savez_compressed(
-            log_path,
-            **self.arrays,
+        contents: dict[str, Any] = dict(self.arrays)
+        contents.update(
             task=np.array(self.task),
             joint_names=np.array(self.joint_names),
             hand_frame=np.array(self.hand_frame),
@@ -91,6 +90,7 @@ class SimLog:
             dt=np.array(self.dt),
             error=np.array(self.error or ""),
         )
+        np.savez_compressed(log_path, **contents)
         metrics_path.write_text(json.dumps(jsonable(self.metrics), indent=2, allow_nan=False))
         return log_path, metrics_path
 

@@ -155,7 +155,7 @@ class Simulator:
         self.on_tick = on_tick
         model = exo.model
         self.model, self.data = model, model.createData()
-        self.n = n = len(exo.joint_names)
+        self.n = len(exo.joint_names)
         self.v_idx = list(exo.v_indices)
         self.q_idx = list(exo.q_indices)
         self.dt = s.dt
