@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -12,6 +13,45 @@ from exo_vsa.exceptions import ParameterError
 PSD_TOLERANCE = 1e-9
 #: Relative asymmetry ``|K - K^T| / max(1, |K|)`` accepted (and symmetrised).
 SYMMETRY_TOLERANCE = 1e-9
+
+
+#: Decompositions of recently seen K_d (tasks often repeat the same matrix every tick).
+_DECOMPOSITIONS: dict[bytes, tuple[np.ndarray, int, np.ndarray]] = {}
+_CACHE_SIZE = 64
+
+
+def _decompose(stiffness: np.ndarray) -> tuple[np.ndarray, int, np.ndarray]:
+    """``(K_d^(1/2), rank, symmetrised K_d)`` after checking symmetry and PSD (cached)."""
+    key = stiffness.tobytes()
+    cached = _DECOMPOSITIONS.get(key)
+    if cached is not None:
+        return cached
+    scale = max(1.0, float(np.abs(stiffness).max()))
+    if np.abs(stiffness - stiffness.T).max() > SYMMETRY_TOLERANCE * scale:
+        raise ParameterError(
+            "cartesian_stiffness", stiffness.tolist(), "a symmetric 3x3 matrix [N/m]"
+        )
+    stiffness = 0.5 * (stiffness + stiffness.T)
+    eigenvalues, eigenvectors = np.linalg.eigh(stiffness)
+    if eigenvalues.min() < -PSD_TOLERANCE * max(1.0, float(np.abs(eigenvalues).max())):
+        raise ParameterError(
+            "cartesian_stiffness",
+            eigenvalues.tolist(),
+            "positive semi-definite (eigenvalues >= 0) [N/m]",
+            "eigenvalues shown",
+        )
+    eigenvalues = np.where(
+        eigenvalues > PSD_TOLERANCE * max(1.0, eigenvalues.max()), eigenvalues, 0.0
+    )
+    # K_d^(1/2) and the rank: the weighted, scale-free match (reference section 8).
+    root = (eigenvectors * np.sqrt(eigenvalues)) @ eigenvectors.T
+    result = (root, int(np.count_nonzero(eigenvalues)), stiffness)
+    for array in result[::2]:
+        array.setflags(write=False)  # shared between targets through the cache
+    if len(_DECOMPOSITIONS) >= _CACHE_SIZE:
+        _DECOMPOSITIONS.pop(next(iter(_DECOMPOSITIONS)))
+    _DECOMPOSITIONS[key] = result
+    return result
 
 
 def _finite_array(name: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
@@ -54,28 +94,10 @@ class ImpedanceTarget:
 
     def __post_init__(self) -> None:
         stiffness = _finite_array("cartesian_stiffness", self.cartesian_stiffness, (3, 3))
-        scale = max(1.0, float(np.abs(stiffness).max()))
-        if np.abs(stiffness - stiffness.T).max() > SYMMETRY_TOLERANCE * scale:
-            raise ParameterError(
-                "cartesian_stiffness", stiffness.tolist(), "a symmetric 3x3 matrix [N/m]"
-            )
-        stiffness = 0.5 * (stiffness + stiffness.T)
-        eigenvalues, eigenvectors = np.linalg.eigh(stiffness)
-        if eigenvalues.min() < -PSD_TOLERANCE * max(1.0, float(np.abs(eigenvalues).max())):
-            raise ParameterError(
-                "cartesian_stiffness",
-                eigenvalues.tolist(),
-                "positive semi-definite (eigenvalues >= 0) [N/m]",
-                "eigenvalues shown",
-            )
-        eigenvalues = np.where(
-            eigenvalues > PSD_TOLERANCE * max(1.0, eigenvalues.max()), eigenvalues, 0.0
-        )
+        root, rank, stiffness = _decompose(stiffness)
         object.__setattr__(self, "cartesian_stiffness", stiffness)
-        # K_d^(1/2) and the projector onto K_d's range: the weighted, scale-free match (ref. s. 8).
-        root = (eigenvectors * np.sqrt(eigenvalues)) @ eigenvectors.T
         object.__setattr__(self, "_sqrt_stiffness", root)
-        object.__setattr__(self, "_rank", int(np.count_nonzero(eigenvalues)))
+        object.__setattr__(self, "_rank", rank)
         if self.wrench is not None:
             wrench = np.array(self.wrench, dtype=float)
             if wrench.shape not in ((3,), (6,)):
@@ -97,11 +119,16 @@ class ImpedanceTarget:
             object.__setattr__(self, "joint_stiffness", target)
         for name in ("cartesian_weight", "torque_weight"):
             value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0.0):
+            if not (math.isfinite(value) and value >= 0.0):
                 raise ParameterError(name, value, "a finite value >= 0")
-        weight = np.array(self.joint_stiffness_weight, dtype=float)
-        if not (np.isfinite(weight).all() and (weight >= 0.0).all()):
-            raise ParameterError("joint_stiffness_weight", self.joint_stiffness_weight, ">= 0")
+        weight = self.joint_stiffness_weight
+        if isinstance(weight, (int, float)):
+            if not (math.isfinite(weight) and weight >= 0.0):
+                raise ParameterError("joint_stiffness_weight", weight, ">= 0")
+        else:
+            array = np.array(weight, dtype=float)
+            if not (np.isfinite(array).all() and (array >= 0.0).all()):
+                raise ParameterError("joint_stiffness_weight", weight, ">= 0")
 
     @property
     def sqrt_stiffness(self) -> np.ndarray:

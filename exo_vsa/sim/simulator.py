@@ -44,6 +44,7 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dposv
 
 from exo_vsa.actuator import DSOVSA, CascadePI, DynamicsParams, vsm
 from exo_vsa.actuator.sensors import _quantise_unchecked as quantise
@@ -180,7 +181,8 @@ class Simulator:
             CascadePI(p, self.dynamics, _gains_for(s.dt)) for p in exo.actuator_params
         ]
         self.motor_resolution = [
-            p.encoder_resolution if s.motor_encoder_resolution is None
+            p.encoder_resolution
+            if s.motor_encoder_resolution is None
             else s.motor_encoder_resolution
             for p in exo.actuator_params
         ]
@@ -194,14 +196,23 @@ class Simulator:
         self.t = 0.0
         self.tick = 0
         self.allocation: Allocation | None = None
-        self.stiffness = [
-            float(vsm.stiffness(p, s.initial_pivot)) for p in exo.actuator_params
-        ]
+        self.stiffness = [float(vsm.stiffness(p, s.initial_pivot)) for p in exo.actuator_params]
         self._init_actuators()
         self._arm = exo.arm_model is not None
         self._buffers(max(1, math.ceil(duration / s.dt)))
         self.failures = 0
         self.rejected_targets = 0
+        n = self.n
+        self._row = [0.0] * (len(_JOINT_COLUMNS) * n)
+        self._scratch = tuple([0.0] * n for _ in range(5))
+        self._tau_other = np.zeros(model.nv)
+        self._limit = [0.0] * n
+        self._zeros = [0.0] * n
+        self._diag = np.diag_indices(n)
+        self._a_pp_array = np.array(self._a_pp)
+        self._dof_names = _dof_names(model)
+        #: Accumulated wall time per stage [s]: allocator, task, control, dynamics, log.
+        self.stage_time = [0.0] * 5
 
     # ------------------------------------------------------------------------------ setup
     def _init_actuators(self) -> None:
@@ -245,7 +256,8 @@ class Simulator:
             SimulationError: On a NaN or a divergence (naming the joint and the time); the
                 log up to the previous tick is kept (:meth:`log`).
         """
-        start = time.perf_counter()
+        clock = time.perf_counter
+        start = clock()
         s, n, h = self.settings, self.n, self.dt
         q, v, t, k = self.q, self.v, self.t, self.tick
         if k >= len(self._rows):
@@ -253,25 +265,10 @@ class Simulator:
         alloc_row = self._alloc[k]
         # -- allocator (at its rate)
         if k % self.allocate_every == 0:
-            try:
-                target = self.task.target(t, q, v)
-                allocation = self.allocator.solve(q, target)
-            except ExoVsaError:
-                # a task handed an invalid target: hold the last stiffness, record it
-                self.rejected_targets += 1
-                alloc_row[0] = 0.0
-            else:
-                self.allocation = allocation
-                self.stiffness = allocation.stiffness.tolist()
-                alloc_row[0] = 0.0 if allocation.fallback else 1.0
-                alloc_row[1] = allocation.solve_time
-                self.failures += int(allocation.fallback)
-                self._cartesian[k] = allocation.cartesian_stiffness
-        elif self.allocation is not None:
-            alloc_row[0] = -1.0
-            self._cartesian[k] = self._cartesian[k - 1] if k else np.nan
+            self._allocate(t, q, v, k, alloc_row)
         else:
             alloc_row[0] = -1.0
+        t_alloc = clock()
         # -- task torque path (every tick)
         q_eq, torque_ff = self.task.command(t, q, v)
         q_ref, hand_ref = self.task.reference(t)
@@ -280,23 +277,24 @@ class Simulator:
             refs[:n] = q_ref
         if hand_ref is not None:
             refs[n:] = hand_ref
-        patient = self.patient.torque(t, q, v)
+        patient = self.patient.torque(t, q, v).tolist()
+        t_task = clock()
         # -- sensors, controllers, actuator derivatives (floats)
         q_list, v_list = q.tolist(), v.tolist()
         q_eq_list, ff_list = q_eq.tolist(), torque_ff.tolist()
         out_res = s.output_encoder_resolution
-        row = [0.0] * (len(_JOINT_COLUMNS) * n)
-        e_pos, e_piv, s0, grad_k, grad_c, rel = ([0.0] * n for _ in range(6))
-        tau_other = np.zeros(self.model.nv)
-        limit = [0.0] * n
+        row = self._row
+        e_pos, e_piv, s0, damping, rhs = self._scratch
+        tau_other = self._tau_other
+        limit = self._limit
         for i in range(n):
-            act, ctrl = self.actuators[i], self.controllers[i]
+            act = self.actuators[i]
             qi, vi = q_list[self.q_idx[i]], v_list[self.v_idx[i]]
             state = act.state
             if s.actuators:
                 phi_1, phi_2 = act.motor_angles(state)
                 res = self.motor_resolution[i]
-                i1, i2, status = ctrl.update_impedance(
+                i1, i2, status = self.controllers[i].update_impedance(
                     self.stiffness[i],
                     q_eq_list[i],
                     ff_list[i],
@@ -307,10 +305,13 @@ class Simulator:
                 )
                 deriv, torque_link, contact = act.derivative(state, i1, i2, qi, vi)
                 kk, cc = act.spring_gradient(state, qi)
-                e_pos[i] = deriv[2] + self._a_pp[i] * torque_link
+                a_pp = self._a_pp[i]
+                e_pos[i] = deriv[2] + a_pp * torque_link
                 e_piv[i] = deriv[3] + self._a_pv[i] * torque_link
-                s0[i], grad_k[i], grad_c[i] = torque_link, kk, cc
-                rel[i] = vi - state[2]
+                s0[i] = torque_link
+                damping[i] = d = h * kk + cc
+                rel = vi - state[2]
+                rhs[i] = torque_link + cc * rel - d * rel  # the h b term is added below
                 w1, w2 = act.motor_rates(state)
                 row[8 * n + i], row[9 * n + i] = i1, i2
                 row[10 * n + i], row[11 * n + i] = w1, w2
@@ -324,6 +325,8 @@ class Simulator:
             elif qi > self.upper[i]:
                 limit[i] = s.limit_stiffness * (self.upper[i] - qi) - s.limit_damping * max(vi, 0.0)
                 row[13 * n + i] = 1.0
+            else:
+                limit[i] = row[13 * n + i] = 0.0
             tau_other[self.v_idx[i]] = patient[i] + limit[i]
         wrench = self.task.external_wrench(t, q, v)
         if wrench is not None:
@@ -331,67 +334,100 @@ class Simulator:
                 self.model, self.data, q, self.exo.hand_frame_id, pin.LOCAL_WORLD_ALIGNED
             )
             tau_other += jac.T @ wrench
-        # -- links: explicit part, then the implicit spring solve
+        t_control = clock()
+        # -- links: explicit part, then the implicit spring solve (module docstring)
         acc_other = pin.aba(self.model, self.data, q, v, tau_other)
         if s.actuators:
             minv = pin.computeMinverse(self.model, self.data, q)
-            minv_a = minv[np.ix_(self.v_idx, self.v_idx)] if self._subset else minv
-            damping = [h * grad_k[i] + grad_c[i] for i in range(n)]
-            system = h * (np.array(damping)[:, None] * minv_a)
-            system[np.diag_indices(n)] += 1.0 + h * np.array(damping) * np.array(self._a_pp)
-            b = [float(acc_other[self.v_idx[i]]) - e_pos[i] for i in range(n)]
-            rhs = [
-                s0[i] + grad_c[i] * rel[i] - damping[i] * (rel[i] + h * b[i]) for i in range(n)
-            ]
-            spring = np.linalg.solve(system, rhs)
+            minv_a = minv[np.ix_(self.v_idx, self.v_idx)] if self._subset else minv.copy()
+            acc_list = acc_other.tolist()
+            for i in range(n):
+                rhs[i] -= damping[i] * h * (acc_list[self.v_idx[i]] - e_pos[i])
+            # (I + h D (M^-1 + A)) s = rhs, scaled by (h D)^-1 into a symmetric positive
+            # definite system ((h D)^-1 + A + M^-1) s = (h D)^-1 rhs (D > 0: the spring's
+            # damping), solved by LAPACK's Cholesky (dposv).
+            hd = h * np.array(damping)
+            minv_a[self._diag] += 1.0 / hd + self._a_pp_array
+            spring_list = dposv(minv_a, np.array(rhs) / hd)[1].tolist()
+            spring = np.array(spring_list)
             if self._subset:
                 acc = acc_other + minv[:, self.v_idx] @ spring
             else:
                 acc = acc_other + minv @ spring
-            spring_list = spring.tolist()
         else:
             acc = acc_other
-            spring_list = [0.0] * n
+            spring_list = self._zeros
         v_new = v + h * acc
         q_new = q + h * v_new if self._flat else pin.integrate(self.model, q, h * v_new)
-        # -- actuators: same implicit spring torque
-        if s.actuators:
-            for i in range(n):
-                state = self.actuators[i].state
-                acc_pos = e_pos[i] - self._a_pp[i] * spring_list[i]
-                acc_piv = e_piv[i] - self._a_pv[i] * spring_list[i]
-                rate_pos = state[2] + h * acc_pos
-                rate_piv = state[3] + h * acc_piv
-                self.actuators[i].state = [
-                    state[0] + h * rate_pos,
-                    state[1] + h * rate_piv,
-                    rate_pos,
-                    rate_piv,
-                ]
-        # -- log (one row per tick) and checks
+        # -- actuators: same implicit spring torque; log row
+        limit_speed = s.max_speed
         for i in range(n):
-            state = self.actuators[i].state
+            act = self.actuators[i]
+            state = act.state
+            if s.actuators:
+                rate_pos = state[2] + h * (e_pos[i] - self._a_pp[i] * spring_list[i])
+                rate_piv = state[3] + h * (e_piv[i] - self._a_pv[i] * spring_list[i])
+                if not (abs(rate_pos) < limit_speed and abs(rate_piv) < limit_speed):
+                    self._diverged(self.exo.joint_names[i], t + h, "actuator")
+                state = [state[0] + h * rate_pos, state[1] + h * rate_piv, rate_pos, rate_piv]
+                act.state = state
             row[i], row[n + i] = q_eq_list[i], ff_list[i]
             row[2 * n + i] = self.stiffness[i]
-            row[3 * n + i] = self.actuators[i].pivot(state)
+            row[3 * n + i] = act.pivot(state)
             row[4 * n + i] = q_list[self.q_idx[i]] - state[0]
             row[5 * n + i] = spring_list[i]
-            row[6 * n + i] = float(patient[i])
+            row[6 * n + i] = patient[i]
             row[7 * n + i] = limit[i]
-        self._check(v_new, t + h)
+        for j, rate in enumerate(v_new.tolist()):
+            if not abs(rate) < limit_speed:
+                self._diverged(self._dof_names[j], t + h, f"rate {rate!r} rad/s")
+        t_dynamics = clock()
         self._rows[k] = row
-        nv = self.model.nv
         state_row = self._state[k]
         state_row[0] = t
+        nv = self.model.nv
         state_row[1 : 1 + nv] = q
         state_row[1 + nv : 1 + 2 * nv] = v
         state_row[1 + 2 * nv :] = acc
         self.q, self.v = q_new, v_new
         self.t = (k + 1) * h
         self.tick = k + 1
-        alloc_row[2] = time.perf_counter() - start
+        end = clock()
+        alloc_row[2] = end - start
+        stages = self.stage_time
+        stages[0] += t_alloc - start
+        stages[1] += t_task - t_alloc
+        stages[2] += t_control - t_task
+        stages[3] += t_dynamics - t_control
+        stages[4] += end - t_dynamics
         if self.on_tick is not None:
-            self.on_tick(self.t, self.q, {"stiffness": self.stiffness, "spring": spring_list})
+            self.on_tick(
+                self.t, self.q, {"stiffness": self.stiffness, "spring_torque": spring_list}
+            )
+
+    def _allocate(self, t: float, q: np.ndarray, v: np.ndarray, k: int, row: np.ndarray) -> None:
+        """One allocator solve; an invalid task target is held and recorded, never raised."""
+        try:
+            target = self.task.target(t, q, v)
+            allocation = self.allocator.solve(q, target)
+        except ExoVsaError:
+            self.rejected_targets += 1
+            row[0] = 0.0
+            return
+        self.allocation = allocation
+        self.stiffness = allocation.stiffness.tolist()
+        row[0] = 0.0 if allocation.fallback else 1.0
+        row[1] = allocation.solve_time
+        self.failures += int(allocation.fallback)
+        self._cartesian[k] = allocation.cartesian_stiffness
+
+    def _diverged(self, joint: str, t: float, what: str) -> None:
+        raise SimulationError(
+            f"joint {joint!r} diverged at t = {t:.4f} s ({what}; limit "
+            f"{self.settings.max_speed} rad/s)",
+            joint=joint,
+            time=t,
+        )
 
     @property
     def _flat(self) -> bool:
@@ -400,30 +436,6 @@ class Simulator:
     @property
     def _subset(self) -> bool:
         return self.v_idx != list(range(self.model.nv))
-
-    def _check(self, v_new: np.ndarray, t: float) -> None:
-        """Raise :class:`SimulationError` on NaN or divergence, naming the joint and time."""
-        limit = self.settings.max_speed
-        if np.isfinite(v_new).all() and float(np.abs(v_new).max()) < limit:
-            fast = [
-                i for i, act in enumerate(self.actuators)
-                if not all(math.isfinite(x) for x in act.state) or abs(act.state[2]) > limit
-            ]
-            if not fast:
-                return
-            joint = self.exo.joint_names[fast[0]]
-            raise SimulationError(
-                f"actuator of joint {joint!r} diverged at t = {t:.4f} s", joint=joint, time=t
-            )
-        bad = int(np.argmax(~np.isfinite(v_new) | (np.abs(v_new) >= limit)))
-        names = [self.model.names[j] for j in range(1, self.model.njoints)]
-        joint = names[bad] if bad < len(names) else str(bad)
-        raise SimulationError(
-            f"joint {joint!r} diverged at t = {t:.4f} s (rate {v_new[bad]!r} rad/s, limit "
-            f"{limit} rad/s)",
-            joint=joint,
-            time=t,
-        )
 
     # ------------------------------------------------------------------------------ running
     def run(self, duration: float | None = None) -> SimLog:
@@ -456,6 +468,19 @@ class Simulator:
         from exo_vsa.sim.metrics import finish_log
 
         return finish_log(self, wall_time, error)
+
+
+STAGES = ("allocator", "task", "control", "dynamics", "log")
+
+
+def _dof_names(model: Any) -> list[str]:
+    """Joint name of every velocity index."""
+    names = [""] * model.nv
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        for d in range(joint.idx_v, joint.idx_v + joint.nv):
+            names[d] = model.names[j]
+    return names
 
 
 def _gains_for(dt: float) -> Any:
