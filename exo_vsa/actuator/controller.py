@@ -185,6 +185,11 @@ class CascadePI:
         self._omega = [0.0, 0.0]
         self._last = _Command()
 
+    def preload(self, current_1: float, current_2: float) -> None:
+        """Start the inner velocity integrators at these currents [A] (e.g. the currents that
+        hold a static load at t = 0, so a simulation starts in equilibrium)."""
+        self._int_v = [float(current_1), float(current_2)]
+
     # -------------------------------------------------------------------------- validation
     @staticmethod
     def check_command(stiffness: float, torque: float, equilibrium: float = 0.0) -> None:

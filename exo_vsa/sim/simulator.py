@@ -13,18 +13,21 @@ One tick (period ``dt``, default 1 ms):
 
 Integration (linearly implicit in the springs). The spring between link ``q_i`` and internal
 gear ``theta_i`` reaches 39,000 N·m/rad near the rigid end (1e5 in rigid mode), against link
-inertias of ~0.01-0.1 kg·m^2: far beyond what an explicit 1 ms step can carry. The simulator
-integrates links and actuators together with symplectic (semi-implicit) Euler and treats each
-spring torque implicitly, linearised with :meth:`DSOVSA.spring_gradient` (stiffness k, damping
-c, hard-stop contact included):
+inertias of ~0.15-0.6 kg·m^2 and an internal-gear inertia of ~0.7 kg·m^2: beyond what an
+explicit 1 ms step can carry. The simulator treats each spring torque implicitly, linearised with
+:meth:`DSOVSA.spring_gradient` (stiffness k, damping c, hard-stop contact included), as one
+step of semi-implicit Euler of links and actuators together:
 
     s+ = s0 - (h k + c) w+ + c w,    w = v_i - thetadot_i (relative rate),
 
 with the link accelerations ``M^-1 (tau_other + s+)`` (Pinocchio ``aba`` and
 ``computeMinverse``) and the actuators' ``e - a_pp s+``. Eliminating the rates leaves one
 n x n linear system per tick, ``(I + h D (M^-1 + A)) s+ = s0 + c w - D (w + h b)``. It is stable
-at any stiffness (the rigid mode included) and first-order accurate; the soft spring and the
-link dynamics are resolved at 1 kHz (``tests/test_sim.py`` checks convergence in dt).
+at any stiffness (the rigid mode included) and first-order accurate in the spring. The links
+are then advanced by the explicit midpoint rule (second order, one more ``aba``) under the
+other torques and the spring torque held at ``s+``; the actuators by semi-implicit Euler with
+the same ``s+``. With the actuators removed this is plain explicit midpoint: energy and
+trajectory converge as h^2 (``tests/test_sim.py``).
 
 Range-of-motion stops: the URDF's joint limits are the exoskeleton's mechanical stops, stiff
 damped contacts on the link (explicit; ``SimSettings.limit_stiffness``), logged when touched.
@@ -46,7 +49,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg.lapack import dposv
 
-from exo_vsa.actuator import DSOVSA, CascadePI, DynamicsParams, vsm
+from exo_vsa.actuator import DSOVSA, CascadePI, DynamicsParams, dtm, vsm
 from exo_vsa.actuator.sensors import _quantise_unchecked as quantise
 from exo_vsa.allocation import Allocation, AllocatorSettings, ImpedanceAllocator
 from exo_vsa.exceptions import ExoVsaError, ParameterError, SimulationError
@@ -71,6 +74,7 @@ class SimSettings:
         limit_stiffness: Range-of-motion stop contact stiffness [N·m/rad] (padded stop).
         limit_damping: Its damping [N·m·s/rad] (only while in contact).
         actuators: False removes the actuators (zero torque on the links): passive physics.
+        limits: False removes the range-of-motion stops (passive-physics tests).
         max_speed: A joint or motor-side rate beyond this [rad/s] is a divergence.
         progress: Show a progress bar; None = only when stderr is a terminal.
     """
@@ -83,6 +87,7 @@ class SimSettings:
     limit_stiffness: float = 1000.0
     limit_damping: float = 5.0
     actuators: bool = True
+    limits: bool = True
     max_speed: float = 200.0
     progress: bool | None = None
 
@@ -227,8 +232,14 @@ class Simulator:
             # torque on link = -k (q - theta_pos) = tau_ff  ->  theta_pos = q + tau_ff / k
             theta_pos = q_i + float(torque[i]) / k if self.settings.actuators else q_i
             act.state = [theta_pos, theta_pivot, 0.0, 0.0]
-            phi_1, phi_2 = act.motor_angles(act.state)
             self.controllers[i].reset()
+            if self.settings.actuators:
+                # motors already holding the load: ring carries alpha, sun (1 - alpha) of it
+                ring, sun = dtm.torque_split(p, float(torque[i]))
+                m1, m2 = act.dynamics.motor_1, act.dynamics.motor_2
+                self.controllers[i].preload(
+                    ring / p.ratio_ring / m1.torque_constant, sun / p.ratio_sun / m2.torque_constant
+                )
 
     def _buffers(self, ticks: int) -> None:
         n, nv = self.n, self.model.nv
@@ -319,7 +330,9 @@ class Simulator:
                 row[14 * n + i] = 1.0 if status.envelope_cut else 0.0
                 row[15 * n + i] = 1.0 if status.rejected else 0.0
             # range-of-motion stops (explicit, stiff damped contact on the link)
-            if qi < self.lower[i]:
+            if not s.limits:
+                pass
+            elif qi < self.lower[i]:
                 limit[i] = s.limit_stiffness * (self.lower[i] - qi) - s.limit_damping * min(vi, 0.0)
                 row[13 * n + i] = 1.0
             elif qi > self.upper[i]:
@@ -350,15 +363,18 @@ class Simulator:
             minv_a[self._diag] += 1.0 / hd + self._a_pp_array
             spring_list = dposv(minv_a, np.array(rhs) / hd)[1].tolist()
             spring = np.array(spring_list)
-            if self._subset:
-                acc = acc_other + minv[:, self.v_idx] @ spring
-            else:
-                acc = acc_other + minv @ spring
+            acc = acc_other + (minv[:, self.v_idx] if self._subset else minv) @ spring
+            tau_other[self.v_idx] += spring
         else:
             acc = acc_other
             spring_list = self._zeros
+        # explicit midpoint (second order) for the links, the spring torque held at s+
+        half = 0.5 * h
+        v_mid = v + half * acc
+        q_mid = q + half * v if self._flat else pin.integrate(self.model, q, half * v)
+        acc = pin.aba(self.model, self.data, q_mid, v_mid, tau_other)
         v_new = v + h * acc
-        q_new = q + h * v_new if self._flat else pin.integrate(self.model, q, h * v_new)
+        q_new = q + h * v_mid if self._flat else pin.integrate(self.model, q, h * v_mid)
         # -- actuators: same implicit spring torque; log row
         limit_speed = s.max_speed
         for i in range(n):

@@ -1,0 +1,223 @@
+"""Multi-joint simulation tests: passive physics, gravity compensation, rendered stiffness,
+divergence handling, the log, and another arm through the same simulator."""
+
+import json
+import math
+
+import example_robot_data as erd
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from exo_vsa.actuator import vsm
+from exo_vsa.allocation import ImpedanceTarget
+from exo_vsa.exceptions import SimulationError
+from exo_vsa.robot import load_exoskeleton
+from exo_vsa.sim import SimLog, SimSettings, Simulator, simulate
+from exo_vsa.patients import PatientModel
+from exo_vsa.tasks import Task
+
+
+class Hold(Task):
+    """Hold the initial posture: joint stiffness targets and gravity compensation at q."""
+
+    name = "hold"
+
+    def __init__(self, stiffness=500.0, q0=None, wrench=None, wrench_start=0.0):
+        self.stiffness, self.q0, self.wrench, self.wrench_start = (
+            stiffness,
+            q0,
+            wrench,
+            wrench_start,
+        )
+
+    def setup(self, exo, duration, dt):
+        neutral = super().setup(exo, duration, dt)
+        self.q0 = neutral if self.q0 is None else np.asarray(self.q0, float)
+        self.n = len(exo.joint_names)
+        return self.q0.copy()
+
+    def target(self, t, q, v):
+        return ImpedanceTarget(
+            joint_stiffness=np.full(self.n, self.stiffness), joint_torque=self.exo.gravity(q)
+        )
+
+    def command(self, t, q, v):
+        return self.q0, self.exo.gravity(q)
+
+    def reference(self, t):
+        return self.q0, None
+
+    def external_wrench(self, t, q, v):
+        return self.wrench if (self.wrench is not None and t >= self.wrench_start) else None
+
+
+class Damped(PatientModel):
+    """A relaxed arm reduced to viscous joint damping [N·m·s/rad]."""
+
+    def __init__(self, damping=2.0):
+        self.damping = damping
+
+    def torque(self, t, q, v):
+        return -self.damping * v[:4]
+
+
+class Free(Task):
+    """No stiffness, no torque: with the actuators removed the arm swings freely."""
+
+    name = "free"
+
+    def __init__(self, q0):
+        self.q0 = np.asarray(q0, float)
+
+    def setup(self, exo, duration, dt):
+        super().setup(exo, duration, dt)
+        return self.q0.copy()
+
+    def target(self, t, q, v):
+        return ImpedanceTarget()
+
+    def command(self, t, q, v):
+        return q.copy(), np.zeros(4)
+
+
+@pytest.fixture(scope="module")
+def exo():
+    """The default exoskeleton with its 50th-percentile patient."""
+    return load_exoskeleton()
+
+
+def passive_run(exo, dt, duration=5.0):
+    settings = SimSettings(dt=dt, actuators=False, limits=False, allocator_rate=100.0)
+    sim = Simulator(exo, Free([0.3, 0.4, 0.2, 0.5]), settings=settings, duration=duration)
+    return sim.run(duration)
+
+
+def test_passive_physics_conserves_energy_and_converges(exo):
+    """No actuators, damping or stops: energy within 1e-3 of peak KE over 5 s; dt/2 < 1e-3 rad."""
+    model, data = exo.model, exo.model.createData()
+    log = passive_run(exo, 1e-3)
+    kinetic = np.array([pin.computeKineticEnergy(model, data, q, v) for q, v in zip(log.q, log.v)])
+    energy = kinetic + np.array([pin.computePotentialEnergy(model, data, q) for q in log.q])
+    assert kinetic.max() > 1.0  # it really swings [J]
+    assert (energy.max() - energy.min()) < 1e-3 * kinetic.max()
+    fine = passive_run(exo, 5e-4)
+    assert np.abs(fine.q[::2][: len(log.q)] - log.q).max() < 1e-3
+
+
+def test_gravity_compensation_holds_posture(exo):
+    """Allocator -> CascadePI -> motors -> springs hold the neutral posture within 1 deg."""
+    log = simulate(exo, Hold(500.0), duration=2.0)
+    error = log.q[-500:] - exo.neutral()
+    assert np.degrees(np.abs(error)).max() < 1.0
+    assert log.metrics["allocator_failures"] == 0
+    assert log.metrics["hard_stop_ticks"] == 0
+
+
+def test_rendered_cartesian_stiffness_matches_allocator(exo):
+    """A small hand force displaces the hand by the compliance the allocator reported (10 %)."""
+    results = {}
+    for label, wrench in (("none", None), ("push", np.array([0.0, 0.0, -3.0, 0, 0, 0]))):
+        task = Hold(300.0, wrench=wrench, wrench_start=1.5)
+        sim = Simulator(exo, task, duration=4.0, settings=SimSettings(progress=False))
+        log = sim.run(4.0)
+        results[label] = (log.hand_position[-1000:].mean(axis=0), sim.allocation)
+    displacement = results["push"][0] - results["none"][0]
+    compliance = results["push"][1].cartesian_compliance
+    expected = compliance @ np.array([0.0, 0.0, -3.0])
+    assert np.linalg.norm(displacement - expected) < 0.1 * np.linalg.norm(expected)
+
+
+def test_divergence_is_caught_with_joint_and_time(exo):
+    """A divergence stops the run with a SimulationError naming joint and time; log kept."""
+    settings = SimSettings(actuators=False, limits=False, max_speed=0.5)
+    sim = Simulator(exo, Free([0.3, 0.4, 0.2, 0.5]), settings=settings, duration=2.0)
+    with pytest.raises(SimulationError) as info:
+        sim.run(2.0)
+    error = info.value
+    assert error.joint in exo.joint_names and 0.0 < error.time < 2.0
+    assert str(round(error.time, 4))[:4] in str(error)
+    partial = error.log  # type: ignore[attr-defined]
+    assert len(partial) == sim.tick and partial.error
+
+
+def test_log_round_trip(exo, tmp_path):
+    """SimLog.save writes log.npz + strict-JSON metrics; SimLog.load reads it back in one call."""
+    log = simulate(exo, Hold(500.0), duration=0.3, out_dir=tmp_path)
+    back = SimLog.load(tmp_path)
+    assert back.task == "hold" and back.joint_names == log.joint_names
+    for name in ("q", "stiffness", "spring_torque", "interaction_torque", "hand_position"):
+        assert np.array_equal(getattr(back, name), getattr(log, name), equal_nan=True)
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    for key in (
+        "task",
+        "duration_s",
+        "real_time_factor",
+        "tracking_rms_joint_rad",
+        "tracking_rms_hand_m",
+        "interaction_torque_peak_Nm",
+        "interaction_torque_rms_Nm",
+        "max_deflection_fraction",
+        "allocator_failures",
+    ):
+        assert key in metrics
+    assert metrics["duration_s"] == pytest.approx(0.3)
+
+
+def test_interaction_torque_is_arm_inverse_dynamics(exo):
+    """Held still, the interaction torque equals the arm's gravity torque (arm-alone rnea)."""
+    log = simulate(exo, Hold(300.0), duration=3.0, patient=Damped(2.0))
+    data = exo.arm_model.createData()
+    q = log.q[-300:].mean(axis=0)
+    arm_gravity = pin.rnea(exo.arm_model, data, q, np.zeros(4), np.zeros(4))
+    assert np.abs(log.v[-300:]).max() < 0.01  # still [rad/s]
+    assert np.allclose(log.interaction_torque[-300:].mean(axis=0), arm_gravity, atol=0.05)
+
+
+def test_range_of_motion_stop_is_a_logged_contact(exo):
+    """An equilibrium beyond the elbow's upper limit drives it into a logged, stiff stop."""
+    upper = exo.upper[3]
+    task = Hold(300.0, q0=[0.3, 0.5, 0.0, upper - 0.05])
+    task.command = lambda t, q, v: (np.array([0.3, 0.5, 0.0, upper + 0.3]), task.exo.gravity(q))
+    log = simulate(exo, task, duration=1.5)
+    assert log.metrics["limit_contact_ticks"] > 0
+    assert log.q[:, 3].max() < upper + 0.1  # the stop holds (padded contact)
+
+
+def test_allocator_rate_changes_nothing_that_matters(exo):
+    """200 Hz vs 1 kHz allocation: the held posture differs by < 0.05 deg."""
+    finals = []
+    for rate in (200.0, 1000.0):
+        log = simulate(exo, Hold(500.0), duration=1.0, settings=SimSettings(allocator_rate=rate))
+        finals.append(log.q[-1])
+    assert np.degrees(np.abs(finals[0] - finals[1])).max() < 0.05
+
+
+def test_ur5_runs_with_dso_vsas_on_every_joint():
+    """example-robot-data's UR5 through the same loader and simulator, 1 s."""
+    path = erd.getModelPath("ur_description/urdf/ur5_robot.urdf")
+    ur5 = load_exoskeleton(f"{path}/ur_description/urdf/ur5_robot.urdf")
+    assert len(ur5.joint_names) == 6
+    q0 = np.array([0.0, -1.2, 1.0, -1.0, -1.2, 0.0])
+    log = simulate(ur5, Hold(2000.0, q0=q0), duration=1.0)
+    assert len(log) == 1000 and log.error is None
+    assert np.isfinite(log.q).all()
+    assert np.degrees(np.abs(log.q[-1] - q0)).max() < 5.0
+
+
+def test_initial_state_is_static_equilibrium(exo):
+    """At t = 0 springs and motors already hold the task's torque: 0.2 s barely move."""
+    initial = vsm.stiffness(exo.actuator_params[0], SimSettings().initial_pivot)
+    log = simulate(exo, Hold(float(initial)), duration=0.2)
+    assert np.abs(log.v).max() < 0.01  # [rad/s]
+    assert math.isfinite(log.metrics["max_deflection_fraction"])
+
+
+def test_bad_settings_raise():
+    """Settings validation names the field."""
+    from exo_vsa.exceptions import ParameterError
+
+    with pytest.raises(ParameterError, match="dt"):
+        SimSettings(dt=0.0)
+    with pytest.raises(ParameterError, match="allocator_rate"):
+        SimSettings(allocator_rate=5000.0)
