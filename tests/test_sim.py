@@ -12,9 +12,9 @@ import pytest
 from exo_vsa.actuator import vsm
 from exo_vsa.allocation import ImpedanceTarget
 from exo_vsa.exceptions import SimulationError
+from exo_vsa.patients import PatientModel
 from exo_vsa.robot import load_exoskeleton
 from exo_vsa.sim import SimLog, SimSettings, Simulator, simulate
-from exo_vsa.patients import PatientModel
 from exo_vsa.tasks import Task
 
 
@@ -97,7 +97,9 @@ def test_passive_physics_conserves_energy_and_converges(exo):
     """No actuators, damping or stops: energy within 1e-3 of peak KE over 5 s; dt/2 < 1e-3 rad."""
     model, data = exo.model, exo.model.createData()
     log = passive_run(exo, 1e-3)
-    kinetic = np.array([pin.computeKineticEnergy(model, data, q, v) for q, v in zip(log.q, log.v)])
+    kinetic = np.array(
+        [pin.computeKineticEnergy(model, data, q, v) for q, v in zip(log.q, log.v, strict=True)]
+    )
     energy = kinetic + np.array([pin.computePotentialEnergy(model, data, q) for q in log.q])
     assert kinetic.max() > 1.0  # it really swings [J]
     assert (energy.max() - energy.min()) < 1e-3 * kinetic.max()
