@@ -187,9 +187,9 @@ def test_range_of_motion_stop_is_a_logged_contact(exo):
 
 
 def test_allocator_rate_changes_nothing_that_matters(exo):
-    """200 Hz vs 1 kHz allocation: the held posture differs by < 0.05 deg."""
+    """100 Hz (default) vs 1 kHz allocation: the held posture differs by < 0.05 deg."""
     finals = []
-    for rate in (200.0, 1000.0):
+    for rate in (100.0, 1000.0):
         log = simulate(exo, Hold(500.0), duration=1.0, settings=SimSettings(allocator_rate=rate))
         finals.append(log.q[-1])
     assert np.degrees(np.abs(finals[0] - finals[1])).max() < 0.05

@@ -76,13 +76,24 @@ class SimLog:
         """Alias of ``hand_position`` (N, 3) [m]."""
         return self.arrays["hand_position"]
 
+    def viz_mapping(self) -> dict[str, Any]:
+        """The log as the mapping :mod:`exo_vsa.viz` replays (its key names)."""
+        mapping: dict[str, Any] = dict(self.arrays)
+        mapping["hand_reference"] = self.arrays["hand_ref"]
+        mapping["joint_names"] = np.array(self.joint_names)
+        mapping["urdf_xml"] = np.array(self.urdf_xml)
+        mapping["hand_frame"] = np.array(self.hand_frame)
+        return mapping
+
     def save(self, directory: str | Path) -> tuple[Path, Path]:
         """Write ``log.npz`` and ``metrics.json`` into ``directory``; returns both paths."""
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
         log_path, metrics_path = out / LOG_FILE, out / METRICS_FILE
         contents: dict[str, Any] = dict(self.arrays)
+        contents.pop("hand_reference", None)
         contents.update(
+            hand_reference=self.arrays["hand_ref"],  # the name exo_vsa.viz reads
             task=np.array(self.task),
             joint_names=np.array(self.joint_names),
             hand_frame=np.array(self.hand_frame),
@@ -102,7 +113,7 @@ class SimLog:
             path = path / LOG_FILE
         if not path.is_file():
             raise ParameterError("path", str(path), "an existing log.npz file or its directory")
-        meta = ("task", "joint_names", "hand_frame", "urdf_xml", "dt", "error")
+        meta = ("task", "joint_names", "hand_frame", "urdf_xml", "dt", "error", "hand_reference")
         with np.load(path, allow_pickle=False) as data:
             arrays = {key: data[key] for key in data.files if key not in meta}
             task, names = str(data["task"]), tuple(str(n) for n in data["joint_names"])

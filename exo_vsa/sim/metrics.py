@@ -50,7 +50,7 @@ def finish_log(sim: Any, wall_time: float | None, error: str | None) -> SimLog:
     arrays["allocator_status"] = sim._alloc[:ticks, 0].copy()
     arrays["allocator_time"] = sim._alloc[:ticks, 1].copy()
     arrays["tick_time"] = sim._alloc[:ticks, 2].copy()
-    arrays["cartesian_stiffness"] = sim._cartesian[:ticks].copy()
+    arrays["cartesian_stiffness"] = _forward_fill(sim._cartesian[:ticks])
     exo = sim.exo
     arrays["hand_position"] = hand_positions(exo, arrays["q"])
     arrays["interaction_torque"] = interaction_torques(
@@ -71,6 +71,16 @@ def finish_log(sim: Any, wall_time: float | None, error: str | None) -> SimLog:
     except Exception as task_error:  # noqa: BLE001 - a task's extra metrics never lose the log
         log.metrics["task_metrics_error"] = repr(task_error)
     return log
+
+
+def _forward_fill(samples: np.ndarray) -> np.ndarray:
+    """Hold each allocator solve's value until the next one (NaN before the first)."""
+    solved = np.isfinite(samples).all(axis=(1, 2))
+    index = np.where(solved, np.arange(len(samples)), 0)
+    np.maximum.accumulate(index, out=index)
+    filled = samples[index].copy()
+    filled[: np.argmax(solved) if solved.any() else len(samples)] = np.nan
+    return filled
 
 
 def hand_positions(exo: Any, q: np.ndarray) -> np.ndarray:

@@ -64,8 +64,9 @@ class SimSettings:
 
     Attributes:
         dt: Control and integration period [s]. Default 1 ms (the cascade PI's 1 kHz).
-        allocator_rate: Allocator solves per second [Hz]. Default 200 Hz: the pivot moves at
-            most 73 mm/s, 0.37 mm per 5 ms (see ``tests/test_sim.py`` for 200 Hz vs 1 kHz).
+        allocator_rate: Allocator solves per second [Hz]. Default 100 Hz: the pivot moves at
+            most 73 mm/s, 0.73 mm per 10 ms, so the stiffness cannot change much faster; the
+            torque path still runs every tick (``tests/test_sim.py`` compares with 1 kHz).
         initial_pivot: Pivot of every actuator (and the allocator's assumption) at t = 0 [m].
             Default 45 mm (165 N·m/rad, 22 N·m envelope): holds the arm's weight from the start.
         output_encoder_resolution: Output encoder [rad/pulse]; default 14 bit (0.022 deg).
@@ -80,7 +81,7 @@ class SimSettings:
     """
 
     dt: float = 1e-3
-    allocator_rate: float = 200.0
+    allocator_rate: float = 100.0
     initial_pivot: float = 0.045
     output_encoder_resolution: float = 2.0 * math.pi / 2**14
     motor_encoder_resolution: float | None = None
@@ -214,6 +215,8 @@ class Simulator:
         self._limit = [0.0] * n
         self._zeros = [0.0] * n
         self._diag = np.diag_indices(n)
+        self._flat = bool(model.nq == model.nv)  # q + h v integrates the configuration
+        self._subset = self.v_idx != list(range(model.nv))  # unactuated DoFs exist
         self._a_pp_array = np.array(self._a_pp)
         self._dof_names = _dof_names(model)
         #: Accumulated wall time per stage [s]: allocator, task, control, dynamics, log.
@@ -364,7 +367,10 @@ class Simulator:
             spring_list = dposv(minv_a, np.array(rhs) / hd)[1].tolist()
             spring = np.array(spring_list)
             acc = acc_other + (minv[:, self.v_idx] if self._subset else minv) @ spring
-            tau_other[self.v_idx] += spring
+            if self._subset:
+                tau_other[self.v_idx] += spring
+            else:
+                tau_other += spring
         else:
             acc = acc_other
             spring_list = self._zeros
@@ -389,7 +395,7 @@ class Simulator:
                 act.state = state
             row[i], row[n + i] = q_eq_list[i], ff_list[i]
             row[2 * n + i] = self.stiffness[i]
-            row[3 * n + i] = act.pivot(state)
+            row[3 * n + i] = act._r0 * (1.0 - math.cos(min(max(state[1], 0.0), math.pi)))
             row[4 * n + i] = q_list[self.q_idx[i]] - state[0]
             row[5 * n + i] = spring_list[i]
             row[6 * n + i] = patient[i]
@@ -444,14 +450,6 @@ class Simulator:
             joint=joint,
             time=t,
         )
-
-    @property
-    def _flat(self) -> bool:
-        return bool(self.model.nq == self.model.nv)
-
-    @property
-    def _subset(self) -> bool:
-        return self.v_idx != list(range(self.model.nv))
 
     # ------------------------------------------------------------------------------ running
     def run(self, duration: float | None = None) -> SimLog:

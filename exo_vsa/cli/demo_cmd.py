@@ -1,0 +1,84 @@
+"""``exo-vsa demo TASK``: run a rehabilitation task, write its log, metrics, plots, replay."""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import json
+from pathlib import Path
+
+from exo_vsa.exceptions import ParameterError
+from exo_vsa.units import jsonable
+
+#: Metrics printed after a run (all are in metrics.json).
+SHOWN = (
+    "real_time_factor",
+    "tracking_rms_joint_rad",
+    "tracking_rms_hand_m",
+    "interaction_torque_peak_Nm",
+    "interaction_torque_rms_Nm",
+    "max_deflection_fraction",
+    "allocator_failures",
+)
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``demo`` subcommand."""
+    parser = subparsers.add_parser("demo", help="run a rehabilitation task in simulation")
+    parser.add_argument("task", nargs="?", help="task id (see --list)")
+    parser.add_argument("--list", action="store_true", help="list the tasks and exit")
+    parser.add_argument("--duration", type=float, help="simulated time [s] (task default)")
+    parser.add_argument("--height", type=float, help="patient height [m] (default 1.75)")
+    parser.add_argument("--mass", type=float, help="patient body mass [kg] (default 75)")
+    parser.add_argument(
+        "--impairment", type=float, help="patient impairment in [0, 1] (0 none, 1 paralysed)"
+    )
+    parser.add_argument("--out", type=Path, help="output folder (default out/<task>)")
+    parser.add_argument("--html", type=Path, help="also write a self-contained HTML replay")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the task and write its outputs."""
+    from exo_vsa.tasks import TASKS
+
+    if args.list or not args.task:
+        width = max((len(name) for name in TASKS), default=4)
+        for name, cls in TASKS.items():
+            print(f"  {name:<{width}}  {cls.summary}")
+        return 0 if args.list else 2
+    if args.task not in TASKS:
+        raise ParameterError("TASK", args.task, f"one of {sorted(TASKS)}")
+    from exo_vsa.report import plot_run
+    from exo_vsa.robot import Patient, load_exoskeleton
+    from exo_vsa.sim import simulate
+
+    defaults = Patient()
+    patient = Patient(
+        height=args.height if args.height is not None else defaults.height,
+        mass=args.mass if args.mass is not None else defaults.mass,
+    )
+    cls = TASKS[args.task]
+    kwargs = {}
+    if args.impairment is not None:
+        if "impairment" not in inspect.signature(cls).parameters:
+            raise ParameterError("--impairment", args.impairment, f"not used by {args.task}")
+        kwargs["impairment"] = args.impairment
+    task = cls(**kwargs)
+    exo = load_exoskeleton(patient=patient)
+    out = args.out or Path("out") / args.task
+    log = simulate(exo, task, args.duration, out_dir=out)
+    plots = plot_run(log, out, exo)
+    print(f"{args.task}: {log.metrics['duration_s']:.1f} s simulated")
+    for key in SHOWN:
+        print(f"  {key}: {json.dumps(jsonable(log.metrics.get(key)))}")
+    print(f"wrote {out / 'log.npz'}, {out / 'metrics.json'} and {len(plots)} plots in {out}/")
+    if args.html is not None:
+        from exo_vsa.viz import write_html_replay
+
+        info = write_html_replay(args.html, None, log.viz_mapping(), title=f"exo_vsa {args.task}")
+        print(
+            f"wrote {args.html} ({info.size_bytes / 1e6:.2f} MB, {info.frames} frames at "
+            f"{info.fps:g} fps)"
+        )
+    return 0
