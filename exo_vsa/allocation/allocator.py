@@ -93,7 +93,9 @@ class AllocatorSettings:
             tolerance, so solved torques lie strictly inside [-].
         eps: OSQP absolute and relative tolerance [-].
         max_iter: OSQP iteration limit.
-        time_limit: OSQP time limit per solve [s] (> 0; a safety net, a solve takes tens of us).
+        time_limit: OSQP wall-time limit per solve [s], or None (default): a wall-clock limit
+            makes results depend on the machine's load (a simulation would not be
+            reproducible); ``max_iter`` bounds the work deterministically.
         initial_pivot: Pivot the allocator assumes before its first solve [m].
     """
 
@@ -108,11 +110,11 @@ class AllocatorSettings:
     envelope_margin: float = 1e-3
     eps: float = 1e-5
     max_iter: int = 4000
-    time_limit: float = 0.002
+    time_limit: float | None = None
     initial_pivot: float = 0.030
 
     def __post_init__(self) -> None:
-        for name in ("pivot_min", "pivot_max", "period", "eps", "initial_pivot", "time_limit"):
+        for name in ("pivot_min", "pivot_max", "period", "eps", "initial_pivot"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ParameterError(name, value, "a finite value > 0")
@@ -130,6 +132,10 @@ class AllocatorSettings:
             raise ParameterError("envelope_margin", self.envelope_margin, "a value in [0, 0.5)")
         if not 0.0 < self.envelope_use <= 1.0:
             raise ParameterError("envelope_use", self.envelope_use, "a value in (0, 1]")
+        if self.time_limit is not None and not (
+            math.isfinite(self.time_limit) and self.time_limit > 0.0
+        ):
+            raise ParameterError("time_limit", self.time_limit, "None or a finite value > 0 s")
         if self.max_iter < 1:
             raise ParameterError("max_iter", self.max_iter, "an integer >= 1")
 
@@ -278,8 +284,9 @@ class ImpedanceAllocator:
             "max_iter": self.settings.max_iter,
             "polishing": False,
             "warm_starting": True,
-            "time_limit": self.settings.time_limit,
         }
+        if self.settings.time_limit is not None:
+            self._osqp_settings["time_limit"] = self.settings.time_limit
         self._osqp_settings.update(osqp_settings)
         self._solver: osqp.OSQP | None = None
         self._target: ImpedanceTarget | None = None
