@@ -200,7 +200,7 @@ def test_ur5_runs_with_dso_vsas_on_every_joint():
     path = erd.getModelPath("ur_description/urdf/ur5_robot.urdf")
     ur5 = load_exoskeleton(f"{path}/ur_description/urdf/ur5_robot.urdf")
     assert len(ur5.joint_names) == 6
-    q0 = np.array([0.0, -1.2, 1.0, -1.0, -1.2, 0.0])
+    q0 = np.array([0.0, -1.4, 0.3, -1.0, -1.2, 0.0])  # upright-ish: gravity within 55.7 N·m
     log = simulate(ur5, Hold(2000.0, q0=q0), duration=1.0)
     assert len(log) == 1000 and log.error is None
     assert np.isfinite(log.q).all()
