@@ -1,0 +1,130 @@
+"""Resistive training: the exoskeleton renders a spring-damper the patient works against."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+
+from exo_vsa.allocation import ImpedanceTarget
+from exo_vsa.patients import CompositePatient, PatientModel, RelaxedArm, VoluntaryEffort
+from exo_vsa.patients._checks import check_joint_count, per_joint, scalar
+from exo_vsa.tasks.reference_task import ReferenceTask, TargetCache
+from exo_vsa.tasks.trajectory import waypoint_reference
+
+
+@dataclass(frozen=True)
+class ResistiveParams:
+    """The resistance and the patient's exercise.
+
+    Attributes:
+        stiffness: Virtual spring toward the start posture [N·m/rad], per joint. Default
+            (0, 5, 0, 8): an elastic band of ~5-8 N·m/rad, about 10-15 % of healthy strength
+            over 1 rad (Harbo et al. 2012), the light end of progressive resistance training
+            after stroke (Ada, Dorsch & Canning, Aust. J. Physiother. 52, 2006).
+        damping: Viscous resistance [N·m·s/rad]. Default (0, 1, 0, 1.5): 1-1.5 N·m at 1 rad/s
+            (isokinetic-like resistance, chosen).
+        start: Start posture and spring rest [rad]. Default (20, 20, 0, 40) deg.
+        end: Far posture the patient moves to [rad]. Default (20, 60, 0, 110) deg.
+        move_time: Each stroke [s]. Default 1.5 s. hold_time: rest at each end [s], 0.5 s.
+    """
+
+    stiffness: tuple[float, ...] = (0.0, 5.0, 0.0, 8.0)
+    damping: tuple[float, ...] = (0.0, 1.0, 0.0, 1.5)
+    start: tuple[float, ...] = (0.349066, 0.349066, 0.0, 0.698132)
+    end: tuple[float, ...] = (0.349066, 1.047198, 0.0, 1.919862)
+    move_time: float = 1.5
+    hold_time: float = 0.5
+    _arrays: dict[str, np.ndarray] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        arrays = {
+            "stiffness": per_joint("stiffness", self.stiffness),
+            "damping": per_joint("damping", self.damping),
+        }
+        check_joint_count("damping", arrays["damping"], arrays["stiffness"].size)
+        scalar("move_time", self.move_time, 1e-3)
+        scalar("hold_time", self.hold_time, 0.0)
+        object.__setattr__(self, "_arrays", arrays)
+
+    def array(self, name: str) -> np.ndarray:
+        """A per-joint parameter as a float array (shared: do not modify)."""
+        return self._arrays[name]
+
+
+class ResistiveTask(ReferenceTask):
+    """Rendered resistance ``tau_res = -K_r (q - q_start) - B_r v`` on top of the exo's own
+    gravity and velocity terms (Pinocchio, measured ``q``, ``v``), all in the feed-forward:
+    ``tau_ff = g_exo(q) + C_exo(q, v) v + tau_res``, ``q_eq = q`` (no physical spring
+    restoring). Target: no Cartesian stiffness, ``joint_torque = tau_ff`` (rebuilt on a
+    0.25 N·m change), so the allocator picks the softest springs that deliver the torque. The
+    resistance is virtual (a torque), not the VSA's spring: the spring stays as soft as the
+    torque allows, which keeps the rendering error small. The patient (voluntary, impairment
+    0.1) strokes between ``start`` and ``end`` and supports their own arm.
+
+    Args:
+        impairment: Default patient's impairment [0, 1]. Default 0.1.
+        params: Resistance and exercise.
+    """
+
+    name: ClassVar[str] = "resistive"
+    summary: ClassVar[str] = "exo renders a spring-damper resistance the patient overcomes"
+    default_duration: ClassVar[float] = 8.0
+
+    def __init__(self, impairment: float = 0.1, params: ResistiveParams | None = None) -> None:
+        self.impairment = scalar("impairment", impairment, 0.0, 1.0)
+        self.params = params or ResistiveParams()
+
+    def setup(self, exo: Any, duration: float, dt: float) -> np.ndarray:
+        self._prepare(exo, duration, dt)
+        p = self.params
+        self._k = p.array("stiffness")
+        self._b = p.array("damping")
+        check_joint_count("stiffness", self._k, self.n)
+        self._rest = np.array(p.start, dtype=float)
+        check_joint_count("start", self._rest, self.n)
+        self.joint_ref = waypoint_reference(
+            [p.start, p.end, p.start], p.move_time, p.hold_time, duration, dt
+        )
+        self._q_eq = np.zeros(self.n)
+        self._tau = np.zeros(self.n)
+        self._work = np.zeros(self.n)
+        self._cache = TargetCache()
+        return self.joint_ref.position[0].copy()
+
+    def patient(self) -> PatientModel:
+        return CompositePatient([RelaxedArm(), VoluntaryEffort(self.impairment, self.intent)])
+
+    def resistance(self, q: np.ndarray, v: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """``-K_r (q - q_start) - B_r v`` [N·m] written into ``out``."""
+        np.subtract(self._rest, q, out=out)
+        out *= self._k
+        np.multiply(self._b, v, out=self._work)
+        out -= self._work
+        return out
+
+    def command(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        self._q_eq[:] = q
+        tau = self.resistance(q, v, self._tau)
+        tau += self.gravity_models.exo_only(q, v)
+        return self._q_eq, tau
+
+    def target(self, t: float, q: np.ndarray, v: np.ndarray) -> ImpedanceTarget:
+        torque = self.resistance(q, v, np.empty(self.n)) + self.gravity_models.exo_only(q, v)
+        return self._cache.get(torque, 0.0, None, lambda: ImpedanceTarget(joint_torque=torque))
+
+    def metrics(self, log: Any) -> dict[str, Any]:
+        try:
+            t, q, v = np.asarray(log.t), np.asarray(log.q), np.asarray(log.v)
+        except AttributeError:
+            return {}
+        if t.size < 2:
+            return {}
+        resistance = -(q - self._rest) * self._k - v * self._b
+        dt = np.diff(t, prepend=t[0])
+        power = np.sum(resistance * v, axis=1)
+        return {
+            "work_against_resistance_J": float(-np.sum(power * dt)),
+            "resistance_torque_rms_Nm": float(np.sqrt(np.mean(np.sum(resistance**2, axis=1)))),
+        }
