@@ -11,6 +11,7 @@ double-exponential form of Esteki & Mansour 1997 and Riener & Edrich 1999):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -100,28 +101,23 @@ class RelaxedArm(PatientModel):
         self._amplitude = p.stop_amplitude
         self._rate = p.stop_rate
         self._out = np.zeros(self._rest.size)
-        self._work = np.zeros(self._rest.size)
+        self._rows = [
+            tuple(float(x) for x in row)
+            for row in zip(
+                self._rest, self._stiffness, self._damping, self._lower, self._upper, strict=True
+            )
+        ]
 
     def reset(self, exo: Any) -> None:
         check_joint_count("rest", self._rest, len(exo.joint_names))
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        out, work = self._out, self._work
-        np.subtract(self._rest, q, out=out)
-        out *= self._stiffness
-        np.multiply(self._damping, v, out=work)
-        out -= work
-        # exponential stops: A e^{-B (q - q_l)} - A e^{B (q - q_u)}
-        np.subtract(self._lower, q, out=work)
-        work *= self._rate
-        np.minimum(work, 50.0, out=work)
-        np.exp(work, out=work)
-        work *= self._amplitude
-        out += work
-        np.subtract(q, self._upper, out=work)
-        work *= self._rate
-        np.minimum(work, 50.0, out=work)
-        np.exp(work, out=work)
-        work *= self._amplitude
-        out -= work
+        # Python floats: faster than numpy ufuncs on 4 elements (called at 1 kHz)
+        out, amplitude, rate, exp = self._out, self._amplitude, self._rate, math.exp
+        for j, (rest, k, b, low, high) in enumerate(self._rows):
+            angle = float(q[j])
+            value = k * (rest - angle) - b * float(v[j])
+            value += amplitude * exp(min(rate * (low - angle), 50.0))
+            value -= amplitude * exp(min(rate * (angle - high), 50.0))
+            out[j] = value
         return out

@@ -95,7 +95,10 @@ class VoluntaryEffort(PatientModel):
         self._strength = self.params.array("strength")
         n = self._kp.size
         self._out = np.zeros(n)
-        self._work = np.zeros(n)
+        self._rows = [
+            (float(a), float(b), float(c))
+            for a, b, c in zip(self._kp, self._kd, self._strength, strict=True)
+        ]
         self._hold_q = np.zeros(n)
         self._hold_v = np.zeros(n)
         self._arm: tuple[Any, Any] | None = None
@@ -112,7 +115,7 @@ class VoluntaryEffort(PatientModel):
             self._arm = None
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        out, work = self._out, self._work
+        out = self._out
         if self._gain == 0.0:
             out[:] = 0.0
             return out
@@ -120,13 +123,15 @@ class VoluntaryEffort(PatientModel):
             q_des, v_des = self._hold_q, self._hold_v
         else:
             q_des, v_des = self.intent(t)
-        np.subtract(q_des, q, out=out)
-        out *= self._kp
-        np.subtract(v_des, v, out=work)
-        work *= self._kd
-        out += work
+        gravity = None
         if self._arm is not None:
-            out += pin.computeGeneralizedGravity(self._arm[0], self._arm[1], q)
-        np.clip(out, -self._strength, self._strength, out=out)
-        out *= self._gain
+            gravity = pin.computeGeneralizedGravity(self._arm[0], self._arm[1], q)
+        gain = self._gain
+        # Python floats: faster than numpy ufuncs on 4 elements (called at 1 kHz)
+        for j, (kp, kd, strength) in enumerate(self._rows):
+            value = kp * float(q_des[j] - q[j]) + kd * float(v_des[j] - v[j])
+            if gravity is not None:
+                value += float(gravity[j])
+            value = strength if value > strength else (-strength if value < -strength else value)
+            out[j] = gain * value
         return out

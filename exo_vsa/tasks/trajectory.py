@@ -74,7 +74,7 @@ class SampledReference:
 
 
 def waypoint_reference(
-    waypoints: Sequence[np.ndarray] | np.ndarray,
+    waypoints: Sequence[Sequence[float]] | Sequence[np.ndarray] | np.ndarray,
     move_time: float | Sequence[float],
     hold_time: float,
     duration: float,

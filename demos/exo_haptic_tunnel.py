@@ -1,0 +1,25 @@
+"""A straight 20 cm hand tunnel, 1000 N/m across, the equilibrium sliding with the hand along it.
+
+Runs the ``haptic-tunnel`` task with its default patient and writes log.npz + metrics.json.
+"""
+
+from pathlib import Path
+
+from exo_vsa.robot import load_exoskeleton
+from exo_vsa.sim import simulate
+from exo_vsa.tasks import HapticTunnelTask
+
+OUT = Path("out") / "demos" / "haptic-tunnel"
+
+
+def main() -> None:
+    exo = load_exoskeleton()  # default patient: 1.75 m, 75 kg
+    task = HapticTunnelTask()
+    log = simulate(exo, task, task.default_duration, out_dir=OUT)  # [s]
+    for name, value in log.metrics.items():
+        print(f"{name}: {value}")
+    print(f"output: {OUT}/")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,25 @@
+"""The exoskeleton carries its own weight with the softest springs; the patient moves freely.
+
+Runs the ``transparent`` task with its default patient and writes log.npz + metrics.json.
+"""
+
+from pathlib import Path
+
+from exo_vsa.robot import load_exoskeleton
+from exo_vsa.sim import simulate
+from exo_vsa.tasks import TransparentTask
+
+OUT = Path("out") / "demos" / "transparent"
+
+
+def main() -> None:
+    exo = load_exoskeleton()  # default patient: 1.75 m, 75 kg
+    task = TransparentTask()
+    log = simulate(exo, task, task.default_duration, out_dir=OUT)  # [s]
+    for name, value in log.metrics.items():
+        print(f"{name}: {value}")
+    print(f"output: {OUT}/")
+
+
+if __name__ == "__main__":
+    main()
