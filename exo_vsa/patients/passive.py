@@ -114,9 +114,10 @@ class RelaxedArm(PatientModel):
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         # Python floats: faster than numpy ufuncs on 4 elements (called at 1 kHz)
         out, amplitude, rate, exp = self._out, self._amplitude, self._rate, math.exp
+        angles, rates = q.tolist(), v.tolist()
         for j, (rest, k, b, low, high) in enumerate(self._rows):
-            angle = float(q[j])
-            value = k * (rest - angle) - b * float(v[j])
+            angle = angles[j]
+            value = k * (rest - angle) - b * rates[j]
             value += amplitude * exp(min(rate * (low - angle), 50.0))
             value -= amplitude * exp(min(rate * (angle - high), 50.0))
             out[j] = value

@@ -80,16 +80,18 @@ class Spasticity(PatientModel):
         self._threshold = self.params.array("threshold")
         self._sign = self.params.array("stretch_sign")
         self._out = np.zeros(self._gain.size)
+        self._rows = [
+            (float(a), float(b), float(c))
+            for a, b, c in zip(self._sign, self._threshold, self._gain, strict=True)
+        ]
 
     def reset(self, exo: Any) -> None:
         check_joint_count("gain", self._gain, len(exo.joint_names))
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        out = self._out
-        np.multiply(self._sign, v, out=out)  # stretch velocity
-        out -= self._threshold
-        np.maximum(out, 0.0, out=out)
-        out *= self._gain
-        out *= self._sign
-        np.negative(out, out=out)
+        out, rates = self._out, v.tolist()
+        # Python floats: faster than numpy ufuncs on 4 elements (called at 1 kHz)
+        for j, (sign, threshold, gain) in enumerate(self._rows):
+            excess = sign * rates[j] - threshold  # stretch velocity above threshold [rad/s]
+            out[j] = -sign * gain * excess if excess > 0.0 else 0.0
         return out

@@ -95,6 +95,7 @@ class VoluntaryEffort(PatientModel):
         self._strength = self.params.array("strength")
         n = self._kp.size
         self._out = np.zeros(n)
+        self._zero_list = [0.0] * n
         self._rows = [
             (float(a), float(b), float(c))
             for a, b, c in zip(self._kp, self._kd, self._strength, strict=True)
@@ -123,15 +124,15 @@ class VoluntaryEffort(PatientModel):
             q_des, v_des = self._hold_q, self._hold_v
         else:
             q_des, v_des = self.intent(t)
-        gravity = None
         if self._arm is not None:
-            gravity = pin.computeGeneralizedGravity(self._arm[0], self._arm[1], q)
+            gravity = pin.computeGeneralizedGravity(self._arm[0], self._arm[1], q).tolist()
+        else:
+            gravity = self._zero_list
         gain = self._gain
+        angles, rates, q_goal, v_goal = q.tolist(), v.tolist(), q_des.tolist(), v_des.tolist()
         # Python floats: faster than numpy ufuncs on 4 elements (called at 1 kHz)
         for j, (kp, kd, strength) in enumerate(self._rows):
-            value = kp * float(q_des[j] - q[j]) + kd * float(v_des[j] - v[j])
-            if gravity is not None:
-                value += float(gravity[j])
+            value = kp * (q_goal[j] - angles[j]) + kd * (v_goal[j] - rates[j]) + gravity[j]
             value = strength if value > strength else (-strength if value < -strength else value)
             out[j] = gain * value
         return out
