@@ -243,3 +243,44 @@ def test_task_rejects_bad_impairment():
         with pytest.raises(ParameterError, match="impairment"):
             cls(impairment=2.0)
     assert isinstance(PassiveROMTask(impairment=0.5).patient(), PatientModel)
+
+
+def _ideal_spring_loop(exo, task, duration):
+    """Closed loop with ideal springs (tau = tau_ff + k (q_eq - q), k from the real allocator at
+    200 Hz), Pinocchio aba, semi-implicit Euler at 1 kHz; no actuator dynamics. Returns the
+    joint errors (N, 4) [rad], the interaction torques (N, 4) [N·m] and the final q."""
+    dt = 1e-3
+    q = task.setup(exo, duration, dt)
+    v = np.zeros(4)
+    patient = task.patient()
+    patient.reset(exo)
+    allocator = ImpedanceAllocator(exo)
+    data, arm_data = exo.model.createData(), exo.arm_model.createData()
+    errors, interaction = [], []
+    for i in range(int(duration / dt)):
+        t = i * dt
+        if i % 5 == 0:
+            stiffness = allocator.solve(q, task.target(t, q, v)).stiffness
+        q_eq, tau_ff = task.command(t, q, v)
+        tau_patient = patient.torque(t, q, v).copy()
+        a = pin.aba(exo.model, data, q, v, tau_ff + stiffness * (q_eq - q) + tau_patient)
+        interaction.append(pin.rnea(exo.arm_model, arm_data, q, v, a) - tau_patient)
+        v = v + dt * a
+        q = q + dt * v
+        errors.append(q - task.reference(t + dt)[0])
+    return np.array(errors), np.array(interaction), q
+
+
+def test_ideal_spring_loops_track_and_stay_in_limits(exo):
+    """With ideal springs every task stays finite and inside the joint limits; passive ROM
+    tracks within 0.5 deg RMS per joint and transparent mode keeps the RMS interaction torque
+    below 0.5 N·m per joint, under a tenth of passive ROM's."""
+    results = {}
+    for name, cls in TASKS.items():
+        errors, interaction, q = _ideal_spring_loop(exo, cls(), 2.5)
+        assert np.isfinite(errors).all() and np.isfinite(interaction).all(), name
+        assert np.all(q >= exo.lower) and np.all(q <= exo.upper), name
+        results[name] = (np.sqrt((errors**2).mean(axis=0)), np.sqrt((interaction**2).mean(axis=0)))
+    assert np.all(results["passive-rom"][0] < np.radians(0.5))
+    assert np.all(results["transparent"][1] < 0.5)
+    assert results["transparent"][1].max() < 0.1 * results["passive-rom"][1].max()
