@@ -284,3 +284,21 @@ def test_ideal_spring_loops_track_and_stay_in_limits(exo):
     assert np.all(results["passive-rom"][0] < np.radians(0.5))
     assert np.all(results["transparent"][1] < 0.5)
     assert results["transparent"][1].max() < 0.1 * results["passive-rom"][1].max()
+
+
+def test_every_task_has_a_hand_reference_matching_its_joint_reference(exo, tasks):
+    """reference(t) gives a joint and a hand reference; the hand is FK of the joints (1e-6 m)."""
+    for name, (task, _) in tasks.items():
+        for t in TIMES:
+            q_ref, hand_ref = task.reference(t)
+            assert hand_ref is not None and hand_ref.shape == (3,), name
+            assert np.linalg.norm(exo.hand_position(q_ref) - hand_ref) < 1e-6, name
+
+
+def test_task_rejects_posture_outside_limits(exo):
+    """A start posture outside the joint limits raises ParameterError naming it."""
+    from exo_vsa.tasks import PassiveROMParams
+
+    task = PassiveROMTask(params=PassiveROMParams(start=(0.3, 0.3, 0.0, -1.0)))
+    with pytest.raises(ParameterError, match="start"):
+        task.setup(exo, 1.0, DT)

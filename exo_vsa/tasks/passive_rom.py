@@ -75,9 +75,11 @@ class PassiveROMTask(ReferenceTask):
     def setup(self, exo: Any, duration: float, dt: float) -> np.ndarray:
         self._prepare(exo, duration, dt)
         p = self.params
+        start, end = self.check_posture("start", p.start), self.check_posture("end", p.end)
         self.joint_ref = waypoint_reference(
-            [p.start, p.end, p.start], p.move_time, p.hold_time, duration, dt
+            [start, end, start], p.move_time, p.hold_time, duration, dt
         )
+        self.hand_ref = self.hand_of(self.joint_ref.position)
         model, data = exo.model, exo.model.createData()
         ref = self.joint_ref
         self.feedforward = np.array(

@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from exo_vsa.allocation import ImpedanceTarget
 from exo_vsa.exceptions import ParameterError
@@ -87,6 +88,25 @@ class ReferenceTask(Task):
         """What the voluntary patient tries to follow: ``(q_ref [rad], v_ref [rad/s])``."""
         i = self._i(t)
         return self.joint_ref.position[i], self.joint_ref.velocity[i]
+
+    def hand_of(self, q_path: np.ndarray) -> np.ndarray:
+        """Hand positions (N, 3) [m] of joint configurations (N, nq) (Pinocchio FK, setup only)."""
+        model, data, frame = self.exo.model, self.exo.model.createData(), self.exo.hand_frame_id
+        out = np.empty((q_path.shape[0], 3))
+        for i, q in enumerate(q_path):
+            pin.forwardKinematics(model, data, q)
+            out[i] = pin.updateFramePlacement(model, data, frame).translation
+        return out
+
+    def check_posture(self, name: str, posture: tuple[float, ...]) -> np.ndarray:
+        """A default posture as an array, refused (ParameterError) if it does not have one
+        entry per actuated joint or lies outside the joint limits."""
+        array = np.array(posture, dtype=float)
+        if array.shape != (self.n,):
+            raise ParameterError(name, posture, f"{self.n} joint angles [rad]")
+        if np.any(array < self.exo.lower) or np.any(array > self.exo.upper):
+            raise ParameterError(name, posture, "inside the joint limits [rad]")
+        return array
 
     def hand_path_reference(self, hand: SampledReference, q_start: np.ndarray) -> None:
         """Set ``joint_ref`` and ``hand_ref`` from a hand reference by IK of every row

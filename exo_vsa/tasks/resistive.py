@@ -84,9 +84,11 @@ class ResistiveTask(ReferenceTask):
         check_joint_count("stiffness", self._k, self.n)
         self._rest = np.array(p.start, dtype=float)
         check_joint_count("start", self._rest, self.n)
+        start, end = self.check_posture("start", p.start), self.check_posture("end", p.end)
         self.joint_ref = waypoint_reference(
-            [p.start, p.end, p.start], p.move_time, p.hold_time, duration, dt
+            [start, end, start], p.move_time, p.hold_time, duration, dt
         )
+        self.hand_ref = self.hand_of(self.joint_ref.position)
         self._q_eq = np.zeros(self.n)
         self._tau = np.zeros(self.n)
         self._work = np.zeros(self.n)

@@ -78,9 +78,11 @@ class TransparentTask(ReferenceTask):
     def setup(self, exo: Any, duration: float, dt: float) -> np.ndarray:
         self._prepare(exo, duration, dt)
         p = self.params
+        start, end = self.check_posture("start", p.start), self.check_posture("end", p.end)
         self.joint_ref = waypoint_reference(
-            [p.start, p.end, p.start], p.move_time, p.hold_time, duration, dt
+            [start, end, start], p.move_time, p.hold_time, duration, dt
         )
+        self.hand_ref = self.hand_of(self.joint_ref.position)
         self._q_eq = np.zeros(self.n)
         self._tau = np.zeros(self.n)
         self._stiffness = (
