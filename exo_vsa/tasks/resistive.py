@@ -20,18 +20,20 @@ class ResistiveParams:
 
     Attributes:
         stiffness: Virtual spring toward the start posture [N·m/rad], per joint. Default
-            (0, 5, 0, 8): an elastic band of ~5-8 N·m/rad, about 10-15 % of healthy strength
-            over 1 rad (Harbo et al. 2012), the light end of progressive resistance training
-            after stroke (Ada, Dorsch & Canning, Aust. J. Physiother. 52, 2006).
-        damping: Viscous resistance [N·m·s/rad]. Default (0, 1, 0, 1.5): 1-1.5 N·m at 1 rad/s
-            (isokinetic-like resistance, chosen).
+            (0, 3, 0, 4): an elastic band of 3-4 N·m/rad, 5-10 % of healthy strength over
+            1 rad (Harbo et al. 2012), the light end of progressive resistance training after
+            stroke (Ada, Dorsch & Canning, Aust. J. Physiother. 52, 2006). With the default
+            voluntary gains the patient ends a stroke about 10 deg short at the elbow (the
+            PD patient pushes in proportion to its error).
+        damping: Viscous resistance [N·m·s/rad]. Default (0, 0.5, 0, 0.8): 0.5-0.8 N·m at
+            1 rad/s (isokinetic-like resistance, chosen).
         start: Start posture and spring rest [rad]. Default (20, 20, 0, 40) deg.
         end: Far posture the patient moves to [rad]. Default (20, 60, 0, 110) deg.
         move_time: Each stroke [s]. Default 1.5 s. hold_time: rest at each end [s], 0.5 s.
     """
 
-    stiffness: tuple[float, ...] = (0.0, 5.0, 0.0, 8.0)
-    damping: tuple[float, ...] = (0.0, 1.0, 0.0, 1.5)
+    stiffness: tuple[float, ...] = (0.0, 3.0, 0.0, 4.0)
+    damping: tuple[float, ...] = (0.0, 0.5, 0.0, 0.8)
     start: tuple[float, ...] = (0.349066, 0.349066, 0.0, 0.698132)
     end: tuple[float, ...] = (0.349066, 1.047198, 0.0, 1.919862)
     move_time: float = 1.5
