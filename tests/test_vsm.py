@@ -118,3 +118,19 @@ def test_bad_angle_and_deflection_raise():
         vsm.elastic_energy(P, 0.045, 0.5)
     with pytest.raises(ExoVsaError):
         vsm.elastic_energy(P, 0.045, math.nan)
+
+
+@given(st.floats(min_value=1e-3, max_value=55.0))
+def test_stiffness_for_torque_inverts_the_envelope(torque):
+    """max_torque at the pivot of stiffness_for_torque(tau) is tau (the envelope's inverse)."""
+    stiffness = vsm.stiffness_for_torque(P, torque)
+    pivot = vsm.pivot_for_stiffness(P, stiffness)
+    assert vsm.max_torque(P, pivot) == pytest.approx(torque, rel=1e-9)
+    softer = vsm.pivot_for_stiffness(P, 0.99 * stiffness)
+    assert vsm.max_torque(P, softer) < torque
+
+
+def test_stiffness_for_torque_refuses_beyond_nominal():
+    """A torque above the nominal torque raises, naming 'torque'."""
+    with pytest.raises(ParameterError, match="torque"):
+        vsm.stiffness_for_torque(P, 60.0)

@@ -150,3 +150,19 @@ def elastic_energy(params: DSOVSAParams, pivot: ArrayLike, deflection: ArrayLike
     if np.ndim(pivot) == 0 and np.ndim(deflection) == 0:
         return float(result)
     return result
+
+
+def stiffness_for_torque(params: DSOVSAParams, torque: ArrayLike) -> ArrayLike:
+    r"""Lowest stiffness [N·m/rad] whose envelope holds a torque magnitude [N·m].
+
+    Inverse of :func:`max_torque` in closed form: the envelope is
+    :math:`\min(\delta\theta_{mech}, h_{s,max}\sqrt{k_s\delta})`, so
+    :math:`\delta = \max(\tau/\theta_{mech}, \tau^2/(h_{s,max}^2 k_s))`. Torques above the nominal
+    torque cannot be held at any stiffness.
+
+    Raises:
+        ParameterError: If a torque is NaN, negative or above ``nominal_torque``.
+    """
+    value = checked("torque", torque, 0.0, params.nominal_torque, "N·m")
+    spring = value**2 / (params.spring_max_compression**2 * params.spring_constant)
+    return like_input(torque, np.maximum(value / params.max_deflection_mech, spring))

@@ -7,6 +7,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from exo_vsa.actuator import vsm
 from exo_vsa.allocation import ImpedanceTarget
 from exo_vsa.patients import CompositePatient, PatientModel, RelaxedArm, VoluntaryEffort
 from exo_vsa.patients._checks import check_joint_count, per_joint, scalar
@@ -30,6 +31,12 @@ class ResistiveParams:
         start: Start posture and spring rest [rad]. Default (20, 20, 0, 40) deg.
         end: Far posture the patient moves to [rad]. Default (20, 60, 0, 110) deg.
         move_time: Each stroke [s]. Default 1.5 s. hold_time: rest at each end [s], 0.5 s.
+        headroom: Stiffness floor factor [-]: each joint's spring is kept at least as stiff as
+            its envelope needs to hold ``headroom`` times the peak torque of the exercise
+            (resistance + exo terms along the reference) at the allocator's 80 % envelope use.
+            Default 1.5. The pivot stiffens at most at 73 mm/s; without a floor the allocator
+            softens a joint whenever the resistance passes through zero and the next stroke
+            drives it into its deflection stop (measured: 1,650 stop ticks, 116 N·m peaks).
     """
 
     stiffness: tuple[float, ...] = (0.0, 3.0, 0.0, 4.0)
@@ -38,6 +45,7 @@ class ResistiveParams:
     end: tuple[float, ...] = (0.349066, 1.047198, 0.0, 1.919862)
     move_time: float = 1.5
     hold_time: float = 0.5
+    headroom: float = 1.5
     _arrays: dict[str, np.ndarray] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -48,6 +56,7 @@ class ResistiveParams:
         check_joint_count("damping", arrays["damping"], arrays["stiffness"].size)
         scalar("move_time", self.move_time, 1e-3)
         scalar("hold_time", self.hold_time, 0.0)
+        scalar("headroom", self.headroom, 1.0)
         object.__setattr__(self, "_arrays", arrays)
 
     def array(self, name: str) -> np.ndarray:
@@ -95,7 +104,23 @@ class ResistiveTask(ReferenceTask):
         self._tau = np.zeros(self.n)
         self._work = np.zeros(self.n)
         self._cache = TargetCache()
+        self._floor = self._stiffness_floor(exo)
         return self.joint_ref.position[0].copy()
+
+    def _stiffness_floor(self, exo: Any) -> np.ndarray:
+        """Per-joint stiffness [N·m/rad] holding ``headroom`` x the exercise's peak torque."""
+        ref = self.joint_ref
+        work = np.empty(self.n)
+        peak = np.zeros(self.n)
+        for k in range(0, len(ref.position), 10):
+            q, v = ref.position[k], ref.velocity[k]
+            torque = self.resistance(q, v, work) + self.gravity_models.exo_only(q, v)
+            np.maximum(peak, np.abs(torque), out=peak)
+        floor = np.empty(self.n)
+        for i, params in enumerate(exo.actuator_params):
+            demand = min(self.params.headroom * peak[i] / 0.8, params.nominal_torque)
+            floor[i] = max(float(vsm.stiffness_for_torque(params, demand)), 1.0)
+        return floor
 
     def patient(self) -> PatientModel:
         return CompositePatient([RelaxedArm(), VoluntaryEffort(self.impairment, self.intent)])
@@ -116,7 +141,12 @@ class ResistiveTask(ReferenceTask):
 
     def target(self, t: float, q: np.ndarray, v: np.ndarray) -> ImpedanceTarget:
         torque = self.resistance(q, v, np.empty(self.n)) + self.gravity_models.exo_only(q, v)
-        return self._cache.get(torque, 0.0, None, lambda: ImpedanceTarget(joint_torque=torque))
+        return self._cache.get(
+            torque,
+            0.0,
+            None,
+            lambda: ImpedanceTarget(joint_torque=torque, joint_stiffness=self._floor),
+        )
 
     def metrics(self, log: Any) -> dict[str, Any]:
         try:

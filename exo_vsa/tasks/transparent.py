@@ -23,10 +23,15 @@ class TransparentParams:
         start: Start posture [rad]. Default (20, 20, 0, 60) deg.
         end: Far posture [rad]. Default (20, 70, 0, 110) deg.
         move_time: Each stroke [s]. Default 2.0 s. hold_time: rest at each end [s], 0.5 s.
-        joint_stiffness: None (default): transparent, no stiffness asked, the allocator
-            softens every joint as far as the torque allows. A value [N·m/rad]: the same
-            rendering through springs that stiff, the comparison case ("the same motion at
-            high stiffness").
+        joint_stiffness: None (default): transparent, the allocator softens every joint as
+            far as the torque allows, down to ``minimum_stiffness``. A value [N·m/rad]: the
+            same rendering through springs that stiff, the comparison case ("the same motion
+            at high stiffness").
+        minimum_stiffness: Stiffness floor of the transparent mode [N·m/rad]. Default 5: the
+            pivot cannot stiffen faster than 73 mm/s, so a joint at the very softest end
+            (0.05 N·m/rad) meets a sudden torque with its deflection stop (a hard impact,
+            measured: 400 stop ticks and 2.2 N·m interaction peaks in 8 s); at 5 N·m/rad the
+            30 deg travel holds 2.6 N·m of unplanned torque while the pivot catches up.
     """
 
     start: tuple[float, ...] = (0.349066, 0.349066, 0.0, 1.047198)
@@ -34,8 +39,10 @@ class TransparentParams:
     move_time: float = 2.0
     hold_time: float = 0.5
     joint_stiffness: float | None = None
+    minimum_stiffness: float = 5.0
 
     def __post_init__(self) -> None:
+        scalar("minimum_stiffness", self.minimum_stiffness, 1e-6)
         scalar("move_time", self.move_time, 1e-3)
         scalar("hold_time", self.hold_time, 0.0)
         if self.joint_stiffness is not None and not (
@@ -85,9 +92,8 @@ class TransparentTask(ReferenceTask):
         self.hand_ref = self.hand_of(self.joint_ref.position)
         self._q_eq = np.zeros(self.n)
         self._tau = np.zeros(self.n)
-        self._stiffness = (
-            None if p.joint_stiffness is None else np.full(self.n, float(p.joint_stiffness))
-        )
+        floor = p.minimum_stiffness if p.joint_stiffness is None else p.joint_stiffness
+        self._stiffness = np.full(self.n, float(floor))
         self._cache = TargetCache()
         return self.joint_ref.position[0].copy()
 
@@ -109,6 +115,5 @@ class TransparentTask(ReferenceTask):
             lambda: ImpedanceTarget(
                 joint_torque=torque,
                 joint_stiffness=stiffness,
-                joint_stiffness_weight=0.0 if stiffness is None else 1.0,
             ),
         )
