@@ -14,10 +14,11 @@ $(STAMP): pyproject.toml constraints.txt
 	$(BIN)/python -m pip install -q -c constraints.txt -e '.[dev]'
 	touch $(STAMP)
 
+# The main job: assist-as-needed reaching (10 s) with its log, metrics, plots and HTML replay.
 demo: $(STAMP)
-	$(BIN)/exo-vsa datasheet --plot $(OUT)/datasheet
-	$(BIN)/python demos/arm4_replay.py $(OUT)/viz
-	@echo "demo output: $(OUT)/datasheet/ $(OUT)/viz/"
+	$(BIN)/exo-vsa demo assist-reaching --out $(OUT)/assist-reaching \
+		--html $(OUT)/assist-reaching/replay.html
+	@echo "demo output: $(OUT)/assist-reaching/ (log.npz, metrics.json, *.png, replay.html)"
 
 lint: $(STAMP)
 	$(BIN)/ruff check exo_vsa tests bench demos
@@ -40,6 +41,7 @@ test: lint typecheck pytest
 
 bench: $(STAMP)
 	$(BIN)/python bench/allocator.py
+	$(BIN)/python bench/tick.py
 	$(BIN)/python bench/viz.py
 
 clean:
