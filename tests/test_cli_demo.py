@@ -14,7 +14,7 @@ def test_list_shows_the_contract_ids(capsys):
     """--list prints every task id of the contract."""
     assert main(["demo", "--list"]) == 0
     out = capsys.readouterr().out
-    assert CONTRACT_IDS <= set(TASKS)
+    assert set(TASKS) >= CONTRACT_IDS
     for name in CONTRACT_IDS:
         assert name in out
 
