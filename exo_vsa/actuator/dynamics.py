@@ -49,6 +49,11 @@ from exo_vsa.exceptions import ParameterError
 
 State = list  # [theta_pos, theta_pivot, rate_pos, rate_pivot] floats
 
+_PI = math.pi
+_INF = math.inf
+_cos = math.cos
+_tanh = math.tanh
+
 
 @dataclass(frozen=True)
 class DynamicsParams:
@@ -161,6 +166,40 @@ class DSOVSA:
         self._gain = p.lever_gain
         self._ks = d.structural_stiffness
         self._hr = p.spring_max_compression / p.output_radius
+        # Hot-path constants as plain floats (the parameter dataclasses are frozen): the
+        # per-tick methods read these instead of walking ``self.params``/``self.dynamics``.
+        m1c, m2c = d.motor_1, d.motor_2
+        self._n1, self._n2 = p.ratio_ring, p.ratio_sun
+        self._motor_1 = (
+            m1c.continuous_current,
+            m1c.torque_constant,
+            m1c.viscous_friction,
+            m1c.coulomb_friction,
+            m1c.friction_speed,
+        )
+        self._motor_2 = (
+            m2c.continuous_current,
+            m2c.torque_constant,
+            m2c.viscous_friction,
+            m2c.coulomb_friction,
+            m2c.friction_speed,
+        )
+        self._theta_mech = p.max_deflection_mech
+        self._spring_constants = (
+            d.damping_time,
+            d.deflection_damping,
+            d.stop_stiffness,
+            d.stop_damping,
+        )
+        self._pivot_constants = (
+            d.pivot_viscous,
+            d.pivot_friction,
+            d.friction_speed,
+            d.travel_stiffness,
+            d.travel_damping,
+        )
+        # A subclass with its own spring law (e.g. the coupled baseline) keeps the generic path.
+        self._plain_spring = type(self)._spring is DSOVSA._spring
         omega_max = math.sqrt((d.structural_stiffness + d.stop_stiffness) * c / det)
         omega_max = max(omega_max, math.sqrt(d.travel_stiffness * a / det))
         self.max_substep = 0.5 / omega_max
@@ -279,43 +318,105 @@ class DSOVSA:
             ``(state_dot, torque_on_link, contact)``: the derivative (4 floats), the torque the
             actuator applies to the link [N·m] and whether the deflection hard stop is engaged.
         """
-        p, d = self.params, self.dynamics
-        m1, m2 = d.motor_1, d.motor_2
+        rates, torque, contact, _, _ = self._derivative(
+            state, current_1, current_2, q_out, v_out, False
+        )
+        return rates, torque, contact
+
+    def derivative_and_gradient(
+        self, state: list[float], current_1: float, current_2: float, q_out: float, v_out: float
+    ) -> tuple[tuple[float, float, float, float], float, bool, float, float]:
+        """:meth:`derivative` and :meth:`spring_gradient` in one call (the same values).
+
+        Args:
+            state, current_1, current_2, q_out, v_out: As :meth:`derivative`.
+
+        Returns:
+            ``(state_dot, torque_on_link, contact, stiffness, damping)``: :meth:`derivative`'s
+            three values, then ``-d tau_link / d q_out`` [N·m/rad] and ``-d tau_link / d v_out``
+            [N·m·s/rad] as :meth:`spring_gradient` returns them.
+        """
+        return self._derivative(state, current_1, current_2, q_out, v_out, True)
+
+    def _derivative(
+        self,
+        state: list[float],
+        current_1: float,
+        current_2: float,
+        q_out: float,
+        v_out: float,
+        gradient: bool,
+    ) -> tuple[tuple[float, float, float, float], float, bool, float, float]:
+        """Body of :meth:`derivative` (floats only, constants cached in ``__init__``); the
+        gradient is computed only if asked (else zeros)."""
+        theta_pos, angle, rate_pos, rate_pivot = state
         rho = self._rho
-        rate_pos, rate_pivot = state[2], state[3]
-        omega_1 = p.ratio_ring * (rate_pos + rho * rate_pivot)
-        omega_2 = p.ratio_sun * (rate_pos - rate_pivot)
-        lim = m1.continuous_current
+        n1, n2 = self._n1, self._n2
+        omega_1 = n1 * (rate_pos + rho * rate_pivot)
+        omega_2 = n2 * (rate_pos - rate_pivot)
+        lim, kt, viscous, coulomb, speed = self._motor_1
         i1 = lim if current_1 > lim else (-lim if current_1 < -lim else current_1)
-        lim = m2.continuous_current
+        t1 = kt * i1 - viscous * omega_1 - coulomb * _tanh(omega_1 / speed)
+        lim, kt, viscous, coulomb, speed = self._motor_2
         i2 = lim if current_2 > lim else (-lim if current_2 < -lim else current_2)
-        t1 = (
-            m1.torque_constant * i1
-            - m1.viscous_friction * omega_1
-            - m1.coulomb_friction * math.tanh(omega_1 / m1.friction_speed)
-        )
-        t2 = (
-            m2.torque_constant * i2
-            - m2.viscous_friction * omega_2
-            - m2.coulomb_friction * math.tanh(omega_2 / m2.friction_speed)
-        )
-        tau_ring = p.ratio_ring * t1
-        tau_sun = p.ratio_sun * t2
-        torque_link, pivot_force, contact = self._spring(state, q_out, v_out)
+        t2 = kt * i2 - viscous * omega_2 - coulomb * _tanh(omega_2 / speed)
+        tau_ring = n1 * t1
+        tau_sun = n2 * t2
+        damping_time, deflection_damping, stop_stiffness, stop_damping = self._spring_constants
+        if self._plain_spring:
+            # _spring inlined (pivot, _stiffness_at, _contact_deflection): same operations
+            clamped = 0.0 if angle < 0.0 else (_PI if angle > _PI else angle)
+            lever = self._r0 * (1.0 - _cos(clamped))
+            gain, lt, ks = self._gain, self._lt, self._ks
+            num = gain * lever * lever
+            gap = lt - lever
+            stiffness = num * ks / (num + ks * gap * gap)
+            deflection = q_out - theta_pos
+            rate = v_out - rate_pos
+            elastic = stiffness * (deflection + damping_time * rate) + deflection_damping * rate
+            if gap <= 0.0:
+                limit = _INF
+            elif lever <= 0.0:
+                limit = self._theta_mech
+            else:
+                bound = self._hr * gap / lever
+                theta_mech = self._theta_mech
+                if not bound < theta_mech:
+                    bound = theta_mech
+                limit = bound * (1.0 + num / (gap * gap) / ks)
+            contact = False
+            if deflection > limit:
+                elastic += stop_stiffness * (deflection - limit) + stop_damping * rate
+                contact = True
+            elif deflection < -limit:
+                elastic += stop_stiffness * (deflection + limit) + stop_damping * rate
+                contact = True
+            torque_link = -elastic
+            engaged = contact
+            q_pivot = rho * tau_ring - tau_sun
+        else:
+            torque_link, pivot_force, contact = self._spring(state, q_out, v_out)
+            q_pivot = rho * tau_ring - tau_sun + pivot_force
+            engaged = contact
+            if gradient:
+                lever = self.pivot(state)
+                stiffness = self._stiffness_at(lever)
+                engaged = abs(q_out - theta_pos) > self._contact_deflection(lever)
         q_pos = tau_ring + tau_sun - torque_link
-        q_pivot = (
-            rho * tau_ring
-            - tau_sun
-            + pivot_force
-            - d.pivot_viscous * rate_pivot
-            - d.pivot_friction * math.tanh(rate_pivot / d.friction_speed)
-        )
-        angle = state[1]
+        viscous, friction, speed, travel_k, travel_c = self._pivot_constants
+        q_pivot = q_pivot - viscous * rate_pivot - friction * _tanh(rate_pivot / speed)
         if angle < 0.0:
-            q_pivot -= d.travel_stiffness * angle + d.travel_damping * rate_pivot
-        elif angle > math.pi:
-            q_pivot -= d.travel_stiffness * (angle - math.pi) + d.travel_damping * rate_pivot
+            q_pivot -= travel_k * angle + travel_c * rate_pivot
+        elif angle > _PI:
+            q_pivot -= travel_k * (angle - _PI) + travel_c * rate_pivot
         inv_pp, inv_pv, inv_vv = self._inv
+        k_total = c_total = 0.0
+        if gradient:
+            c_total = deflection_damping + damping_time * stiffness
+            k_total = stiffness
+            if engaged:
+                k_total += stop_stiffness
+                c_total += stop_damping
         return (
             (
                 rate_pos,
@@ -325,6 +426,8 @@ class DSOVSA:
             ),
             torque_link,
             contact,
+            k_total,
+            c_total,
         )
 
     def step(
