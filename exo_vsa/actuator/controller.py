@@ -46,6 +46,13 @@ from exo_vsa.actuator.dynamics import DynamicsParams
 from exo_vsa.actuator.params import DSOVSAParams
 from exo_vsa.exceptions import CommandError, ParameterError
 
+_PI = math.pi
+_INF = math.inf
+_cos = math.cos
+_acos = math.acos
+_sqrt = math.sqrt
+_isfinite = math.isfinite
+
 
 @dataclass(frozen=True)
 class CascadeGains:
@@ -167,6 +174,33 @@ class CascadePI:
         self._imax = (m1.continuous_current, m2.continuous_current)
         self._wmax = (m1.max_speed, m2.max_speed)
         self._ks = d.structural_stiffness
+        # Hot-path constants as plain floats (params, dynamics and gains are frozen).
+        self._geometry = (
+            p.ratio_ring,
+            p.ratio_sun,
+            p.internal_gear_radius,
+            p.lever_gain,
+            p.stroke,
+            p.nominal_torque,
+            p.max_deflection_mech,
+            p.spring_max_compression,
+            p.output_radius,
+        )
+        self._blend = self.dt / (self.dt + g.rate_filter)
+        self._one_minus_alpha = 1.0 - self._alpha
+        # A subclass with its own set-point laws (e.g. the coupled baseline) keeps the method
+        # calls; the plain DSO-VSA inlines them (same operations, same values).
+        self._plain = all(
+            getattr(type(self), name) is getattr(CascadePI, name)
+            for name in (
+                "_stiffness_at",
+                "_pivot_angle_for",
+                "_pivot_target",
+                "_deflection_target",
+                "_max_deflection",
+                "_envelope",
+            )
+        )
         self.status = ControlStatus()
         self._last = _Command()
         #: Last tick's references (thetadot_pos,d, thetadot_pivot,d, omega_M1,d, omega_M2,d)
@@ -316,45 +350,94 @@ class CascadePI:
         q_out: float,
         v_out: float,
     ) -> tuple[float, float, ControlStatus]:
-        p, g = self.params, self.gains
+        g = self.gains
         status = ControlStatus()
         last = self._last
-        if self._valid(stiffness, torque, equilibrium):
+        if stiffness >= 0.0 and _isfinite(torque) and _isfinite(equilibrium):
             last.stiffness, last.torque = stiffness, torque
             last.equilibrium, last.impedance = equilibrium, impedance
         else:
             status.rejected = True
             stiffness, torque = last.stiffness, last.torque
             equilibrium, impedance = last.equilibrium, last.impedance
+        (
+            ratio_ring,
+            ratio_sun,
+            gear_radius,
+            lever_gain,
+            stroke,
+            nominal_torque,
+            deflection_mech,
+            spring_compression,
+            output_radius,
+        ) = self._geometry
+        plain = self._plain
+        ks = self._ks
         dt = self.dt
         rho = self._rho
+        alpha = self._alpha
         # measurements -> generalised coordinates and motor rates
-        theta_ring = phi_1 / p.ratio_ring
-        theta_sun = phi_2 / p.ratio_sun
-        theta_pos = self._alpha * theta_ring + (1.0 - self._alpha) * theta_sun
-        theta_pivot = self._alpha * (theta_ring - theta_sun)
-        if self._prev_phi is None:
-            self._prev_phi = (phi_1, phi_2)
-        blend = dt / (dt + g.rate_filter)
+        theta_ring = phi_1 / ratio_ring
+        theta_sun = phi_2 / ratio_sun
+        theta_pos = alpha * theta_ring + self._one_minus_alpha * theta_sun
+        theta_pivot = alpha * (theta_ring - theta_sun)
+        prev = self._prev_phi
+        if prev is None:
+            prev = (phi_1, phi_2)
+        blend = self._blend
         omega = self._omega
-        omega[0] += blend * ((phi_1 - self._prev_phi[0]) / dt - omega[0])
-        omega[1] += blend * ((phi_2 - self._prev_phi[1]) / dt - omega[1])
+        omega_1 = omega[0] + blend * ((phi_1 - prev[0]) / dt - omega[0])
+        omega_2 = omega[1] + blend * ((phi_2 - prev[1]) / dt - omega[1])
+        omega[0], omega[1] = omega_1, omega_2
         self._prev_phi = (phi_1, phi_2)
-        lever = p.internal_gear_radius * (1.0 - math.cos(min(max(theta_pivot, 0.0), math.pi)))
-        delta_meas = self._stiffness_at(lever)
+        clamped = 0.0 if theta_pivot < 0.0 else (_PI if theta_pivot > _PI else theta_pivot)
+        lever = gear_radius * (1.0 - _cos(clamped))
+        if plain:
+            num = lever_gain * lever * lever
+            gap = stroke - lever
+            delta_meas = num * ks / (num + ks * gap * gap)
+        else:
+            delta_meas = self._stiffness_at(lever)
         # 1. set points
-        rigid = stiffness == math.inf
-        if not rigid and stiffness > self._ks:
+        rigid = stiffness == _INF
+        if not rigid and stiffness > ks:
             # a finite stiffness the lever cannot give (> k_struct): the rigid end is the
             # closest; brought inside and reported
             status.envelope_cut = True
         status.rigid = rigid
-        pivot_d = math.pi if rigid else self._pivot_target(stiffness, q_out - theta_pos)
-        if not rigid:
-            lever_d = p.internal_gear_radius * (1.0 - math.cos(pivot_d))
-            envelope = self._envelope(lever_d)
+        if rigid:
+            pivot_d = _PI
+            envelope = nominal_torque
+        elif plain:
+            # _pivot_angle_for and _envelope inlined
+            if stiffness >= ks:
+                pivot_d = _PI
+            else:
+                law = stiffness * ks / (ks - stiffness)  # undo the series structure
+                root = _sqrt(law / lever_gain)
+                lever_d = stroke * root / (1.0 + root)
+                cosine = 1.0 - lever_d / gear_radius
+                pivot_d = _acos(cosine if cosine > -1.0 else -1.0)
+            lever_d = gear_radius * (1.0 - _cos(pivot_d))
+            if lever_d >= stroke:
+                envelope = nominal_torque
+            else:
+                num = lever_gain * lever_d * lever_d
+                gap = stroke - lever_d
+                spring = num * ks / (num + ks * gap * gap)
+                if lever_d <= 0.0:
+                    travel = deflection_mech
+                else:
+                    travel = spring_compression * gap / (output_radius * lever_d)
+                    if not travel < deflection_mech:
+                        travel = deflection_mech
+                envelope = spring * travel
+                if nominal_torque < envelope:
+                    envelope = nominal_torque
         else:
-            envelope = p.nominal_torque
+            pivot_d = self._pivot_target(stiffness, q_out - theta_pos)
+            lever_d = gear_radius * (1.0 - _cos(pivot_d))
+            envelope = self._envelope(lever_d)
         if torque > envelope:
             torque, status.envelope_cut = envelope, True
         elif torque < -envelope:
@@ -363,10 +446,11 @@ class CascadePI:
         error_pivot = pivot_d - theta_pivot
         rate_pivot_d = g.pivot_kp * error_pivot + self._int_pivot
         unclamped = rate_pivot_d
-        if rate_pivot_d > g.pivot_rate_limit:
-            rate_pivot_d = g.pivot_rate_limit
-        elif rate_pivot_d < -g.pivot_rate_limit:
-            rate_pivot_d = -g.pivot_rate_limit
+        rate_limit = g.pivot_rate_limit
+        if rate_pivot_d > rate_limit:
+            rate_pivot_d = rate_limit
+        elif rate_pivot_d < -rate_limit:
+            rate_pivot_d = -rate_limit
         # pivot acceleration limit: keeps both motors inside their current limits while the
         # pivot accelerates, so the position loop keeps authority (no theta_pos drift)
         step = g.pivot_acceleration * dt
@@ -378,30 +462,43 @@ class CascadePI:
         pivot_clamped = rate_pivot_d != unclamped
         active = not rigid and delta_meas >= g.min_stiffness
         feedforward = 0.0 if impedance else v_out
-        if rigid or delta_meas >= self._ks * 0.999:
+        if rigid or delta_meas >= ks * 0.999:
             # rigid mode: position control of theta_pos through the structure
-            pos_d = (equilibrium if impedance else q_out) + torque / self._ks
+            pos_d = (equilibrium if impedance else q_out) + torque / ks
         elif not active:
             # no stiffness to act through: the deflection loop only keeps theta_tau = 0
             if torque != 0.0:
                 status.envelope_cut = True
             pos_d = q_out if not impedance else equilibrium
-        elif impedance:
-            pos_d = equilibrium + torque / delta_meas
-            # the spring's travel bounds the deflection the rendered spring may reach
-            bound = g.envelope_margin * self._max_deflection(lever)
-            if q_out - pos_d > bound:
-                pos_d, status.envelope_cut = q_out - bound, True
-            elif q_out - pos_d < -bound:
-                pos_d, status.envelope_cut = q_out + bound, True
         else:
-            deflection_d = self._deflection_target(torque, delta_meas)
-            bound = g.envelope_margin * self._max_deflection(lever)
-            if deflection_d > bound:
-                deflection_d, status.envelope_cut = bound, True
-            elif deflection_d < -bound:
-                deflection_d, status.envelope_cut = -bound, True
-            pos_d = q_out - deflection_d
+            if plain:
+                # _max_deflection inlined
+                if lever <= 0.0:
+                    travel = deflection_mech
+                else:
+                    travel = spring_compression * (stroke - lever) / (output_radius * lever)
+                    if not travel < deflection_mech:
+                        travel = deflection_mech
+            else:
+                travel = self._max_deflection(lever)
+            # the spring's travel bounds the deflection the set point may reach
+            bound = g.envelope_margin * travel
+            if impedance:
+                pos_d = equilibrium + torque / delta_meas
+                if q_out - pos_d > bound:
+                    pos_d, status.envelope_cut = q_out - bound, True
+                elif q_out - pos_d < -bound:
+                    pos_d, status.envelope_cut = q_out + bound, True
+            else:
+                if plain:
+                    deflection_d = -torque / delta_meas
+                else:
+                    deflection_d = self._deflection_target(torque, delta_meas)
+                if deflection_d > bound:
+                    deflection_d, status.envelope_cut = bound, True
+                elif deflection_d < -bound:
+                    deflection_d, status.envelope_cut = -bound, True
+                pos_d = q_out - deflection_d
         status.deflection_active = active
         # PI_p on the deflection error written as the internal-gear error:
         # e_tau = theta_tau,d - theta_tau = -(theta_pos,d - theta_pos), and
@@ -411,7 +508,7 @@ class CascadePI:
         # braking-distance limit: the internal gear's reflected inertia (~0.7 kg·m^2) at the
         # motors' speed limit stores more energy than the spring holds, so the approach rate
         # is capped at sqrt(2 a |e|) to stop at the set point, not in the hard stop
-        braking = math.sqrt(2.0 * g.position_deceleration * abs(error_pos))
+        braking = _sqrt(2.0 * g.position_deceleration * abs(error_pos))
         position_clamped = False
         if correction > braking:
             correction, position_clamped = braking, True
@@ -419,44 +516,56 @@ class CascadePI:
             correction, position_clamped = -braking, True
         rate_pos_d = feedforward + correction
         # 3. allocation (inverse DTM kinematics) and speed saturation
-        w1_d = p.ratio_ring * (rate_pos_d + rho * rate_pivot_d)
-        w2_d = p.ratio_sun * (rate_pos_d - rate_pivot_d)
-        scale = max(abs(w1_d) / self._wmax[0], abs(w2_d) / self._wmax[1])
+        w1_d = ratio_ring * (rate_pos_d + rho * rate_pivot_d)
+        w2_d = ratio_sun * (rate_pos_d - rate_pivot_d)
+        wmax_1, wmax_2 = self._wmax
+        scale_1, scale_2 = abs(w1_d) / wmax_1, abs(w2_d) / wmax_2
+        scale = scale_2 if scale_2 > scale_1 else scale_1
         if scale > 1.0:
             w1_d /= scale
             w2_d /= scale
             status.speed_saturated = True
+            rate_pos_d /= scale
+            rate_pivot_d /= scale
         else:
             # outer integrators only while the rate references are not saturated (anti-windup)
-            if pivot_d >= math.pi or pivot_d <= 0.0:
+            if pivot_d >= _PI or pivot_d <= 0.0:
                 # at a travel end the stop holds the pivot: no integral action into it
                 self._int_pivot = 0.0
             elif not pivot_clamped:
                 self._int_pivot += g.pivot_ki * error_pivot * dt
             if not position_clamped:
                 self._int_pos += g.deflection_ki * error_pos * dt
-        if scale > 1.0:
-            rate_pos_d /= scale
-            rate_pivot_d /= scale
         self._rate_pivot_prev = rate_pivot_d
         self.rate_references = (rate_pos_d, rate_pivot_d, w1_d, w2_d)
-        # 4. inner velocity loops
-        currents = [0.0, 0.0]
-        for k, w_d in ((0, w1_d), (1, w2_d)):
-            error = w_d - omega[k]
-            kp = self._kv[k]
-            command = kp * error + self._int_v[k]
-            limit = self._imax[k]
-            if command > limit:
-                command, status.current_saturated = limit, True
-                if error < 0.0:
-                    self._int_v[k] += kp * error * dt / g.velocity_ti
-            elif command < -limit:
-                command, status.current_saturated = -limit, True
-                if error > 0.0:
-                    self._int_v[k] += kp * error * dt / g.velocity_ti
-            else:
-                self._int_v[k] += kp * error * dt / g.velocity_ti
-            currents[k] = command
+        # 4. inner velocity loops (unrolled, one per motor)
+        ti = g.velocity_ti
+        integrators = self._int_v
+        kp_1, kp_2 = self._kv
+        limit_1, limit_2 = self._imax
+        error = w1_d - omega_1
+        current_1 = kp_1 * error + integrators[0]
+        if current_1 > limit_1:
+            current_1, status.current_saturated = limit_1, True
+            if error < 0.0:
+                integrators[0] += kp_1 * error * dt / ti
+        elif current_1 < -limit_1:
+            current_1, status.current_saturated = -limit_1, True
+            if error > 0.0:
+                integrators[0] += kp_1 * error * dt / ti
+        else:
+            integrators[0] += kp_1 * error * dt / ti
+        error = w2_d - omega_2
+        current_2 = kp_2 * error + integrators[1]
+        if current_2 > limit_2:
+            current_2, status.current_saturated = limit_2, True
+            if error < 0.0:
+                integrators[1] += kp_2 * error * dt / ti
+        elif current_2 < -limit_2:
+            current_2, status.current_saturated = -limit_2, True
+            if error > 0.0:
+                integrators[1] += kp_2 * error * dt / ti
+        else:
+            integrators[1] += kp_2 * error * dt / ti
         self.status = status
-        return currents[0], currents[1], status
+        return current_1, current_2, status
