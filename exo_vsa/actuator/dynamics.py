@@ -288,13 +288,15 @@ class DSOVSA:
         engaged): what a linearly implicit integrator needs to treat the stiff coupling
         implicitly (e.g. ``(J + h c + h^2 k) dv = h (tau + ...)`` per joint).
         """
-        lever = self.pivot(state)
-        d = self.dynamics
+        angle = state[1]
+        clamped = 0.0 if angle < 0.0 else (_PI if angle > _PI else angle)
+        lever = self._r0 * (1.0 - _cos(clamped))
+        damping_time, deflection_damping, stop_stiffness, stop_damping = self._spring_constants
         stiffness = self._stiffness_at(lever)
-        damping = d.deflection_damping + d.damping_time * stiffness
+        damping = deflection_damping + damping_time * stiffness
         if abs(q_out - state[0]) > self._contact_deflection(lever):
-            stiffness += d.stop_stiffness
-            damping += d.stop_damping
+            stiffness += stop_stiffness
+            damping += stop_damping
         return stiffness, damping
 
     def in_contact(self, state: list[float], q_out: float) -> bool:

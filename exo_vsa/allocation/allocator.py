@@ -41,11 +41,12 @@ import scipy.sparse as sparse
 from exo_vsa.actuator import DSOVSAParams, vsm
 from exo_vsa.allocation.envelope import envelope_constants
 from exo_vsa.allocation.problem import (
+    PROXIMAL_FLOOR,
     ROWS_PER_JOINT,
+    SOFTNESS_KAPPA,
     TORQUE_PRIORITY,
     AllocationProblem,
     build_problem,
-    regularisation_weights,
     sparsity,
 )
 from exo_vsa.allocation.target import ImpedanceTarget
@@ -53,6 +54,7 @@ from exo_vsa.exceptions import ParameterError
 
 #: OSQP's infinity (bounds beyond it are treated as absent).
 OSQP_INFINITY = float(osqp.constant("OSQP_INFTY"))
+_sqrt = math.sqrt
 #: OSQP status names accepted as a solution.
 ACCEPTED_STATUS = ("solved",)
 #: A torque differing from its demand by more than this fraction of the nominal torque (plus 1e-3
@@ -328,6 +330,10 @@ class ImpedanceAllocator:
             for i in range(n)
         ]
         self._slope_at = [tuple(int(k) for k in row) for row in self._ax_slope]
+        self._slope_flat = self._ax_slope.ravel()
+        self._p_cc_pairs = list(zip(self._p_cc[0].tolist(), self._p_cc[1].tolist(), strict=True))
+        self._shrink = self.settings.envelope_use * (1.0 - self.settings.envelope_margin)
+        self._nominal = theta.tolist(), spring.tolist(), nominal.tolist()
 
     # -- state --------------------------------------------------------------------------------
     def reset(self, stiffness: np.ndarray | None = None) -> None:
@@ -440,6 +446,7 @@ class ImpedanceAllocator:
         constant = w_cart * target.rank
         if target.joint_stiffness is not None:
             self._joint_target = (w_joint, target.joint_stiffness)
+            self._joint_floats = (w_joint.tolist(), target.joint_stiffness.tolist())
             constant += float(np.sum(w_joint))
         w_tau = w_torque * TORQUE_PRIORITY
         self._px[len(self._p_cc[0]) :] = 2.0 * w_tau
@@ -451,55 +458,78 @@ class ImpedanceAllocator:
     def _fill(self, jacobian: np.ndarray, target: ImpedanceTarget) -> tuple:
         """Write this tick's values into the buffers (same values as :meth:`build`).
 
+        Per-joint arithmetic runs on Python floats in the same order as the array formulas
+        (the buffers are bit-identical); only the matrix products stay in numpy.
+
         Returns:
-            ``(demand [N·m], compliance bounds (n, 2) [rad/(N·m)])``.
+            ``(demand [N·m], compliance bounds: n (low, high) pairs [rad/(N·m)])``.
         """
         n = self.n
         if target is not self._target:
             self._load_target(target)
-        scale = self.compliance
+        scale = self.compliance.tolist()
         weighted = target.sqrt_stiffness @ jacobian[:3]
-        gram = weighted.T @ weighted
-        rows, cols = self._p_cc
-        block = gram[rows, cols]
+        gram = (weighted.T @ weighted).tolist()
         px = self._px
-        px[: len(rows)] = (2.0 * self._w_cart) * block * block * scale[rows] * scale[cols]
-        share = scale * gram.diagonal()
-        curvature = (2.0 * self._w_cart) * share * share
-        linear = (-2.0 * self._w_cart) * share
+        w_cart2 = 2.0 * self._w_cart
+        px[: len(self._p_cc_pairs)] = [
+            w_cart2 * gram[r][c] * gram[r][c] * scale[r] * scale[c] for r, c in self._p_cc_pairs
+        ]
+        share = [scale[i] * gram[i][i] for i in range(n)]
+        curvature = [w_cart2 * x * x for x in share]
+        minus = -2.0 * self._w_cart
+        linear = [minus * x for x in share]
         if self._joint_target is not None:
-            w_joint, stiffness_target = self._joint_target
-            gain = scale * stiffness_target
-            curvature += 2.0 * w_joint * gain * gain
-            linear -= 2.0 * w_joint * gain
-            share += w_joint * gain
-        w_soft, w_prox = regularisation_weights(
-            share, curvature, self.settings.softness_weight, self.settings.proximal_weight
-        )
-        self._regularisation = (w_soft, w_prox)
-        px[self._p_cc_diag] = curvature + 2.0 * w_prox
-        linear -= w_soft + 2.0 * w_prox
+            w_joint, stiffness_target = self._joint_floats
+            for i in range(n):
+                gain = scale[i] * stiffness_target[i]
+                w2 = 2.0 * w_joint[i]
+                curvature[i] += w2 * gain * gain
+                linear[i] -= w2 * gain
+                share[i] += w_joint[i] * gain
+        w_s, w_p = self.settings.softness_weight, self.settings.proximal_weight
+        w_soft = [w_s / (1.0 + (x / SOFTNESS_KAPPA) ** 4) for x in share]
+        w_prox = [w_p * (x + PROXIMAL_FLOOR) for x in curvature]
+        self._regularisation = (np.array(w_soft), np.array(w_prox))
+        px[self._p_cc_diag] = [curvature[i] + 2.0 * w_prox[i] for i in range(n)]
         demand = self._demand(jacobian, target)
-        self._q[:n] = linear
-        self._q[n:] = self._q_torque * demand
-        shrink = self.settings.envelope_use * (1.0 - self.settings.envelope_margin)
-        bounds = np.empty((n, 2))
-        ax, upper, lower = self._ax, self._u, self._l
+        q = self._q
+        q[:n] = [linear[i] - (w_soft[i] + 2.0 * w_prox[i]) for i in range(n)]
+        q[n:] = self._q_torque * demand
+        shrink = self._shrink
+        low_pivot, high_pivot = self.settings.pivot_min, self.settings.pivot_max
+        bounds = []
+        lows, highs, slopes, intercepts = [], [], [], []
+        floats = self._floats
         for i in range(n):
-            theta, spring, nominal = self._floats[i][5:]
-            c_prev = float(scale[i])
-            c_low, c_high = self._joint_bounds(i, c_prev)
-            bounds[i, 0], bounds[i, 1] = c_low, c_high
-            lower[i] = c_low / c_prev
-            upper[i] = c_high / c_prev
+            stroke, gain, step, _, _, theta, spring, nominal = floats[i]
+            c_prev = scale[i]
+            # _joint_bounds inlined
+            pivot = stroke / (1.0 + _sqrt(gain * c_prev))
+            low = pivot - step
+            if not low > low_pivot:
+                low = low_pivot
+            high = pivot + step
+            if not high < high_pivot:
+                high = high_pivot
+            if low > high:
+                low = high = pivot + step if pivot < low_pivot else pivot - step
+            # stiffer (larger pivot) = less compliant
+            c_low = ((stroke - high) / high) ** 2 / gain
+            c_high = ((stroke - low) / low) ** 2 / gain
+            bounds.append((c_low, c_high))
+            lows.append(c_low / c_prev)
+            highs.append(c_high / c_prev)
             piece_1 = shrink * theta / (c_prev * nominal)
-            piece_2 = shrink * spring / (math.sqrt(c_prev) * nominal)
-            k0, k1, k2, k3 = self._slope_at[i]
-            ax[k0] = ax[k1] = piece_1
-            ax[k2] = ax[k3] = 0.5 * piece_2
-            row = 2 * n + 4 * i
-            upper[row] = upper[row + 1] = 2.0 * piece_1
-            upper[row + 2] = upper[row + 3] = 1.5 * piece_2
+            piece_2 = shrink * spring / (_sqrt(c_prev) * nominal)
+            half = 0.5 * piece_2
+            slopes += (piece_1, piece_1, half, half)
+            intercepts += (2.0 * piece_1, 2.0 * piece_1, 1.5 * piece_2, 1.5 * piece_2)
+        self._ax[self._slope_flat] = slopes
+        upper = self._u
+        self._l[:n] = lows
+        upper[:n] = highs
+        upper[2 * n :] = intercepts
         return demand, bounds
 
     # -- solve --------------------------------------------------------------------------------
@@ -528,7 +558,15 @@ class ImpedanceAllocator:
             n = self.n
             relative = x[:n]
             # Projection onto the box only absorbs OSQP's tolerance (eps relative).
-            compliance = np.minimum(np.maximum(relative * previous, bounds[:, 0]), bounds[:, 1])
+            clipped = (relative * previous).tolist()
+            for i, (low, high) in enumerate(bounds):
+                value = clipped[i]
+                if value < low:
+                    value = low
+                if value > high:
+                    value = high
+                clipped[i] = value
+            compliance = np.array(clipped)
             torque = x[n:] * self.joints.constants[2]
             scaled = demand / self.joints.constants[2]
             w_soft, w_prox = self._regularisation
@@ -589,7 +627,7 @@ class ImpedanceAllocator:
         self,
         jacobian: np.ndarray,
         demand: np.ndarray,
-        bounds: np.ndarray,
+        bounds: list[tuple[float, float]],
         compliance: np.ndarray,
         torque: np.ndarray,
         status: str,
@@ -614,7 +652,7 @@ class ImpedanceAllocator:
                 tau = math.copysign(envelope, tau)
                 torques[i] = tau
             cut[i] = abs(tau - demands[i]) > TORQUE_CUT_TOLERANCE * (nominal + abs(demands[i]))
-            low, high = bounds[i, 0], bounds[i, 1]
+            low, high = bounds[i]
             tol = 1e-6 * high
             rate_limited[i] = step < math.inf and (
                 (c <= low + tol and low > c_min + tol) or (c >= high - tol and high < c_max - tol)
