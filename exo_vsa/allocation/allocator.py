@@ -498,8 +498,11 @@ class ImpedanceAllocator:
         q[n:] = self._q_torque * demand
         shrink = self._shrink
         low_pivot, high_pivot = self.settings.pivot_min, self.settings.pivot_max
-        bounds = []
-        lows, highs, slopes, intercepts = [], [], [], []
+        bounds: list[tuple[float, float]] = []
+        lows: list[float] = []
+        highs: list[float] = []
+        slopes: list[float] = []
+        intercepts: list[float] = []
         floats = self._floats
         for i in range(n):
             stroke, gain, step, _, _, theta, spring, nominal = floats[i]
