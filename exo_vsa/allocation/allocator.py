@@ -55,6 +55,7 @@ from exo_vsa.exceptions import ParameterError
 #: OSQP's infinity (bounds beyond it are treated as absent).
 OSQP_INFINITY = float(osqp.constant("OSQP_INFTY"))
 _sqrt = math.sqrt
+_isfinite = math.isfinite
 #: OSQP status names accepted as a solution.
 ACCEPTED_STATUS = ("solved",)
 #: A torque differing from its demand by more than this fraction of the nominal torque (plus 1e-3
@@ -310,6 +311,7 @@ class ImpedanceAllocator:
         self._u = np.zeros(m)
         self._u[n : 2 * n] = 1.0
         self._zeros_x, self._zeros_y = np.zeros(2 * n), np.zeros(m)
+        self._w_tau = math.nan  # no torque weight loaded yet
         j = self.joints
         theta, spring, nominal = j.constants
         # Per-joint constants as Python floats: the per-joint loop avoids numpy scalars.
@@ -440,18 +442,20 @@ class ImpedanceAllocator:
 
     def _load_target(self, target: ImpedanceTarget) -> None:
         """Per-target constants (recomputed only when the target object changes)."""
-        w_cart, w_joint, w_torque, _, _ = self._weights(target)
+        w_cart = target.cartesian_weight
         self._w_cart = w_cart
         self._joint_target = None
         constant = w_cart * target.rank
         if target.joint_stiffness is not None:
+            w_joint = self._weights(target)[1]
             self._joint_target = (w_joint, target.joint_stiffness)
             self._joint_floats = (w_joint.tolist(), target.joint_stiffness.tolist())
             constant += float(np.sum(w_joint))
-        w_tau = w_torque * TORQUE_PRIORITY
-        self._px[len(self._p_cc[0]) :] = 2.0 * w_tau
-        self._q_torque = -2.0 * w_tau / self.joints.constants[2]
-        self._w_tau = w_tau
+        w_tau = target.torque_weight * TORQUE_PRIORITY
+        if w_tau != self._w_tau:  # the torque weight rarely changes between targets
+            self._px[len(self._p_cc[0]) :] = 2.0 * w_tau
+            self._q_torque = -2.0 * w_tau / self.joints.constants[2]
+            self._w_tau = w_tau
         self._constant = constant
         self._target = target
 
@@ -468,6 +472,7 @@ class ImpedanceAllocator:
         if target is not self._target:
             self._load_target(target)
         scale = self.compliance.tolist()
+        self._previous = scale
         weighted = target.sqrt_stiffness @ jacobian[:3]
         gram = (weighted.T @ weighted).tolist()
         px = self._px
@@ -548,7 +553,6 @@ class ImpedanceAllocator:
         self._check(q, target)
         jacobian = self.jacobian(q, target.frame)
         demand, bounds = self._fill(jacobian, target)
-        previous = self.compliance
         status, iterations, obj_val, x = "not_run", 0, math.nan, None
         osqp_start = time.perf_counter()
         try:
@@ -556,21 +560,23 @@ class ImpedanceAllocator:
         except Exception as error:  # noqa: BLE001 - a loop never dies on a solver failure
             status = f"error: {type(error).__name__}"
         osqp_time = time.perf_counter() - osqp_start
-        if status in ACCEPTED_STATUS and x is not None and bool(np.isfinite(x).all()):
+        values = x.tolist() if x is not None else None
+        if status in ACCEPTED_STATUS and values is not None and all(map(_isfinite, values)):
             self._cold = False
             n = self.n
-            relative = x[:n]
+            previous_list = self._previous
+            compliances = []
             # Projection onto the box only absorbs OSQP's tolerance (eps relative).
-            clipped = (relative * previous).tolist()
             for i, (low, high) in enumerate(bounds):
-                value = clipped[i]
+                value = values[i] * previous_list[i]
                 if value < low:
                     value = low
                 if value > high:
                     value = high
-                clipped[i] = value
-            compliance = np.array(clipped)
-            torque = x[n:] * self.joints.constants[2]
+                compliances.append(value)
+            nominal = self._nominal[2]
+            torques = [values[n + i] * nominal[i] for i in range(n)]
+            relative = x[:n]  # type: ignore[index]
             scaled = demand / self.joints.constants[2]
             w_soft, w_prox = self._regularisation
             step = relative - 1.0
@@ -586,15 +592,15 @@ class ImpedanceAllocator:
         else:
             self._cold = True
             self.failures += 1
-            compliance = previous.copy()
-            torque = demand.copy()
+            compliances = list(self._previous)
+            torques = demand.tolist()
             objective, fallback = math.nan, True
         return self._record(
             jacobian,
             demand,
             bounds,
-            compliance,
-            torque,
+            compliances,
+            torques,
             status,
             iterations,
             osqp_time,
@@ -631,8 +637,8 @@ class ImpedanceAllocator:
         jacobian: np.ndarray,
         demand: np.ndarray,
         bounds: list[tuple[float, float]],
-        compliance: np.ndarray,
-        torque: np.ndarray,
+        compliances: list[float],
+        torques: list[float],
         status: str,
         iterations: int,
         osqp_time: float,
@@ -642,14 +648,12 @@ class ImpedanceAllocator:
     ) -> Allocation:
         n = self.n
         stiffness, pivot = [0.0] * n, [0.0] * n
-        torques = torque.tolist()
-        compliances = compliance.tolist()
         demands = demand.tolist()
         cut, corrected, rate_limited = [False] * n, [False] * n, [False] * n
         for i in range(n):
             stroke, gain, step, c_min, c_max, theta, spring, nominal = self._floats[i]
             c, tau = compliances[i], torques[i]
-            envelope = min(theta / c, spring / math.sqrt(c), nominal)  # true envelope [N·m]
+            envelope = min(theta / c, spring / _sqrt(c), nominal)  # true envelope [N·m]
             if abs(tau) > envelope:
                 corrected[i] = not fallback  # the safe command's cut is a torque cut
                 tau = math.copysign(envelope, tau)
@@ -661,31 +665,44 @@ class ImpedanceAllocator:
                 (c <= low + tol and low > c_min + tol) or (c >= high - tol and high < c_max - tol)
             )
             stiffness[i] = 1.0 / c
-            pivot[i] = stroke / (1.0 + math.sqrt(gain * c))
-        torque = np.array(torques)
+            pivot[i] = stroke / (1.0 + _sqrt(gain * c))
+        compliance = np.array(compliances)
         self.compliance = compliance
         linear = jacobian[:3]
         cartesian_compliance = (linear * compliance) @ linear.T
         cartesian_stiffness, singular = _inverse_spd(cartesian_compliance)
-        return Allocation(
-            stiffness=np.array(stiffness),
-            compliance=compliance,
-            torque=torque,
-            pivot=np.array(pivot),
-            torque_demand=demand,
-            cartesian_stiffness=cartesian_stiffness,
-            cartesian_compliance=cartesian_compliance,
-            status=status,
-            iterations=iterations,
-            solve_time=time.perf_counter() - start,
-            osqp_time=osqp_time,
-            objective=objective,
-            fallback=fallback,
-            torque_cut=np.array(cut),
-            envelope_corrected=np.array(corrected),
-            rate_limited=np.array(rate_limited),
-            singular=singular,
+        # one array per kind, its rows handed out (fewer small-array constructions)
+        floats = np.array((stiffness, torques, pivot))
+        flags = np.array((cut, corrected, rate_limited))
+        return _new_allocation(
+            {
+                "stiffness": floats[0],
+                "compliance": compliance,
+                "torque": floats[1],
+                "pivot": floats[2],
+                "torque_demand": demand,
+                "cartesian_stiffness": cartesian_stiffness,
+                "cartesian_compliance": cartesian_compliance,
+                "status": status,
+                "iterations": iterations,
+                "solve_time": time.perf_counter() - start,
+                "osqp_time": osqp_time,
+                "objective": objective,
+                "fallback": fallback,
+                "torque_cut": flags[0],
+                "envelope_corrected": flags[1],
+                "rate_limited": flags[2],
+                "singular": singular,
+            }
         )
+
+
+def _new_allocation(fields: dict[str, Any]) -> Allocation:
+    """An :class:`Allocation` from all its fields, without the frozen dataclass's per-field
+    ``object.__setattr__`` (same object, same fields; no ``__post_init__`` exists)."""
+    allocation = object.__new__(Allocation)
+    allocation.__dict__.update(fields)
+    return allocation
 
 
 def _csc(values: np.ndarray, index: tuple[np.ndarray, np.ndarray], shape: tuple[int, int]) -> Any:
@@ -704,8 +721,9 @@ def _inverse_spd(matrix: np.ndarray) -> tuple[np.ndarray, bool]:
     trace = a + d + f
     if det > 1e-24 * trace**3:  # well conditioned: eigenvalues > ~1e-12 of the largest
         co_d, co_e, co_f = a * f - c * c, b * c - a * e, a * d - b * b
-        inverse = np.array([[co_a, co_b, co_c], [co_b, co_d, co_e], [co_c, co_e, co_f]])
-        return inverse / det, False
+        co_a, co_b, co_c = co_a / det, co_b / det, co_c / det
+        co_d, co_e, co_f = co_d / det, co_e / det, co_f / det
+        return np.array([[co_a, co_b, co_c], [co_b, co_d, co_e], [co_c, co_e, co_f]]), False
     eigenvalues, eigenvectors = np.linalg.eigh(matrix)
     floor = 1e-12 * max(float(eigenvalues.max()), 1e-300)
     singular = bool(eigenvalues.min() < floor)
