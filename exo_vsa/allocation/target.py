@@ -18,6 +18,8 @@ SYMMETRY_TOLERANCE = 1e-9
 #: Decompositions of recently seen K_d (tasks often repeat the same matrix every tick).
 _DECOMPOSITIONS: dict[bytes, tuple[np.ndarray, int, np.ndarray]] = {}
 _CACHE_SIZE = 64
+_FLOAT = np.dtype(float)
+_isfinite = math.isfinite
 
 
 def _decompose(stiffness: np.ndarray) -> tuple[np.ndarray, int, np.ndarray]:
@@ -58,8 +60,23 @@ def _finite_array(name: str, value: object, shape: tuple[int, ...]) -> np.ndarra
     array = np.array(value, dtype=float)
     if array.shape != shape:
         raise ParameterError(name, array.shape, f"an array of shape {shape}")
-    if not np.isfinite(array).all():
+    _check_finite(name, value, array)
+    return array
+
+
+def _check_finite(name: str, value: object, array: np.ndarray) -> None:
+    """Raise unless every entry of ``array`` (float) is finite (the error shows ``value``)."""
+    if not all(map(_isfinite, array.ravel().tolist())):
         raise ParameterError(name, value, "finite values (no NaN or inf)")
+
+
+def _vector(name: str, value: object) -> np.ndarray:
+    """A validated finite float copy of ``value`` of at most one dimension (``_finite_array``
+    with the copy's own length, without copying twice)."""
+    array = np.array(value, dtype=float)
+    if array.ndim > 1:  # as before: a 0-d value passes here, check_size rejects it
+        raise ParameterError(name, array.shape, f"an array of shape {array.shape[:1]}")
+    _check_finite(name, array, array)
     return array
 
 
@@ -93,8 +110,14 @@ class ImpedanceTarget:
     torque_weight: float = 1.0
 
     def __post_init__(self) -> None:
-        stiffness = _finite_array("cartesian_stiffness", self.cartesian_stiffness, (3, 3))
-        root, rank, stiffness = _decompose(stiffness)
+        value = self.cartesian_stiffness
+        cached = None
+        if type(value) is np.ndarray and value.dtype == _FLOAT and value.shape == (3, 3):
+            # a K_d seen before (same bytes, so already validated): no copy, no checks
+            cached = _DECOMPOSITIONS.get(value.tobytes())
+        if cached is None:
+            cached = _decompose(_finite_array("cartesian_stiffness", value, (3, 3)))
+        root, rank, stiffness = cached
         object.__setattr__(self, "cartesian_stiffness", stiffness)
         object.__setattr__(self, "_sqrt_stiffness", root)
         object.__setattr__(self, "_rank", rank)
@@ -107,13 +130,9 @@ class ImpedanceTarget:
                 wrench = np.concatenate([wrench, np.zeros(3)])
             object.__setattr__(self, "wrench", wrench)
         if self.joint_torque is not None:
-            torque = np.array(self.joint_torque, dtype=float)
-            object.__setattr__(
-                self, "joint_torque", _finite_array("joint_torque", torque, torque.shape[:1])
-            )
+            object.__setattr__(self, "joint_torque", _vector("joint_torque", self.joint_torque))
         if self.joint_stiffness is not None:
-            target = np.array(self.joint_stiffness, dtype=float)
-            target = _finite_array("joint_stiffness", target, target.shape[:1])
+            target = _vector("joint_stiffness", self.joint_stiffness)
             if (target <= 0.0).any():
                 raise ParameterError("joint_stiffness", target.tolist(), "values > 0 [N·m/rad]")
             object.__setattr__(self, "joint_stiffness", target)
@@ -146,6 +165,8 @@ class ImpedanceTarget:
             value = getattr(self, name)
             if value is not None and value.shape != (n,):
                 raise ParameterError(name, value.shape, f"shape ({n},), one per actuated joint")
+        if isinstance(self.joint_stiffness_weight, (int, float)):
+            return
         weight = np.asarray(self.joint_stiffness_weight)
         if weight.ndim and weight.shape != (n,):
             raise ParameterError("joint_stiffness_weight", weight.shape, f"a scalar or ({n},)")
