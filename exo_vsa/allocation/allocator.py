@@ -333,6 +333,8 @@ class ImpedanceAllocator:
         ]
         self._slope_at = [tuple(int(k) for k in row) for row in self._ax_slope]
         self._slope_flat = self._ax_slope.ravel()
+        self._p_cc_diag_list = self._p_cc_diag.tolist()
+        self._torque_box = self._u[n : 2 * n].tolist()
         self._p_cc_pairs = list(zip(self._p_cc[0].tolist(), self._p_cc[1].tolist(), strict=True))
         self._shrink = self.settings.envelope_use * (1.0 - self.settings.envelope_margin)
         self._nominal = theta.tolist(), spring.tolist(), nominal.tolist()
@@ -432,8 +434,9 @@ class ImpedanceAllocator:
         q = np.asarray(q)
         if q.shape != (self.model.nq,):
             raise ParameterError("q", q.shape, f"shape ({self.model.nq},) [rad]")
-        if not np.isfinite(q).all():
-            raise ParameterError("q", q.tolist(), "finite joint angles [rad]")
+        values = q.tolist()
+        if not all(map(_isfinite, values)):
+            raise ParameterError("q", values, "finite joint angles [rad]")
         if not isinstance(target, ImpedanceTarget):
             raise ParameterError("target", type(target).__name__, "an ImpedanceTarget")
         target.check_size(self.n)
@@ -477,7 +480,7 @@ class ImpedanceAllocator:
         gram = (weighted.T @ weighted).tolist()
         px = self._px
         w_cart2 = 2.0 * self._w_cart
-        px[: len(self._p_cc_pairs)] = [
+        block = [
             w_cart2 * gram[r][c] * gram[r][c] * scale[r] * scale[c] for r, c in self._p_cc_pairs
         ]
         share = [scale[i] * gram[i][i] for i in range(n)]
@@ -496,7 +499,9 @@ class ImpedanceAllocator:
         w_soft = [w_s / (1.0 + (x / SOFTNESS_KAPPA) ** 4) for x in share]
         w_prox = [w_p * (x + PROXIMAL_FLOOR) for x in curvature]
         self._regularisation = (np.array(w_soft), np.array(w_prox))
-        px[self._p_cc_diag] = [curvature[i] + 2.0 * w_prox[i] for i in range(n)]
+        for i, position in enumerate(self._p_cc_diag_list):
+            block[position] = curvature[i] + 2.0 * w_prox[i]
+        px[: len(block)] = block  # one write of the compliance block (diagonal included)
         demand = self._demand(jacobian, target)
         q = self._q
         q[:n] = [linear[i] - (w_soft[i] + 2.0 * w_prox[i]) for i in range(n)]
@@ -534,10 +539,10 @@ class ImpedanceAllocator:
             slopes += (piece_1, piece_1, half, half)
             intercepts += (2.0 * piece_1, 2.0 * piece_1, 1.5 * piece_2, 1.5 * piece_2)
         self._ax[self._slope_flat] = slopes
-        upper = self._u
         self._l[:n] = lows
-        upper[:n] = highs
-        upper[2 * n :] = intercepts
+        highs += self._torque_box  # rows n..2n: the fixed torque box, then the tangent rows
+        highs += intercepts
+        self._u[:] = highs
         return demand, bounds
 
     # -- solve --------------------------------------------------------------------------------
