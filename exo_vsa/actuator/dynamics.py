@@ -220,18 +220,16 @@ class DSOVSA:
 
     def motor_angles(self, state: list[float]) -> tuple[float, float]:
         """Motor rotor angles ``(phi_1, phi_2)`` [rad] of a state (inverse DTM kinematics)."""
-        p = self.params
         return (
-            p.ratio_ring * (state[0] + self._rho * state[1]),
-            p.ratio_sun * (state[0] - state[1]),
+            self._n1 * (state[0] + self._rho * state[1]),
+            self._n2 * (state[0] - state[1]),
         )
 
     def motor_rates(self, state: list[float]) -> tuple[float, float]:
         """Motor rotor rates ``(omega_1, omega_2)`` [rad/s] of a state."""
-        p = self.params
         return (
-            p.ratio_ring * (state[2] + self._rho * state[3]),
-            p.ratio_sun * (state[2] - state[3]),
+            self._n1 * (state[2] + self._rho * state[3]),
+            self._n2 * (state[2] - state[3]),
         )
 
     def _stiffness_at(self, lever: float) -> float:
