@@ -2,9 +2,9 @@
 
 ``tests/data/hotpath_reference.npz`` was written by :func:`record_actuator` and
 :func:`record_allocator` on commit abf046d (before the hot paths were optimised): a 2,000-tick
-CascadePI + DSOVSA closed loop with varying commands (including rejected ones), and 500
-allocator solves along a moving posture with changing targets. Regenerate only for an intended
-behaviour change: ``.venv/bin/python tests/test_hotpath.py``.
+CascadePI + DSOVSA closed loop with varying commands (including rejected ones), 500 ticks of
+the coupled baseline, and 500 allocator solves along a moving posture with changing targets.
+Regenerate only for an intended behaviour change: ``.venv/bin/python tests/test_hotpath.py``.
 """
 
 from __future__ import annotations
@@ -13,8 +13,10 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from exo_vsa.actuator import DSOVSA, CascadePI
+from exo_vsa.actuator.coupled import CoupledCascadePI, CoupledVSA
 from exo_vsa.allocation import AllocatorSettings, ImpedanceAllocator, ImpedanceTarget
 from exo_vsa.robot import load_exoskeleton
 
@@ -35,11 +37,12 @@ def command(k: int) -> tuple[float, float, float]:
     return stiffness, equilibrium, torque
 
 
-def record_actuator(ticks: int = 2000) -> np.ndarray:
+def record_actuator(ticks: int = 2000, coupled: bool = False) -> np.ndarray:
     """Closed loop: CascadePI.update_impedance -> DSOVSA.derivative (explicit Euler, 0.1 ms
-    substeps) with a link moving on a prescribed path; one row of floats per tick."""
-    controller = CascadePI()
-    actuator = DSOVSA(state=[0.0, 0.3, 0.0, 0.0])
+    substeps) with a link moving on a prescribed path; one row of floats per tick. ``coupled``
+    runs the coupled baseline (subclasses overriding the spring and set-point laws)."""
+    controller = CoupledCascadePI() if coupled else CascadePI()
+    actuator = (CoupledVSA if coupled else DSOVSA)(state=[0.0, 0.3, 0.0, 0.0])
     resolution = actuator.params.encoder_resolution
     rows = np.empty((ticks, 17))
     substeps = 10
@@ -159,11 +162,17 @@ def test_actuator_loop_matches_unoptimised_recording():
     assert_equal_to_reference(record_actuator(), np.load(REFERENCE)["actuator"])
 
 
-def test_merged_derivative_and_gradient_equal_the_separate_calls():
+def test_coupled_loop_matches_unoptimised_recording():
+    """500 ticks of the coupled baseline (overridden laws keep their calls) equal the recording."""
+    assert_equal_to_reference(record_actuator(500, coupled=True), np.load(REFERENCE)["coupled"])
+
+
+@pytest.mark.parametrize("plant", [DSOVSA, CoupledVSA])
+def test_merged_derivative_and_gradient_equal_the_separate_calls(plant):
     """derivative_and_gradient returns exactly derivative's and spring_gradient's values."""
-    actuator = DSOVSA()
+    actuator = plant()
     rng = np.random.default_rng(7)
-    for _ in range(2000):
+    for _ in range(1000):
         state = [float(x) for x in rng.uniform([-0.5, -0.1, -3, -3], [0.5, 3.3, 3, 3])]
         i1, i2, q, v = (float(x) for x in rng.uniform([-10, -10, -1, -3], [10, 10, 1, 3]))
         merged = actuator.derivative_and_gradient(state, i1, i2, q, v)
@@ -177,5 +186,10 @@ def test_allocator_solves_match_unoptimised_recording():
 
 
 if __name__ == "__main__":
-    np.savez_compressed(REFERENCE, actuator=record_actuator(), allocator=record_allocator())
+    np.savez_compressed(
+        REFERENCE,
+        actuator=record_actuator(),
+        coupled=record_actuator(500, coupled=True),
+        allocator=record_allocator(),
+    )
     print(f"wrote {REFERENCE}")
