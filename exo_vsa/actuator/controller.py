@@ -187,6 +187,18 @@ class CascadePI:
             p.output_radius,
         )
         self._blend = self.dt / (self.dt + g.rate_filter)
+        self._loop_gains = (
+            g.pivot_kp,
+            g.pivot_ki,
+            g.pivot_rate_limit,
+            g.pivot_acceleration * self.dt,  # the pivot rate reference's slew per tick
+            g.min_stiffness,
+            g.envelope_margin,
+            g.deflection_kp,
+            g.deflection_ki,
+            2.0 * g.position_deceleration,
+            g.velocity_ti,
+        )
         self._one_minus_alpha = 1.0 - self._alpha
         # A subclass with its own set-point laws (e.g. the coupled baseline) keeps the method
         # calls; the plain DSO-VSA inlines them (same operations, same values).
@@ -350,7 +362,18 @@ class CascadePI:
         q_out: float,
         v_out: float,
     ) -> tuple[float, float, ControlStatus]:
-        g = self.gains
+        (
+            pivot_kp,
+            pivot_ki,
+            rate_limit,
+            step,
+            min_stiffness,
+            envelope_margin,
+            deflection_kp,
+            deflection_ki,
+            deceleration_2,
+            ti,
+        ) = self._loop_gains
         status = ControlStatus()
         last = self._last
         if stiffness >= 0.0 and _isfinite(torque) and _isfinite(equilibrium):
@@ -444,23 +467,21 @@ class CascadePI:
             torque, status.envelope_cut = -envelope, True
         # 2. outer loops
         error_pivot = pivot_d - theta_pivot
-        rate_pivot_d = g.pivot_kp * error_pivot + self._int_pivot
+        rate_pivot_d = pivot_kp * error_pivot + self._int_pivot
         unclamped = rate_pivot_d
-        rate_limit = g.pivot_rate_limit
         if rate_pivot_d > rate_limit:
             rate_pivot_d = rate_limit
         elif rate_pivot_d < -rate_limit:
             rate_pivot_d = -rate_limit
         # pivot acceleration limit: keeps both motors inside their current limits while the
         # pivot accelerates, so the position loop keeps authority (no theta_pos drift)
-        step = g.pivot_acceleration * dt
         previous = self._rate_pivot_prev
         if rate_pivot_d > previous + step:
             rate_pivot_d = previous + step
         elif rate_pivot_d < previous - step:
             rate_pivot_d = previous - step
         pivot_clamped = rate_pivot_d != unclamped
-        active = not rigid and delta_meas >= g.min_stiffness
+        active = not rigid and delta_meas >= min_stiffness
         feedforward = 0.0 if impedance else v_out
         if rigid or delta_meas >= ks * 0.999:
             # rigid mode: position control of theta_pos through the structure
@@ -482,7 +503,7 @@ class CascadePI:
             else:
                 travel = self._max_deflection(lever)
             # the spring's travel bounds the deflection the set point may reach
-            bound = g.envelope_margin * travel
+            bound = envelope_margin * travel
             if impedance:
                 pos_d = equilibrium + torque / delta_meas
                 if q_out - pos_d > bound:
@@ -504,11 +525,11 @@ class CascadePI:
         # e_tau = theta_tau,d - theta_tau = -(theta_pos,d - theta_pos), and
         # thetadot_pos,d = thetadot_o - PI_p(e_tau) = thetadot_o + PI_p(theta_pos,d - theta_pos).
         error_pos = pos_d - theta_pos
-        correction = g.deflection_kp * error_pos + self._int_pos
+        correction = deflection_kp * error_pos + self._int_pos
         # braking-distance limit: the internal gear's reflected inertia (~0.7 kg·m^2) at the
         # motors' speed limit stores more energy than the spring holds, so the approach rate
         # is capped at sqrt(2 a |e|) to stop at the set point, not in the hard stop
-        braking = _sqrt(2.0 * g.position_deceleration * abs(error_pos))
+        braking = _sqrt(deceleration_2 * abs(error_pos))
         position_clamped = False
         if correction > braking:
             correction, position_clamped = braking, True
@@ -533,13 +554,12 @@ class CascadePI:
                 # at a travel end the stop holds the pivot: no integral action into it
                 self._int_pivot = 0.0
             elif not pivot_clamped:
-                self._int_pivot += g.pivot_ki * error_pivot * dt
+                self._int_pivot += pivot_ki * error_pivot * dt
             if not position_clamped:
-                self._int_pos += g.deflection_ki * error_pos * dt
+                self._int_pos += deflection_ki * error_pos * dt
         self._rate_pivot_prev = rate_pivot_d
         self.rate_references = (rate_pos_d, rate_pivot_d, w1_d, w2_d)
         # 4. inner velocity loops (unrolled, one per motor)
-        ti = g.velocity_ti
         integrators = self._int_v
         kp_1, kp_2 = self._kv
         limit_1, limit_2 = self._imax
