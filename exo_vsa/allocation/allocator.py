@@ -41,11 +41,12 @@ import scipy.sparse as sparse
 from exo_vsa.actuator import DSOVSAParams, vsm
 from exo_vsa.allocation.envelope import envelope_constants
 from exo_vsa.allocation.problem import (
+    PROXIMAL_FLOOR,
     ROWS_PER_JOINT,
+    SOFTNESS_KAPPA,
     TORQUE_PRIORITY,
     AllocationProblem,
     build_problem,
-    regularisation_weights,
     sparsity,
 )
 from exo_vsa.allocation.target import ImpedanceTarget
@@ -53,6 +54,8 @@ from exo_vsa.exceptions import ParameterError
 
 #: OSQP's infinity (bounds beyond it are treated as absent).
 OSQP_INFINITY = float(osqp.constant("OSQP_INFTY"))
+_sqrt = math.sqrt
+_isfinite = math.isfinite
 #: OSQP status names accepted as a solution.
 ACCEPTED_STATUS = ("solved",)
 #: A torque differing from its demand by more than this fraction of the nominal torque (plus 1e-3
@@ -315,6 +318,7 @@ class ImpedanceAllocator:
         self._u = np.zeros(m)
         self._u[n : 2 * n] = 1.0
         self._zeros_x, self._zeros_y = np.zeros(2 * n), np.zeros(m)
+        self._w_tau = math.nan  # no torque weight loaded yet
         j = self.joints
         theta, spring, nominal = j.constants
         # Per-joint constants as Python floats: the per-joint loop avoids numpy scalars.
@@ -335,6 +339,12 @@ class ImpedanceAllocator:
             for i in range(n)
         ]
         self._slope_at = [tuple(int(k) for k in row) for row in self._ax_slope]
+        self._slope_flat = self._ax_slope.ravel()
+        self._p_cc_diag_list = self._p_cc_diag.tolist()
+        self._torque_box = self._u[n : 2 * n].tolist()
+        self._p_cc_pairs = list(zip(self._p_cc[0].tolist(), self._p_cc[1].tolist(), strict=True))
+        self._shrink = self.settings.envelope_use * (1.0 - self.settings.envelope_margin)
+        self._nominal = theta.tolist(), spring.tolist(), nominal.tolist()
 
     # -- state --------------------------------------------------------------------------------
     def reset(self, stiffness: np.ndarray | None = None) -> None:
@@ -431,8 +441,9 @@ class ImpedanceAllocator:
         q = np.asarray(q)
         if q.shape != (self.model.nq,):
             raise ParameterError("q", q.shape, f"shape ({self.model.nq},) [rad]")
-        if not np.isfinite(q).all():
-            raise ParameterError("q", q.tolist(), "finite joint angles [rad]")
+        values = q.tolist()
+        if not all(map(_isfinite, values)):
+            raise ParameterError("q", values, "finite joint angles [rad]")
         if not isinstance(target, ImpedanceTarget):
             raise ParameterError("target", type(target).__name__, "an ImpedanceTarget")
         target.check_size(self.n)
@@ -441,72 +452,104 @@ class ImpedanceAllocator:
 
     def _load_target(self, target: ImpedanceTarget) -> None:
         """Per-target constants (recomputed only when the target object changes)."""
-        w_cart, w_joint, w_torque, _, _ = self._weights(target)
+        w_cart = target.cartesian_weight
         self._w_cart = w_cart
         self._joint_target = None
         constant = w_cart * target.rank
         if target.joint_stiffness is not None:
+            w_joint = self._weights(target)[1]
             self._joint_target = (w_joint, target.joint_stiffness)
+            self._joint_floats = (w_joint.tolist(), target.joint_stiffness.tolist())
             constant += float(np.sum(w_joint))
-        w_tau = w_torque * TORQUE_PRIORITY
-        self._px[len(self._p_cc[0]) :] = 2.0 * w_tau
-        self._q_torque = -2.0 * w_tau / self.joints.constants[2]
-        self._w_tau = w_tau
+        w_tau = target.torque_weight * TORQUE_PRIORITY
+        if w_tau != self._w_tau:  # the torque weight rarely changes between targets
+            self._px[len(self._p_cc[0]) :] = 2.0 * w_tau
+            self._q_torque = -2.0 * w_tau / self.joints.constants[2]
+            self._w_tau = w_tau
         self._constant = constant
         self._target = target
 
     def _fill(self, jacobian: np.ndarray, target: ImpedanceTarget) -> tuple:
         """Write this tick's values into the buffers (same values as :meth:`build`).
 
+        Per-joint arithmetic runs on Python floats in the same order as the array formulas
+        (the buffers are bit-identical); only the matrix products stay in numpy.
+
         Returns:
-            ``(demand [N·m], compliance bounds (n, 2) [rad/(N·m)])``.
+            ``(demand [N·m], compliance bounds: n (low, high) pairs [rad/(N·m)])``.
         """
         n = self.n
         if target is not self._target:
             self._load_target(target)
-        scale = self.compliance
+        scale = self.compliance.tolist()
+        self._previous = scale
         weighted = target.sqrt_stiffness @ jacobian[:3]
-        gram = weighted.T @ weighted
-        rows, cols = self._p_cc
-        block = gram[rows, cols]
+        gram = (weighted.T @ weighted).tolist()
         px = self._px
-        px[: len(rows)] = (2.0 * self._w_cart) * block * block * scale[rows] * scale[cols]
-        share = scale * gram.diagonal()
-        curvature = (2.0 * self._w_cart) * share * share
-        linear = (-2.0 * self._w_cart) * share
+        w_cart2 = 2.0 * self._w_cart
+        block = [
+            w_cart2 * gram[r][c] * gram[r][c] * scale[r] * scale[c] for r, c in self._p_cc_pairs
+        ]
+        share = [scale[i] * gram[i][i] for i in range(n)]
+        curvature = [w_cart2 * x * x for x in share]
+        minus = -2.0 * self._w_cart
+        linear = [minus * x for x in share]
         if self._joint_target is not None:
-            w_joint, stiffness_target = self._joint_target
-            gain = scale * stiffness_target
-            curvature += 2.0 * w_joint * gain * gain
-            linear -= 2.0 * w_joint * gain
-            share += w_joint * gain
-        w_soft, w_prox = regularisation_weights(
-            share, curvature, self.settings.softness_weight, self.settings.proximal_weight
-        )
-        self._regularisation = (w_soft, w_prox)
-        px[self._p_cc_diag] = curvature + 2.0 * w_prox
-        linear -= w_soft + 2.0 * w_prox
+            w_joint, stiffness_target = self._joint_floats
+            for i in range(n):
+                gain = scale[i] * stiffness_target[i]
+                w2 = 2.0 * w_joint[i]
+                curvature[i] += w2 * gain * gain
+                linear[i] -= w2 * gain
+                share[i] += w_joint[i] * gain
+        w_s, w_p = self.settings.softness_weight, self.settings.proximal_weight
+        w_soft = [w_s / (1.0 + (x / SOFTNESS_KAPPA) ** 4) for x in share]
+        w_prox = [w_p * (x + PROXIMAL_FLOOR) for x in curvature]
+        self._regularisation = (np.array(w_soft), np.array(w_prox))
+        for i, position in enumerate(self._p_cc_diag_list):
+            block[position] = curvature[i] + 2.0 * w_prox[i]
+        px[: len(block)] = block  # one write of the compliance block (diagonal included)
         demand = self._demand(jacobian, target)
-        self._q[:n] = linear
-        self._q[n:] = self._q_torque * demand
-        shrink = self.settings.envelope_use * (1.0 - self.settings.envelope_margin)
-        bounds = np.empty((n, 2))
-        ax, upper, lower = self._ax, self._u, self._l
+        q = self._q
+        q[:n] = [linear[i] - (w_soft[i] + 2.0 * w_prox[i]) for i in range(n)]
+        q[n:] = self._q_torque * demand
+        shrink = self._shrink
+        low_pivot, high_pivot = self.settings.pivot_min, self.settings.pivot_max
+        bounds: list[tuple[float, float]] = []
+        lows: list[float] = []
+        highs: list[float] = []
+        slopes: list[float] = []
+        intercepts: list[float] = []
+        floats = self._floats
         for i in range(n):
-            theta, spring, nominal = self._floats[i][5:]
-            c_prev = float(scale[i])
-            c_low, c_high = self._joint_bounds(i, c_prev)
-            bounds[i, 0], bounds[i, 1] = c_low, c_high
-            lower[i] = c_low / c_prev
-            upper[i] = c_high / c_prev
+            stroke, gain, step, _, _, theta, spring, nominal = floats[i]
+            c_prev = scale[i]
+            # _joint_bounds inlined
+            pivot = stroke / (1.0 + _sqrt(gain * c_prev))
+            low = pivot - step
+            if not low > low_pivot:
+                low = low_pivot
+            high = pivot + step
+            if not high < high_pivot:
+                high = high_pivot
+            if low > high:
+                low = high = pivot + step if pivot < low_pivot else pivot - step
+            # stiffer (larger pivot) = less compliant
+            c_low = ((stroke - high) / high) ** 2 / gain
+            c_high = ((stroke - low) / low) ** 2 / gain
+            bounds.append((c_low, c_high))
+            lows.append(c_low / c_prev)
+            highs.append(c_high / c_prev)
             piece_1 = shrink * theta / (c_prev * nominal)
-            piece_2 = shrink * spring / (math.sqrt(c_prev) * nominal)
-            k0, k1, k2, k3 = self._slope_at[i]
-            ax[k0] = ax[k1] = piece_1
-            ax[k2] = ax[k3] = 0.5 * piece_2
-            row = 2 * n + 4 * i
-            upper[row] = upper[row + 1] = 2.0 * piece_1
-            upper[row + 2] = upper[row + 3] = 1.5 * piece_2
+            piece_2 = shrink * spring / (_sqrt(c_prev) * nominal)
+            half = 0.5 * piece_2
+            slopes += (piece_1, piece_1, half, half)
+            intercepts += (2.0 * piece_1, 2.0 * piece_1, 1.5 * piece_2, 1.5 * piece_2)
+        self._ax[self._slope_flat] = slopes
+        self._l[:n] = lows
+        highs += self._torque_box  # rows n..2n: the fixed torque box, then the tangent rows
+        highs += intercepts
+        self._u[:] = highs
         return demand, bounds
 
     # -- solve --------------------------------------------------------------------------------
@@ -522,7 +565,6 @@ class ImpedanceAllocator:
         self._check(q, target)
         jacobian = self.jacobian(q, target.frame)
         demand, bounds = self._fill(jacobian, target)
-        previous = self.compliance
         status, iterations, obj_val, x = "not_run", 0, math.nan, None
         osqp_start = time.perf_counter()
         try:
@@ -530,13 +572,23 @@ class ImpedanceAllocator:
         except Exception as error:  # noqa: BLE001 - a loop never dies on a solver failure
             status = f"error: {type(error).__name__}"
         osqp_time = time.perf_counter() - osqp_start
-        if status in ACCEPTED_STATUS and x is not None and bool(np.isfinite(x).all()):
+        values = x.tolist() if x is not None else None
+        if status in ACCEPTED_STATUS and values is not None and all(map(_isfinite, values)):
             self._cold = False
             n = self.n
-            relative = x[:n]
+            previous_list = self._previous
+            compliances = []
             # Projection onto the box only absorbs OSQP's tolerance (eps relative).
-            compliance = np.minimum(np.maximum(relative * previous, bounds[:, 0]), bounds[:, 1])
-            torque = x[n:] * self.joints.constants[2]
+            for i, (low, high) in enumerate(bounds):
+                value = values[i] * previous_list[i]
+                if value < low:
+                    value = low
+                if value > high:
+                    value = high
+                compliances.append(value)
+            nominal = self._nominal[2]
+            torques = [values[n + i] * nominal[i] for i in range(n)]
+            relative = x[:n]  # type: ignore[index]
             scaled = demand / self.joints.constants[2]
             w_soft, w_prox = self._regularisation
             step = relative - 1.0
@@ -552,15 +604,15 @@ class ImpedanceAllocator:
         else:
             self._cold = True
             self.failures += 1
-            compliance = previous.copy()
-            torque = demand.copy()
+            compliances = list(self._previous)
+            torques = demand.tolist()
             objective, fallback = math.nan, True
         return self._record(
             jacobian,
             demand,
             bounds,
-            compliance,
-            torque,
+            compliances,
+            torques,
             status,
             iterations,
             osqp_time,
@@ -596,9 +648,9 @@ class ImpedanceAllocator:
         self,
         jacobian: np.ndarray,
         demand: np.ndarray,
-        bounds: np.ndarray,
-        compliance: np.ndarray,
-        torque: np.ndarray,
+        bounds: list[tuple[float, float]],
+        compliances: list[float],
+        torques: list[float],
         status: str,
         iterations: int,
         osqp_time: float,
@@ -608,50 +660,61 @@ class ImpedanceAllocator:
     ) -> Allocation:
         n = self.n
         stiffness, pivot = [0.0] * n, [0.0] * n
-        torques = torque.tolist()
-        compliances = compliance.tolist()
         demands = demand.tolist()
         cut, corrected, rate_limited = [False] * n, [False] * n, [False] * n
         for i in range(n):
             stroke, gain, step, c_min, c_max, theta, spring, nominal = self._floats[i]
             c, tau = compliances[i], torques[i]
-            envelope = min(theta / c, spring / math.sqrt(c), nominal)  # true envelope [N·m]
+            envelope = min(theta / c, spring / _sqrt(c), nominal)  # true envelope [N·m]
             if abs(tau) > envelope:
                 corrected[i] = not fallback  # the safe command's cut is a torque cut
                 tau = math.copysign(envelope, tau)
                 torques[i] = tau
             cut[i] = abs(tau - demands[i]) > TORQUE_CUT_TOLERANCE * (nominal + abs(demands[i]))
-            low, high = bounds[i, 0], bounds[i, 1]
+            low, high = bounds[i]
             tol = 1e-6 * high
             rate_limited[i] = step < math.inf and (
                 (c <= low + tol and low > c_min + tol) or (c >= high - tol and high < c_max - tol)
             )
             stiffness[i] = 1.0 / c
-            pivot[i] = stroke / (1.0 + math.sqrt(gain * c))
-        torque = np.array(torques)
+            pivot[i] = stroke / (1.0 + _sqrt(gain * c))
+        compliance = np.array(compliances)
         self.compliance = compliance
         linear = jacobian[:3]
         cartesian_compliance = (linear * compliance) @ linear.T
         cartesian_stiffness, singular = _inverse_spd(cartesian_compliance)
-        return Allocation(
-            stiffness=np.array(stiffness),
-            compliance=compliance,
-            torque=torque,
-            pivot=np.array(pivot),
-            torque_demand=demand,
-            cartesian_stiffness=cartesian_stiffness,
-            cartesian_compliance=cartesian_compliance,
-            status=status,
-            iterations=iterations,
-            solve_time=time.perf_counter() - start,
-            osqp_time=osqp_time,
-            objective=objective,
-            fallback=fallback,
-            torque_cut=np.array(cut),
-            envelope_corrected=np.array(corrected),
-            rate_limited=np.array(rate_limited),
-            singular=singular,
+        # one array per kind, its rows handed out (fewer small-array constructions)
+        floats = np.array((stiffness, torques, pivot))
+        flags = np.array((cut, corrected, rate_limited))
+        return _new_allocation(
+            {
+                "stiffness": floats[0],
+                "compliance": compliance,
+                "torque": floats[1],
+                "pivot": floats[2],
+                "torque_demand": demand,
+                "cartesian_stiffness": cartesian_stiffness,
+                "cartesian_compliance": cartesian_compliance,
+                "status": status,
+                "iterations": iterations,
+                "solve_time": time.perf_counter() - start,
+                "osqp_time": osqp_time,
+                "objective": objective,
+                "fallback": fallback,
+                "torque_cut": flags[0],
+                "envelope_corrected": flags[1],
+                "rate_limited": flags[2],
+                "singular": singular,
+            }
         )
+
+
+def _new_allocation(fields: dict[str, Any]) -> Allocation:
+    """An :class:`Allocation` from all its fields, without the frozen dataclass's per-field
+    ``object.__setattr__`` (same object, same fields; no ``__post_init__`` exists)."""
+    allocation = object.__new__(Allocation)
+    allocation.__dict__.update(fields)
+    return allocation
 
 
 def _csc(values: np.ndarray, index: tuple[np.ndarray, np.ndarray], shape: tuple[int, int]) -> Any:
@@ -670,8 +733,9 @@ def _inverse_spd(matrix: np.ndarray) -> tuple[np.ndarray, bool]:
     trace = a + d + f
     if det > 1e-24 * trace**3:  # well conditioned: eigenvalues > ~1e-12 of the largest
         co_d, co_e, co_f = a * f - c * c, b * c - a * e, a * d - b * b
-        inverse = np.array([[co_a, co_b, co_c], [co_b, co_d, co_e], [co_c, co_e, co_f]])
-        return inverse / det, False
+        co_a, co_b, co_c = co_a / det, co_b / det, co_c / det
+        co_d, co_e, co_f = co_d / det, co_e / det, co_f / det
+        return np.array([[co_a, co_b, co_c], [co_b, co_d, co_e], [co_c, co_e, co_f]]), False
     eigenvalues, eigenvectors = np.linalg.eigh(matrix)
     floor = 1e-12 * max(float(eigenvalues.max()), 1e-300)
     singular = bool(eigenvalues.min() < floor)
