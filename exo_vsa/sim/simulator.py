@@ -218,6 +218,22 @@ class Simulator:
         self._flat = bool(model.nq == model.nv)  # q + h v integrates the configuration
         self._subset = self.v_idx != list(range(model.nv))  # unactuated DoFs exist
         self._a_pp_array = np.array(self._a_pp)
+        #: Per joint: actuator, controller, q index, v index, encoder resolution, actuator
+        #: inverse-mass entries (pos-pos, pos-pivot), range-of-motion limits [rad].
+        self._joints = [
+            (
+                self.actuators[i],
+                self.controllers[i],
+                self.q_idx[i],
+                self.v_idx[i],
+                self.motor_resolution[i],
+                self._a_pp[i],
+                self._a_pv[i],
+                self.lower[i],
+                self.upper[i],
+            )
+            for i in range(n)
+        ]
         self._dof_names = _dof_names(model)
         #: Accumulated wall time per stage [s]: allocator, task, control, dynamics, log.
         self.stage_time = [0.0] * 5
@@ -297,19 +313,20 @@ class Simulator:
         q_list, v_list = q.tolist(), v.tolist()
         q_eq_list, ff_list = q_eq.tolist(), torque_ff.tolist()
         out_res = s.output_encoder_resolution
+        actuated, limits = s.actuators, s.limits
+        stiffness = self.stiffness
         row = self._row
         e_pos, e_piv, s0, damping, rhs = self._scratch
-        tau_other = self._tau_other
+        tau_list = [0.0] * self.model.nv
         limit = self._limit
-        for i in range(n):
-            act = self.actuators[i]
-            qi, vi = q_list[self.q_idx[i]], v_list[self.v_idx[i]]
+        c_current, c_speed, c_flags = 8 * n, 10 * n, 12 * n
+        for i, (act, ctrl, iq, iv, res, a_pp, a_pv, low, high) in enumerate(self._joints):
+            qi, vi = q_list[iq], v_list[iv]
             state = act.state
-            if s.actuators:
+            if actuated:
                 phi_1, phi_2 = act.motor_angles(state)
-                res = self.motor_resolution[i]
-                i1, i2, status = self.controllers[i].update_impedance(
-                    self.stiffness[i],
+                i1, i2, status = ctrl.update_impedance(
+                    stiffness[i],
                     q_eq_list[i],
                     ff_list[i],
                     quantise(phi_1, res),
@@ -317,33 +334,30 @@ class Simulator:
                     quantise(qi, out_res),
                     vi,
                 )
-                deriv, torque_link, contact = act.derivative(state, i1, i2, qi, vi)
-                kk, cc = act.spring_gradient(state, qi)
-                a_pp = self._a_pp[i]
+                deriv, torque_link, contact, kk, cc = act.derivative_and_gradient(
+                    state, i1, i2, qi, vi
+                )
                 e_pos[i] = deriv[2] + a_pp * torque_link
-                e_piv[i] = deriv[3] + self._a_pv[i] * torque_link
+                e_piv[i] = deriv[3] + a_pv * torque_link
                 s0[i] = torque_link
                 damping[i] = d = h * kk + cc
-                rel = vi - state[2]
-                rhs[i] = torque_link + cc * rel - d * rel  # the h b term is added below
+                rhs[i] = torque_link + (cc - d) * (vi - state[2])  # h b term added below
                 w1, w2 = act.motor_rates(state)
-                row[8 * n + i], row[9 * n + i] = i1, i2
-                row[10 * n + i], row[11 * n + i] = w1, w2
-                row[12 * n + i] = 1.0 if contact else 0.0
-                row[14 * n + i] = 1.0 if status.envelope_cut else 0.0
-                row[15 * n + i] = 1.0 if status.rejected else 0.0
+                row[c_current + i], row[c_current + n + i] = i1, i2
+                row[c_speed + i], row[c_speed + n + i] = w1, w2
+                row[c_flags + i] = 1.0 if contact else 0.0
+                row[c_flags + 2 * n + i] = 1.0 if status.envelope_cut else 0.0
+                row[c_flags + 3 * n + i] = 1.0 if status.rejected else 0.0
             # range-of-motion stops (explicit, stiff damped contact on the link)
-            if not s.limits:
-                pass
-            elif qi < self.lower[i]:
-                limit[i] = s.limit_stiffness * (self.lower[i] - qi) - s.limit_damping * min(vi, 0.0)
-                row[13 * n + i] = 1.0
-            elif qi > self.upper[i]:
-                limit[i] = s.limit_stiffness * (self.upper[i] - qi) - s.limit_damping * max(vi, 0.0)
-                row[13 * n + i] = 1.0
-            else:
-                limit[i] = row[13 * n + i] = 0.0
-            tau_other[self.v_idx[i]] = patient[i] + limit[i]
+            stop = 0.0
+            if limits and qi < low:
+                stop = s.limit_stiffness * (low - qi) - s.limit_damping * min(vi, 0.0)
+            elif limits and qi > high:
+                stop = s.limit_stiffness * (high - qi) - s.limit_damping * max(vi, 0.0)
+            limit[i] = stop
+            row[c_flags + n + i] = 1.0 if stop != 0.0 else 0.0
+            tau_list[iv] = patient[i] + stop
+        tau_other = np.array(tau_list)
         wrench = self.task.external_wrench(t, q, v)
         if wrench is not None:
             jac = pin.computeFrameJacobian(
@@ -353,24 +367,26 @@ class Simulator:
         t_control = clock()
         # -- links: explicit part, then the implicit spring solve (module docstring)
         acc_other = pin.aba(self.model, self.data, q, v, tau_other)
-        if s.actuators:
+        if actuated:
             minv = pin.computeMinverse(self.model, self.data, q)
-            minv_a = minv[np.ix_(self.v_idx, self.v_idx)] if self._subset else minv.copy()
+            minv_a = minv[np.ix_(self.v_idx, self.v_idx)] if self._subset else minv
+            matrix = minv_a.tolist()
             acc_list = acc_other.tolist()
-            for i in range(n):
-                rhs[i] -= damping[i] * h * (acc_list[self.v_idx[i]] - e_pos[i])
-            # (I + h D (M^-1 + A)) s = rhs, scaled by (h D)^-1 into a symmetric positive
-            # definite system ((h D)^-1 + A + M^-1) s = (h D)^-1 rhs (D > 0: the spring's
-            # damping), solved by LAPACK's Cholesky (dposv).
-            hd = h * np.array(damping)
-            minv_a[self._diag] += 1.0 / hd + self._a_pp_array
-            spring_list = dposv(minv_a, np.array(rhs) / hd)[1].tolist()
-            spring = np.array(spring_list)
+            scaled = [0.0] * n
+            for i, (_, _, _, iv, _, a_pp, _, _, _) in enumerate(self._joints):
+                hd = h * damping[i]
+                # (I + h D (M^-1 + A)) s = rhs, scaled by (h D)^-1 into a symmetric positive
+                # definite system ((h D)^-1 + A + M^-1) s = (h D)^-1 rhs (D > 0: the spring's
+                # damping), solved by LAPACK's Cholesky (dposv).
+                scaled[i] = (rhs[i] - hd * (acc_list[iv] - e_pos[i])) / hd
+                matrix[i][i] += 1.0 / hd + a_pp
+            spring = dposv(np.array(matrix), np.array(scaled))[1]
             acc = acc_other + (minv[:, self.v_idx] if self._subset else minv) @ spring
             if self._subset:
                 tau_other[self.v_idx] += spring
             else:
                 tau_other += spring
+            spring_list = spring.tolist()
         else:
             acc = acc_other
             spring_list = self._zeros
@@ -383,21 +399,22 @@ class Simulator:
         q_new = q + h * v_mid if self._flat else pin.integrate(self.model, q, h * v_mid)
         # -- actuators: same implicit spring torque; log row
         limit_speed = s.max_speed
-        for i in range(n):
-            act = self.actuators[i]
+        cos, pi = math.cos, math.pi
+        for i, (act, _, iq, _, _, a_pp, a_pv, _, _) in enumerate(self._joints):
             state = act.state
-            if s.actuators:
-                rate_pos = state[2] + h * (e_pos[i] - self._a_pp[i] * spring_list[i])
-                rate_piv = state[3] + h * (e_piv[i] - self._a_pv[i] * spring_list[i])
+            spring_i = spring_list[i]
+            if actuated:
+                rate_pos = state[2] + h * (e_pos[i] - a_pp * spring_i)
+                rate_piv = state[3] + h * (e_piv[i] - a_pv * spring_i)
                 if not (abs(rate_pos) < limit_speed and abs(rate_piv) < limit_speed):
                     self._diverged(self.exo.joint_names[i], t + h, "actuator")
                 state = [state[0] + h * rate_pos, state[1] + h * rate_piv, rate_pos, rate_piv]
                 act.state = state
             row[i], row[n + i] = q_eq_list[i], ff_list[i]
-            row[2 * n + i] = self.stiffness[i]
-            row[3 * n + i] = act._r0 * (1.0 - math.cos(min(max(state[1], 0.0), math.pi)))
-            row[4 * n + i] = q_list[self.q_idx[i]] - state[0]
-            row[5 * n + i] = spring_list[i]
+            row[2 * n + i] = stiffness[i]
+            row[3 * n + i] = act._r0 * (1.0 - cos(min(max(state[1], 0.0), pi)))
+            row[4 * n + i] = q_list[iq] - state[0]
+            row[5 * n + i] = spring_i
             row[6 * n + i] = patient[i]
             row[7 * n + i] = limit[i]
         for j, rate in enumerate(v_new.tolist()):
