@@ -9,8 +9,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from _viz_data import ARM_URDF, short_log
-
+from exo_vsa.robot import load_exoskeleton
+from exo_vsa.sim import simulate
+from exo_vsa.tasks import TASKS
 from exo_vsa.viz.replay import write_html_replay
 
 PIL = pytest.importorskip("PIL.Image", reason="pillow is needed to compare screenshots")
@@ -59,10 +60,11 @@ def screenshots(tmp_path_factory):
     if browser is None:
         pytest.skip("Chromium is not installed and `make test` could not install it (apt-get)")
     folder = tmp_path_factory.mktemp("browser")
-    log = short_log()
+    # A real run: the default exoskeleton and patient, 0.5 s of assist-as-needed reaching.
+    log = simulate(load_exoskeleton(), TASKS["assist-reaching"](), 0.5).viz_mapping()
     # Paused at frame 0, so the picture does not depend on when the screenshot is taken.
-    write_html_replay(folder / "robot.html", ARM_URDF, log, overlays=False, autoplay=False)
-    write_html_replay(folder / "empty.html", ARM_URDF, log, show_model=False, autoplay=False)
+    write_html_replay(folder / "robot.html", None, log, overlays=False, autoplay=False)
+    write_html_replay(folder / "empty.html", None, log, show_model=False, autoplay=False)
     with ThreadPoolExecutor(2) as pool:
         robot, empty = pool.map(
             lambda name: _screenshot(browser, folder / f"{name}.html", folder / f"{name}.png"),
@@ -90,9 +92,8 @@ def test_robot_is_drawn_and_framed(screenshots):
     changed = np.abs(robot - empty).sum(axis=2) > 30
     assert changed.mean() >= 0.02, f"only {changed.mean():.2%} of pixels show the robot"
     rows, cols = np.nonzero(changed)
-    # Framed: the camera keeps the whole swept motion in view, so at frame 0 (arm level, below
-    # its highest reach) the robot spans at least a third of the view's height, and no part of
-    # it touches an edge of the view.
+    # Framed: the camera keeps the whole swept motion in view, so at frame 0 the exoskeleton
+    # and arm span at least a third of the view's height, and no part touches an edge.
     box = (rows.min(), rows.max(), cols.min(), cols.max())
     assert rows.max() - rows.min() >= HEIGHT / 3, box
     assert rows.min() > 0.02 * HEIGHT and rows.max() < 0.98 * HEIGHT, box

@@ -48,6 +48,16 @@ _REQUIRED = ("t", "q")
 _PER_JOINT = ("stiffness", "pivot", "spring_torque")
 
 
+def _bounding_radius(geometry_object: Any) -> float:
+    """Radius [m] of a sphere about a visual's origin that holds its whole shape."""
+    shape = geometry_object.geometry
+    try:
+        shape.computeLocalAABB()
+        return float(shape.aabb_radius + np.linalg.norm(shape.aabb_center))
+    except (AttributeError, RuntimeError):
+        return LINK_MARGIN
+
+
 def load_log(log: Mapping[str, Any] | str | Path) -> dict[str, np.ndarray]:
     """Return a SimLog as a dict of arrays, checking the shapes of the keys it uses.
 
@@ -274,20 +284,27 @@ class RobotScene:
 
         The camera looks along the direction in which the swept visual origins spread least (so
         the robot shows its widest side), lifted by 25 degrees, from the smallest distance that
-        keeps every point (grown by a link-thickness margin) inside meshcat's 75-degree vertical
-        field of view of a 4:3 or wider window, plus 5 %.
+        keeps every visual (its origin grown by its bounding-sphere radius, from coal's local
+        AABB) and every joint origin (grown by a link-thickness margin) inside meshcat's
+        75-degree vertical field of view of a 4:3 or wider window, plus 5 %.
         """
         points: list[np.ndarray] = []
+        margins: list[float] = []
         geom_data = self.visual_model.createData()
+        bounds = [_bounding_radius(g) for g in self.visual_model.geometryObjects]
         for q in q_samples:
             pin.forwardKinematics(self.model, self.data, q)
             pin.updateGeometryPlacements(self.model, self.data, self.visual_model, geom_data)
             points.extend(np.array(m.translation) for m in geom_data.oMg)
+            margins.extend(bounds)
             points.extend(np.array(m.translation) for m in self.data.oMi)
+            margins.extend([LINK_MARGIN] * len(self.data.oMi))
         cloud = np.array(points)
+        margin = np.array(margins)
         if extra_points is not None and len(extra_points):
             finite = extra_points[np.all(np.isfinite(extra_points), axis=1)]
             cloud = np.vstack([cloud, finite])
+            margin = np.concatenate([margin, np.full(len(finite), LINK_MARGIN)])
         low, high = cloud.min(axis=0), cloud.max(axis=0)
         centre = 0.5 * (low + high)
         _, _, vt = np.linalg.svd(cloud - cloud.mean(axis=0), full_matrices=False)
@@ -311,10 +328,10 @@ class RobotScene:
         tan_v = math.tan(math.radians(CAMERA_FOV_DEG) / 2)
         tan_h = tan_v * 4 / 3
         rel = cloud - centre
-        depth = rel @ direction + LINK_MARGIN
+        depth = rel @ direction + margin
         needed = np.maximum(
-            depth + (np.abs(rel @ up) + LINK_MARGIN) / tan_v,
-            depth + (np.abs(rel @ right) + LINK_MARGIN) / tan_h,
+            depth + (np.abs(rel @ up) + margin) / tan_v,
+            depth + (np.abs(rel @ right) + margin) / tan_h,
         )
         distance = max(float(needed.max()) * 1.05, 0.3)  # [m] not inside a tiny model
         return centre, distance * direction
