@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from exo_vsa.robot import load_exoskeleton
 from exo_vsa.sim import simulate
 from exo_vsa.tasks import TASKS
