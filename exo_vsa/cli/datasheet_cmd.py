@@ -23,7 +23,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the datasheet and optionally write its plots."""
-    sheet = datasheet(DSOVSAParams())
+    from exo_vsa.experiments.paper import stiffness_variation_time
+
+    params = DSOVSAParams()
+    sheet = datasheet(params)
+    # The dynamic column of Table II, from the actuator model (a simulated 0 -> 60 mm stroke).
+    sheet["stiffness_variation_time_s"] = stiffness_variation_time(params)
     if args.json:
         print(json.dumps(jsonable(sheet), indent=2, allow_nan=False))
     else:

@@ -147,6 +147,16 @@ def stiffness_regulation(params: DSOVSAParams | None = None, duration: float = 5
     reference = np.array([target(t - 1e-3) for t in sine.time])
     mask = sine.time >= 1.0
     rms = float(np.sqrt(np.mean((sine.pivot[mask] - reference[mask]) ** 2)))
+    step, start = _stroke_step(p, dyn)
+    rise = crossing_time(step.time, step.pivot, start, 0.9 * p.stroke)
+    stroke = crossing_time(step.time, step.pivot, start, p.stroke - 5e-5)
+    metrics = {"sine_rms_error_mm": to_mm(rms), "step_rise_time_s": rise}
+    series = {"sine": sine, "reference": reference, "step": step, "stroke_time_s": stroke}
+    return {"stiffness_regulation": metrics}, series
+
+
+def _stroke_step(p: DSOVSAParams, dyn: DynamicsParams) -> tuple[Any, float]:
+    """A 0 -> 60 mm pivot step at t = 0.1 s (its end is the rigid mode), output held."""
     start = 0.1
     step = run(
         _at(p, 0.0),
@@ -154,11 +164,15 @@ def stiffness_regulation(params: DSOVSAParams | None = None, duration: float = 5
         lambda t: (math.inf if t >= start else 0.0, 0.0, 0.0),
         1.5,
     )
-    rise = crossing_time(step.time, step.pivot, start, 0.9 * p.stroke)
-    stroke = crossing_time(step.time, step.pivot, start, p.stroke - 5e-5)
-    metrics = {"sine_rms_error_mm": to_mm(rms), "step_rise_time_s": rise}
-    series = {"sine": sine, "reference": reference, "step": step, "stroke_time_s": stroke}
-    return {"stiffness_regulation": metrics}, series
+    return step, start
+
+
+def stiffness_variation_time(params: DSOVSAParams | None = None) -> float:
+    """Simulated full-stroke time [s]: pivot 0 -> l_t - 0.05 mm under the cascade PI (the
+    paper's 0.82 s, Table I)."""
+    p = params or DSOVSAParams()
+    step, start = _stroke_step(p, DynamicsParams())
+    return crossing_time(step.time, step.pivot, start, p.stroke - 5e-5)
 
 
 def torque_control(params: DSOVSAParams | None = None, duration: float = 4.0) -> Result:
