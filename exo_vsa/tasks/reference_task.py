@@ -18,7 +18,7 @@ from exo_vsa.exceptions import ParameterError
 from exo_vsa.tasks.gravity import GravityModels
 from exo_vsa.tasks.ik import hand_path_ik
 from exo_vsa.tasks.task import Task
-from exo_vsa.tasks.trajectory import SampledReference
+from exo_vsa.tasks.trajectory import SampledReference, waypoint_reference
 
 
 def finite_rows(name: str, array: np.ndarray) -> None:
@@ -97,6 +97,17 @@ class ReferenceTask(Task):
             pin.forwardKinematics(model, data, q)
             out[i] = pin.updateFramePlacement(model, data, frame).translation
         return out
+
+    def stroke_reference(self, params: Any, duration: float, dt: float) -> None:
+        """Set ``joint_ref`` (minimum-jerk start -> end -> start strokes, repeated, from
+        ``params.start``, ``params.end``, ``params.move_time``, ``params.hold_time``) and its
+        ``hand_ref``."""
+        start = self.check_posture("start", params.start)
+        end = self.check_posture("end", params.end)
+        self.joint_ref = waypoint_reference(
+            [start, end, start], params.move_time, params.hold_time, duration, dt
+        )
+        self.hand_ref = self.hand_of(self.joint_ref.position)
 
     def check_posture(self, name: str, posture: tuple[float, ...]) -> np.ndarray:
         """A default posture as an array, refused (ParameterError) if it does not have one

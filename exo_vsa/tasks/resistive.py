@@ -12,7 +12,6 @@ from exo_vsa.allocation import ImpedanceTarget
 from exo_vsa.patients import CompositePatient, PatientModel, RelaxedArm, VoluntaryEffort
 from exo_vsa.patients._checks import check_joint_count, per_joint, scalar
 from exo_vsa.tasks.reference_task import ReferenceTask, TargetCache
-from exo_vsa.tasks.trajectory import waypoint_reference
 
 
 @dataclass(frozen=True)
@@ -95,11 +94,7 @@ class ResistiveTask(ReferenceTask):
         check_joint_count("stiffness", self._k, self.n)
         self._rest = np.array(p.start, dtype=float)
         check_joint_count("start", self._rest, self.n)
-        start, end = self.check_posture("start", p.start), self.check_posture("end", p.end)
-        self.joint_ref = waypoint_reference(
-            [start, end, start], p.move_time, p.hold_time, duration, dt
-        )
-        self.hand_ref = self.hand_of(self.joint_ref.position)
+        self.stroke_reference(p, duration, dt)
         self._q_eq = np.zeros(self.n)
         self._tau = np.zeros(self.n)
         self._work = np.zeros(self.n)

@@ -12,7 +12,6 @@ from exo_vsa.exceptions import ParameterError
 from exo_vsa.patients import CompositePatient, PatientModel, RelaxedArm, VoluntaryEffort
 from exo_vsa.patients._checks import scalar
 from exo_vsa.tasks.reference_task import ReferenceTask, TargetCache
-from exo_vsa.tasks.trajectory import waypoint_reference
 
 
 @dataclass(frozen=True)
@@ -85,11 +84,7 @@ class TransparentTask(ReferenceTask):
     def setup(self, exo: Any, duration: float, dt: float) -> np.ndarray:
         self._prepare(exo, duration, dt)
         p = self.params
-        start, end = self.check_posture("start", p.start), self.check_posture("end", p.end)
-        self.joint_ref = waypoint_reference(
-            [start, end, start], p.move_time, p.hold_time, duration, dt
-        )
-        self.hand_ref = self.hand_of(self.joint_ref.position)
+        self.stroke_reference(p, duration, dt)
         self._q_eq = np.zeros(self.n)
         self._tau = np.zeros(self.n)
         floor = p.minimum_stiffness if p.joint_stiffness is None else p.joint_stiffness
