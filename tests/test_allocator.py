@@ -133,6 +133,7 @@ def test_random_demands_stay_inside_true_envelope(exo):
     rng = np.random.default_rng(RNG_SEED + 2)
     allocator = ImpedanceAllocator(exo)
     statuses: dict[str, int] = {}
+    corrected = 0
     stiffness_min = vsm.stiffness(exo.actuator_params[0], allocator.settings.pivot_min)
     stiffness_max = vsm.stiffness(exo.actuator_params[0], allocator.settings.pivot_max)
     for trial in range(10_000):
@@ -145,12 +146,14 @@ def test_random_demands_stay_inside_true_envelope(exo):
         )
         allocation = allocator.solve(q, target)
         statuses[allocation.status] = statuses.get(allocation.status, 0) + 1
+        corrected += int(allocation.envelope_corrected.any())
         envelope = true_envelope(exo, allocation)
         assert np.all(np.abs(allocation.torque) <= envelope * (1 + 1e-12))
         assert np.all(allocation.stiffness >= stiffness_min * (1 - 1e-9))
         assert np.all(allocation.stiffness <= stiffness_max * (1 + 1e-9))
         assert np.isfinite(allocation.torque).all() and np.isfinite(allocation.pivot).all()
     assert statuses.get("solved", 0) >= 9_900, statuses
+    assert corrected == 0  # the conservative rows kept every solved torque inside
 
 
 def test_rate_limit_holds_across_ticks(exo):

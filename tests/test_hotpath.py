@@ -4,6 +4,8 @@
 :func:`record_allocator` on commit abf046d (before the hot paths were optimised): a 2,000-tick
 CascadePI + DSOVSA closed loop with varying commands (including rejected ones), 500 ticks of
 the coupled baseline, and 500 allocator solves along a moving posture with changing targets.
+The allocator part was regenerated once for an intended change (the nominal-torque box shrunk
+by ``envelope_margin``, so solved torques stay strictly inside the true envelope).
 Regenerate only for an intended behaviour change: ``.venv/bin/python tests/test_hotpath.py``.
 """
 

@@ -314,9 +314,9 @@ class ImpedanceAllocator:
         self._q = np.zeros(2 * n)
         # OSQP's extension wants its own infinity (the public wrapper clamps; we bypass it).
         self._l = np.full(m, -OSQP_INFINITY)
-        self._l[n : 2 * n] = -1.0
+        self._l[n : 2 * n] = -(1.0 - self.settings.envelope_margin)  # see build_problem
         self._u = np.zeros(m)
-        self._u[n : 2 * n] = 1.0
+        self._u[n : 2 * n] = 1.0 - self.settings.envelope_margin
         self._zeros_x, self._zeros_y = np.zeros(2 * n), np.zeros(m)
         self._w_tau = math.nan  # no torque weight loaded yet
         j = self.joints
