@@ -49,11 +49,11 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg.lapack import dposv
 
-from exo_vsa.actuator import DSOVSA, CascadePI, DynamicsParams, dtm, vsm
+from exo_vsa.actuator import DSOVSA, CascadeGains, CascadePI, DynamicsParams, dtm, vsm
 from exo_vsa.actuator.sensors import _quantise_unchecked as quantise
 from exo_vsa.allocation import Allocation, AllocatorSettings, ImpedanceAllocator
 from exo_vsa.exceptions import ExoVsaError, ParameterError, SimulationError
-from exo_vsa.patients import NoPatient, PatientModel
+from exo_vsa.patients import PatientModel
 from exo_vsa.sim.log import SimLog
 from exo_vsa.tasks import Task
 
@@ -210,14 +210,12 @@ class Simulator:
         self.rejected_targets = 0
         n = self.n
         self._row = [0.0] * (len(_JOINT_COLUMNS) * n)
-        self._scratch = tuple([0.0] * n for _ in range(5))
+        self._scratch = tuple([0.0] * n for _ in range(4))
         self._tau_other = np.zeros(model.nv)
         self._limit = [0.0] * n
         self._zeros = [0.0] * n
-        self._diag = np.diag_indices(n)
         self._flat = bool(model.nq == model.nv)  # q + h v integrates the configuration
         self._subset = self.v_idx != list(range(model.nv))  # unactuated DoFs exist
-        self._a_pp_array = np.array(self._a_pp)
         #: Per joint: actuator, controller, q index, v index, encoder resolution, actuator
         #: inverse-mass entries (pos-pos, pos-pivot), range-of-motion limits [rad].
         self._joints = [
@@ -316,7 +314,7 @@ class Simulator:
         actuated, limits = s.actuators, s.limits
         stiffness = self.stiffness
         row = self._row
-        e_pos, e_piv, s0, damping, rhs = self._scratch
+        e_pos, e_piv, damping, rhs = self._scratch
         tau_list = [0.0] * self.model.nv
         limit = self._limit
         c_current, c_speed, c_flags = 8 * n, 10 * n, 12 * n
@@ -339,7 +337,6 @@ class Simulator:
                 )
                 e_pos[i] = deriv[2] + a_pp * torque_link
                 e_piv[i] = deriv[3] + a_pv * torque_link
-                s0[i] = torque_link
                 damping[i] = d = h * kk + cc
                 rhs[i] = torque_link + (cc - d) * (vi - state[2])  # h b term added below
                 w1, w2 = act.motor_rates(state)
@@ -514,9 +511,8 @@ def _dof_names(model: Any) -> list[str]:
     return names
 
 
-def _gains_for(dt: float) -> Any:
-    from exo_vsa.actuator import CascadeGains
-
+def _gains_for(dt: float) -> CascadeGains:
+    """Default cascade PI gains at the simulator's control rate 1/dt [Hz]."""
     return CascadeGains(rate=1.0 / dt)
 
 
@@ -563,4 +559,4 @@ def simulate(
     return log
 
 
-__all__ = ["NoPatient", "SimSettings", "Simulator", "simulate"]
+__all__ = ["STAGES", "SimSettings", "Simulator", "simulate"]
