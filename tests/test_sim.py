@@ -223,3 +223,19 @@ def test_bad_settings_raise():
         SimSettings(dt=0.0)
     with pytest.raises(ParameterError, match="allocator_rate"):
         SimSettings(allocator_rate=5000.0)
+
+
+def test_bad_task_commands_are_held_and_recorded(exo):
+    """NaN commands from a task for 0.2 s: the run goes on, the last valid command is held."""
+    task = Hold(500.0)
+    command = task.command
+
+    def faulty(t, q, v):
+        q_eq, torque = command(t, q, v)
+        return (q_eq * np.nan, torque) if 0.3 <= t < 0.5 else (q_eq, torque)
+
+    task.command = faulty
+    log = simulate(exo, task, duration=1.0)
+    assert log.error is None and np.isfinite(log.q).all()
+    assert log.metrics["rejected_command_ticks"] >= 4 * 190  # every joint, every bad tick
+    assert np.degrees(np.abs(log.q[-1] - exo.neutral())).max() < 1.0
