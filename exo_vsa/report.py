@@ -11,25 +11,15 @@ from typing import Any
 
 import numpy as np
 
+from exo_vsa.plotting import pyplot, save
+
 
 def _figure(rows: int, title: str) -> tuple[Any, Any]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(rows, 1, figsize=(9, 2.2 * rows + 0.8), sharex=True, squeeze=False)
+    fig, axes = pyplot().subplots(
+        rows, 1, figsize=(9, 2.2 * rows + 0.8), sharex=True, squeeze=False
+    )
     fig.suptitle(title)
     return fig, axes[:, 0]
-
-
-def _save(fig: Any, path: Path) -> Path:
-    import matplotlib.pyplot as plt
-
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
 
 
 def plot_run(log: Any, directory: str | Path, exo: Any | None = None) -> list[Path]:
@@ -57,7 +47,7 @@ def plot_run(log: Any, directory: str | Path, exo: Any | None = None) -> list[Pa
         ax.grid(alpha=0.3)
     axes[0].legend(loc="upper right", fontsize=8)
     axes[-1].set_xlabel("time [s]")
-    written.append(_save(fig, out / "joints.png"))
+    written.append(save(fig, out / "joints.png"))
 
     fig, axes = _figure(2, f"{log.task}: stiffness and pivot")
     for i in range(n):
@@ -69,7 +59,7 @@ def plot_run(log: Any, directory: str | Path, exo: Any | None = None) -> list[Pa
     for ax in axes:
         ax.grid(alpha=0.3, which="both")
     axes[-1].set_xlabel("time [s]")
-    written.append(_save(fig, out / "stiffness.png"))
+    written.append(save(fig, out / "stiffness.png"))
 
     fig, axes = _figure(n, f"{log.task}: torques on the links")
     for i, ax in enumerate(axes):
@@ -80,7 +70,7 @@ def plot_run(log: Any, directory: str | Path, exo: Any | None = None) -> list[Pa
         ax.grid(alpha=0.3)
     axes[0].legend(loc="upper right", fontsize=8)
     axes[-1].set_xlabel("time [s]")
-    written.append(_save(fig, out / "torques.png"))
+    written.append(save(fig, out / "torques.png"))
 
     fig, axes = _figure(1, f"{log.task}: interaction torque (exoskeleton on the arm)")
     for i in range(n):
@@ -89,7 +79,7 @@ def plot_run(log: Any, directory: str | Path, exo: Any | None = None) -> list[Pa
     axes[0].set_xlabel("time [s]")
     axes[0].legend(fontsize=8)
     axes[0].grid(alpha=0.3)
-    written.append(_save(fig, out / "interaction.png"))
+    written.append(save(fig, out / "interaction.png"))
 
     fig, axes = _figure(2, f"{log.task}: allocator")
     solved = np.isfinite(log.allocator_time)
@@ -104,7 +94,7 @@ def plot_run(log: Any, directory: str | Path, exo: Any | None = None) -> list[Pa
     for ax in axes:
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("time [s]")
-    written.append(_save(fig, out / "allocator.png"))
+    written.append(save(fig, out / "allocator.png"))
 
     fig, axes = _figure(3, f"{log.task}: hand position")
     for k, label in enumerate("xyz"):
@@ -115,5 +105,5 @@ def plot_run(log: Any, directory: str | Path, exo: Any | None = None) -> list[Pa
         axes[k].grid(alpha=0.3)
     axes[0].legend(fontsize=8)
     axes[-1].set_xlabel("time [s]")
-    written.append(_save(fig, out / "hand.png"))
+    written.append(save(fig, out / "hand.png"))
     return written

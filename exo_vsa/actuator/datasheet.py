@@ -60,11 +60,9 @@ def plot_curves(params: DSOVSAParams | None, directory: Path) -> list[Path]:
     Returns:
         The paths written.
     """
-    import matplotlib
+    from exo_vsa.plotting import pyplot, save
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     p = params or DSOVSAParams()
     directory.mkdir(parents=True, exist_ok=True)
     pivot = np.linspace(0.0, 0.055, 400)  # [m] the stiffness grows without bound near l_t
@@ -80,11 +78,7 @@ def plot_curves(params: DSOVSAParams | None, directory: Path) -> list[Path]:
     ax.set_ylabel("stiffness [N·m/deg]")
     ax.set_title("DSO-VSA stiffness vs pivot (paper Fig. 3)")
     ax.grid(True, which="both", alpha=0.3)
-    path = directory / "stiffness_vs_pivot.png"
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    written.append(path)
+    written.append(save(fig, directory / "stiffness_vs_pivot.png", dpi=120))
 
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(pivot * 1e3, np.degrees(deflection), label="max deflection")
@@ -98,9 +92,5 @@ def plot_curves(params: DSOVSAParams | None, directory: Path) -> list[Path]:
     ax.legend(loc="lower left")
     ax2.legend(loc="upper left")
     ax.grid(True, alpha=0.3)
-    path = directory / "max_deflection_vs_pivot.png"
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    written.append(path)
+    written.append(save(fig, directory / "max_deflection_vs_pivot.png", dpi=120))
     return written

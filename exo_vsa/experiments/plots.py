@@ -13,27 +13,12 @@ import numpy as np
 
 from exo_vsa.actuator import vsm
 from exo_vsa.actuator.params import DSOVSAParams
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig: Any, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    _pyplot().close(fig)
-    return path
+from exo_vsa.plotting import pyplot, save
 
 
 def stiffness_law(series: dict[str, Any], directory: Path) -> Path:
     """Stiffness vs pivot: the law (model) and the simulated calibration fits."""
-    plt = _pyplot()
+    plt = pyplot()
     p = DSOVSAParams()
     pivot = np.linspace(0.0, 0.052, 300)
     fig, ax = plt.subplots(figsize=(6, 4))
@@ -45,12 +30,12 @@ def stiffness_law(series: dict[str, Any], directory: Path) -> Path:
     ax.set_title("Stiffness law")
     ax.legend()
     ax.grid(True, alpha=0.3)
-    return _save(fig, directory / "stiffness_law.png")
+    return save(fig, directory / "stiffness_law.png")
 
 
 def calibration(series: dict[str, Any], directory: Path) -> Path:
     """Torque-deflection loops at each pivot with the model's line."""
-    plt = _pyplot()
+    plt = pyplot()
     p = DSOVSAParams()
     fig, ax = plt.subplots(figsize=(6, 4))
     for index, (pivot, (x, y)) in enumerate(zip(series["pivots"], series["loops"], strict=True)):
@@ -67,12 +52,12 @@ def calibration(series: dict[str, Any], directory: Path) -> Path:
     ax.set_title("Stiffness calibration (black dashed: model law)")
     ax.legend(fontsize=7)
     ax.grid(True, alpha=0.3)
-    return _save(fig, directory / "calibration.png")
+    return save(fig, directory / "calibration.png")
 
 
 def stiffness_regulation(series: dict[str, Any], directory: Path) -> Path:
     """Pivot sine and step: command (model) vs simulated."""
-    plt = _pyplot()
+    plt = pyplot()
     sine, step = series["sine"], series["step"]
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     axes[0].plot(sine.time, series["reference"] * 1e3, "--", label="commanded")
@@ -86,12 +71,12 @@ def stiffness_regulation(series: dict[str, Any], directory: Path) -> Path:
         ax.set_ylabel("pivot position l_s [mm]")
         ax.legend()
         ax.grid(True, alpha=0.3)
-    return _save(fig, directory / "stiffness_regulation.png")
+    return save(fig, directory / "stiffness_regulation.png")
 
 
 def torque_control(series: dict[str, Any], directory: Path) -> Path:
     """Torque sine and step at 30 and 45 mm: command vs simulated."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(2, 2, figsize=(10, 7))
     for row, name in enumerate(("low", "high")):
         data = series[name]
@@ -109,12 +94,12 @@ def torque_control(series: dict[str, Any], directory: Path) -> Path:
         ax.set_ylabel("torque on link [N·m]")
         ax.legend(fontsize=8)
         ax.grid(True, alpha=0.3)
-    return _save(fig, directory / "torque_control.png")
+    return save(fig, directory / "torque_control.png")
 
 
 def decoupling(series: dict[str, Any], directory: Path) -> Path:
     """Pivot and torque of the DSO-VSA and the coupled baseline under a 1 Hz torque sine."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for name, label in (("dso_vsa", "DSO-VSA"), ("coupled", "coupled baseline")):
         trace = series[name]["trace"]
@@ -131,12 +116,12 @@ def decoupling(series: dict[str, Any], directory: Path) -> Path:
         ax.set_xlabel("time [s]")
         ax.legend(fontsize=8)
         ax.grid(True, alpha=0.3)
-    return _save(fig, directory / "decoupling.png")
+    return save(fig, directory / "decoupling.png")
 
 
 def load_sharing(series: dict[str, Any], directory: Path) -> Path:
     """Ring and sun drive torques against the spring torque, with the model's 2/3 and 1/3."""
-    plt = _pyplot()
+    plt = pyplot()
     trace = series["trace"]
     link = trace.torque
     fig, ax = plt.subplots(figsize=(6, 4))
@@ -150,12 +135,12 @@ def load_sharing(series: dict[str, Any], directory: Path) -> Path:
     ax.set_title("Dual-motor load sharing (40 mm)")
     ax.legend()
     ax.grid(True, alpha=0.3)
-    return _save(fig, directory / "load_sharing.png")
+    return save(fig, directory / "load_sharing.png")
 
 
 def nominal(series: dict[str, Any], directory: Path) -> Path:
     """Nominal torque (rigid, held) and nominal speed (unloaded) against Table I."""
-    plt = _pyplot()
+    plt = pyplot()
     torque, speed = series["torque"], series["speed"]
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     axes[0].plot(torque.time, torque.torque, label="simulated")
@@ -170,4 +155,4 @@ def nominal(series: dict[str, Any], directory: Path) -> Path:
         ax.set_xlabel("time [s]")
         ax.legend()
         ax.grid(True, alpha=0.3)
-    return _save(fig, directory / "nominal.png")
+    return save(fig, directory / "nominal.png")
