@@ -204,14 +204,12 @@ class Simulator:
         self.allocation: Allocation | None = None
         self.stiffness = [float(vsm.stiffness(p, s.initial_pivot)) for p in exo.actuator_params]
         self._init_actuators()
-        self._arm = exo.arm_model is not None
         self._buffers(max(1, math.ceil(duration / s.dt)))
         self.failures = 0
         self.rejected_targets = 0
         n = self.n
         self._row = [0.0] * (len(_JOINT_COLUMNS) * n)
         self._scratch = tuple([0.0] * n for _ in range(4))
-        self._tau_other = np.zeros(model.nv)
         self._limit = [0.0] * n
         self._zeros = [0.0] * n
         self._flat = bool(model.nq == model.nv)  # q + h v integrates the configuration
@@ -244,11 +242,11 @@ class Simulator:
         for i, act in enumerate(self.actuators):
             p = act.params
             theta_pivot = float(vsm.angle_from_pivot(p, self.settings.initial_pivot))
-            k = act._stiffness_at(self.settings.initial_pivot)
             q_i = float(self.q[self.q_idx[i]])
-            # torque on link = -k (q - theta_pos) = tau_ff  ->  theta_pos = q + tau_ff / k
-            theta_pos = q_i + float(torque[i]) / k if self.settings.actuators else q_i
-            act.state = [theta_pos, theta_pivot, 0.0, 0.0]
+            act.state = [q_i, theta_pivot, 0.0, 0.0]
+            if self.settings.actuators:
+                # torque on link = -k (q - theta_pos) = tau_ff  ->  theta_pos = q + tau_ff / k
+                act.state[0] = q_i + float(torque[i]) / act.stiffness(act.state)
             self.controllers[i].reset()
             if self.settings.actuators:
                 # motors already holding the load: ring carries alpha, sun (1 - alpha) of it
