@@ -435,9 +435,10 @@ class Simulator:
         stages[3] += t_dynamics - t_control
         stages[4] += end - t_dynamics
         if self.on_tick is not None:
-            self.on_tick(
-                self.t, self.q, {"stiffness": self.stiffness, "spring_torque": spring_list}
-            )
+            extras: dict[str, Any] = {"stiffness": self.stiffness, "spring_torque": spring_list}
+            if self.allocation is not None:
+                extras["cartesian_stiffness"] = self.allocation.cartesian_stiffness
+            self.on_tick(self.t, self.q, extras)
 
     def _allocate(self, t: float, q: np.ndarray, v: np.ndarray, k: int, row: np.ndarray) -> None:
         """One allocator solve; an invalid task target is held and recorded, never raised."""
