@@ -42,3 +42,24 @@ def test_every_task_runs_briefly(exo, name):
     for key in ("tracking_rms_joint_rad", "max_deflection_fraction", "allocator_failures"):
         assert key in log.metrics
     assert log.metrics["allocator_failures"] == 0
+
+
+def test_a_spasm_is_carried_by_a_stiff_drive(exo):
+    """A 15 N·m elbow spasm at 3000 N·m/rad: the exo takes it, peak interaction ~ spasm torque.
+
+    (The issue's claim that a low stiffness lowers this peak does not hold for a step-like
+    spasm on an underdamped series spring: see ``demos/exo_spasm_compliance.py``.)
+    """
+    import numpy as np
+
+    from exo_vsa.patients import CompositePatient, RelaxedArm, SpasmEvent, SpasmParams
+    from exo_vsa.tasks import PassiveROMParams
+
+    spasm = SpasmParams(joint=3, onset=1.0, duration=0.8, torque=15.0, rise_time=0.05)
+    patient = CompositePatient([RelaxedArm(), SpasmEvent(spasm)])
+    task = PassiveROMTask(params=PassiveROMParams(joint_stiffness=3000.0))
+    log = simulate(exo, task, 2.2, patient=patient)
+    during = (log.t >= 1.0) & (log.t <= 2.0)
+    peak = np.abs(log.interaction_torque[during, 3]).max()
+    assert 0.85 * spasm.torque < peak < 1.15 * spasm.torque
+    assert log.metrics["hard_stop_ticks"] == 0
