@@ -295,3 +295,46 @@ def test_settings_validation():
         AllocatorSettings(period=0.0)
     with pytest.raises(ParameterError, match="pivot_rate"):
         AllocatorSettings(pivot_rate=math.nan)
+
+
+def test_symmetric_option_fast_path_matches_reference(exo):
+    """With symmetric_weight > 0 the per-tick buffers still equal build_problem's matrices."""
+    allocator = ImpedanceAllocator(exo, AllocatorSettings(symmetric_weight=1.0))
+    target = ImpedanceTarget(cartesian_stiffness=np.diag([2000.0, 800.0, 50.0]), wrench=[1, 2, 3])
+    allocator.solve(ELBOW_BENT, target)
+    problem = allocator.build(ELBOW_BENT, target)
+    allocator._fill(allocator.jacobian(ELBOW_BENT), target)
+    assert np.allclose(problem.P[allocator._p_index], allocator._px, rtol=1e-10, atol=1e-12)
+    assert np.allclose(problem.q, allocator._q, rtol=1e-10, atol=1e-12)
+
+
+def test_symmetric_option_still_recovers_achievable_targets(exo):
+    """An achievable K_d is a zero-cost fixed point of the symmetric match too (1e-3)."""
+    rng = np.random.default_rng(RNG_SEED + 5)
+    settings = AllocatorSettings(rate_limit=False, symmetric_weight=1.0)
+    for _ in range(3):
+        q = random_posture(exo, rng)
+        allocator = ImpedanceAllocator(exo, settings)
+        jacobian = allocator.jacobian(q)[:3]
+        true = 10 ** rng.uniform(0.5, 3.0, size=4)  # [N·m/rad]
+        target = ImpedanceTarget(cartesian_stiffness=np.linalg.inv((jacobian / true) @ jacobian.T))
+        for _ in range(400):
+            allocation = allocator.solve(q, target)
+        assert np.allclose(allocation.stiffness, true, rtol=1e-3)
+
+
+def test_symmetric_option_misses_unreachable_targets_less(exo):
+    """diag(2000, 2000, 50) N/m at ELBOW_BENT: the worst |log(achieved/asked)| per axis shrinks
+    by more than a factor 10 in ratio."""
+    worst = {}
+    for weight in (0.0, 1.0):
+        settings = AllocatorSettings(rate_limit=False, symmetric_weight=weight, softness_weight=0.0)
+        allocator = ImpedanceAllocator(exo, settings)
+        target = ImpedanceTarget(cartesian_stiffness=np.diag([2000.0, 2000.0, 50.0]))
+        for _ in range(150):
+            allocation = allocator.solve(ELBOW_BENT, target)
+        assert allocation.status == "solved"
+        achieved = np.diag(allocation.cartesian_stiffness)
+        worst[weight] = float(np.abs(np.log(achieved / np.array([2000.0, 2000.0, 50.0]))).max())
+    assert worst[0.0] > math.log(1000.0)  # measured 9.1: one axis ~9000 x too stiff
+    assert worst[1.0] < worst[0.0] - math.log(10.0)  # measured 4.9: at least 10 x closer

@@ -47,7 +47,9 @@ from exo_vsa.allocation.problem import (
     TORQUE_PRIORITY,
     AllocationProblem,
     build_problem,
+    projector_of,
     sparsity,
+    stiffness_relative_terms,
 )
 from exo_vsa.allocation.target import ImpedanceTarget
 from exo_vsa.exceptions import ParameterError
@@ -89,6 +91,9 @@ class AllocatorSettings:
             joints soften by up to ``softness_weight / (2 proximal_weight * 0.1)`` (a factor 1.5
             to 2) per solve, within the rate limit.
         proximal_weight: Weight of the proximal term in relative compliance [-] (``problem``).
+        symmetric_weight: Weight of the stiffness-relative match [-] (``problem``): 0 (default)
+            is the reference's compliance-relative form; 1 weighs too stiff and too soft alike
+            (an unreachable target is then missed in both directions, in log terms).
         envelope_use: Fraction of the torque envelope (spring travel, deflection stop, nominal
             torque) the commanded torque may use [-]; the rest is headroom for the deflection the
             impedance itself causes (``k (q_eq - q)``) and for disturbances. Default 0.8.
@@ -109,6 +114,7 @@ class AllocatorSettings:
     pivot_rate: float | None = None
     softness_weight: float = 1e-2
     proximal_weight: float = 1e-2
+    symmetric_weight: float = 0.0
     envelope_use: float = 0.8
     envelope_margin: float = 1e-3
     eps: float = 1e-5
@@ -127,7 +133,7 @@ class AllocatorSettings:
             math.isfinite(self.pivot_rate) and self.pivot_rate > 0.0
         ):
             raise ParameterError("pivot_rate", self.pivot_rate, "None or a finite value > 0 [m/s]")
-        for name in ("softness_weight", "proximal_weight", "envelope_margin"):
+        for name in ("softness_weight", "proximal_weight", "envelope_margin", "symmetric_weight"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ParameterError(name, value, "a finite value >= 0")
@@ -418,6 +424,7 @@ class ImpedanceAllocator:
             self.joints.constants,
             self.settings.envelope_use,
             self.settings.envelope_margin,
+            self.settings.symmetric_weight,
         )
 
     def _weights(self, target: ImpedanceTarget) -> tuple:
@@ -468,6 +475,8 @@ class ImpedanceAllocator:
             self._w_tau = w_tau
         self._constant = constant
         self._target = target
+        if self.settings.symmetric_weight > 0.0:
+            self._projector = projector_of(target.sqrt_stiffness)
 
     def _fill(self, jacobian: np.ndarray, target: ImpedanceTarget) -> tuple:
         """Write this tick's values into the buffers (same values as :meth:`build`).
@@ -494,6 +503,18 @@ class ImpedanceAllocator:
         curvature = [w_cart2 * x * x for x in share]
         minus = -2.0 * self._w_cart
         linear = [minus * x for x in share]
+        self._symmetric_constant = 0.0
+        w_sym = self.settings.symmetric_weight
+        if w_sym > 0.0:
+            h2, b2, c2 = stiffness_relative_terms(weighted, self.compliance, self._projector)
+            h2_list, b2_list = h2.tolist(), b2.tolist()
+            for position, (r, c) in enumerate(self._p_cc_pairs):
+                block[position] += 2.0 * w_sym * h2_list[r][c] * scale[r] * scale[c]
+            for i in range(n):
+                curvature[i] += 2.0 * w_sym * h2_list[i][i] * scale[i] * scale[i]
+                linear[i] -= 2.0 * w_sym * b2_list[i] * scale[i]
+                share[i] += w_sym * scale[i] * _sqrt(h2_list[i][i])
+            self._symmetric_constant = w_sym * c2
         if self._joint_target is not None:
             w_joint, stiffness_target = self._joint_floats
             for i in range(n):
@@ -595,6 +616,7 @@ class ImpedanceAllocator:
             objective = (
                 obj_val
                 + self._constant
+                + self._symmetric_constant
                 + float(w_prox.sum())
                 + self._w_tau * float(scaled @ scaled)
                 + float(w_soft @ relative)

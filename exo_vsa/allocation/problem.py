@@ -12,6 +12,14 @@ Objective (OSQP form ``1/2 x^T P x + q^T x``), each term dimensionless:
   :math:`u_i = K_d^{1/2} J_i` it is :math:`c^T H c - 2 b^T c + \mathrm{rank}` with
   :math:`H_{ij} = (u_i^T u_j)^2`, :math:`b_i = \|u_i\|^2`. Scale-free: every constrained
   direction counts relative to its target; free directions (zero eigenvalues) are unconstrained.
+- Optional stiffness-relative match (``symmetric_weight`` w_S > 0, not in the reference): the
+  compliance-relative error above bounds the cost of a too-stiff direction by 1, so targets the
+  joints cannot reach come out too stiff in some direction. With w_S the objective also holds
+  :math:`w_S \|\Pi - M^{+}\|_F^2`, :math:`M = K_d^{1/2} C K_d^{1/2}` (the stiffness-relative
+  error), linearised each solve at ``M0`` (the previous command, Gauss-Newton):
+  :math:`M^{+} \approx 2A - A M A`, :math:`A = M_0^{+}`, which is linear in c. Together the two
+  errors are symmetric in stiffness and compliance. An achievable target is still a fixed point
+  with zero cost.
 - Joint stiffness targets: :math:`w_j (c_i k_{t,i} - 1)^2` (relative error).
 - Torque: :math:`w_\tau W_\tau ((\tau_i - \tau_{d,i}) / \tau_{nom,i})^2` with
   ``W_tau = TORQUE_PRIORITY``: delivering the torque (gravity compensation, assistance) comes
@@ -136,6 +144,32 @@ def regularisation_weights(
     )
 
 
+def stiffness_relative_terms(
+    weighted: np.ndarray, previous: np.ndarray, projector: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """``(H2, b2, constant)`` of the linearised stiffness-relative error (module docstring).
+
+    Args:
+        weighted: :math:`K_d^{1/2} J` (3, n).
+        previous: Previous compliances c_prev (n,) [rad/(N·m)] (the linearisation point).
+        projector: Projector onto the range of K_d (3, 3).
+    """
+    m0 = (weighted * previous) @ weighted.T
+    eigenvalues, vectors = np.linalg.eigh(m0)
+    keep = eigenvalues > 1e-9 * max(float(eigenvalues.max()), 1e-300)
+    inverse = (vectors[:, keep] / eigenvalues[keep]) @ vectors[:, keep].T
+    z = inverse @ weighted
+    gram = z.T @ z
+    target = 2.0 * inverse - projector
+    linear = np.einsum("ki,kl,li->i", z, target, z)
+    return gram * gram, linear, float(np.sum(target * target))
+
+
+def projector_of(sqrt_stiffness: np.ndarray) -> np.ndarray:
+    """Projector onto the range of K_d from K_d^(1/2) (3, 3)."""
+    return sqrt_stiffness @ np.linalg.pinv(sqrt_stiffness)
+
+
 def build_problem(
     jacobian: np.ndarray,
     sqrt_stiffness: np.ndarray,
@@ -148,6 +182,7 @@ def build_problem(
     constants: tuple[np.ndarray, ...],
     envelope_use: float,
     margin: float,
+    symmetric_weight: float = 0.0,
 ) -> AllocationProblem:
     """Assemble one tick's QP from its ingredients (pure).
 
@@ -164,6 +199,7 @@ def build_problem(
         envelope_use: Fraction of the torque envelope a command may use [-] (headroom for the
             impedance's own deflection and disturbances).
         margin: Relative shrink of the envelope rows absorbing OSQP's tolerance [-].
+        symmetric_weight: w_S of the stiffness-relative match [-] (0: the reference's form).
     """
     n = jacobian.shape[1]
     w_cart, w_joint, w_torque, w_soft, w_prox = weights
@@ -176,8 +212,18 @@ def build_problem(
     P[:n, :n] = 2.0 * w_cart * hessian * np.outer(scale, scale)
     q[:n] = -2.0 * w_cart * linear * scale
     share = scale * linear  # c_prev |u_i|^2
-    curvature = P[range(n), range(n)].copy()
     constant = w_cart * rank
+    if symmetric_weight > 0.0:
+        weighted = sqrt_stiffness @ jacobian[:3]
+        h2, b2, c2 = stiffness_relative_terms(
+            weighted, previous_compliance, projector_of(sqrt_stiffness)
+        )
+        P[:n, :n] += 2.0 * symmetric_weight * h2 * np.outer(scale, scale)
+        q[:n] -= 2.0 * symmetric_weight * b2 * scale
+        constant += symmetric_weight * c2
+        # the joint's share of the stiffness-relative term counts for the softness push too
+        share = share + symmetric_weight * scale * np.sqrt(np.diag(h2))
+    curvature = P[range(n), range(n)].copy()
     if joint_stiffness is not None:
         gain = scale * joint_stiffness
         curvature += 2.0 * w_joint * gain**2
