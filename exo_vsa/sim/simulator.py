@@ -69,14 +69,21 @@ class SimSettings:
             torque path still runs every tick (``tests/test_sim.py`` compares with 1 kHz).
         initial_pivot: Pivot of every actuator (and the allocator's assumption) at t = 0 [m].
             Default 45 mm (165 N·m/rad, 22 N·m envelope): holds the arm's weight from the start.
-        output_encoder_resolution: Output encoder [rad/pulse]; default 14 bit (0.022 deg).
+        output_encoder_resolution: Output encoder [rad/pulse]; default 14 bit per turn (0.022
+            deg), the class of a magnetic absolute encoder on an exoskeleton joint (the paper
+            gives no output encoder resolution).
         motor_encoder_resolution: Motor encoders [rad/pulse]; None = each actuator's
             ``encoder_resolution`` (0.088 deg, the paper).
-        limit_stiffness: Range-of-motion stop contact stiffness [N·m/rad] (padded stop).
-        limit_damping: Its damping [N·m·s/rad] (only while in contact).
+        limit_stiffness: Range-of-motion stop contact stiffness [N·m/rad]. Default 1000: a padded
+            (elastomer) mechanical stop, 1 N·m per 0.06 deg; explicit at 1 ms it stays well
+            inside stability for the exo's link inertias (>= 0.15 kg·m^2: omega h = 0.08).
+        limit_damping: Its damping [N·m·s/rad] (only while in contact). Default 5: about 0.2
+            of critical damping on a 0.15 kg·m^2 link (a bumper's restitution, chosen).
         actuators: False removes the actuators (zero torque on the links): passive physics.
         limits: False removes the range-of-motion stops (passive-physics tests).
-        max_speed: A joint or motor-side rate beyond this [rad/s] is a divergence.
+        max_speed: A link or internal-gear rate beyond this [rad/s] is a divergence. Default
+            200: 44 times the actuator's nominal output speed (4.5 rad/s), unreachable by the
+            physical system.
         progress: Show a progress bar; None = only when stderr is a terminal.
     """
 
