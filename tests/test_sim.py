@@ -239,3 +239,17 @@ def test_bad_task_commands_are_held_and_recorded(exo):
     assert log.error is None and np.isfinite(log.q).all()
     assert log.metrics["rejected_command_ticks"] >= 4 * 190  # every joint, every bad tick
     assert np.degrees(np.abs(log.q[-1] - exo.neutral())).max() < 1.0
+
+
+def test_tick_callback_sees_every_tick(exo):
+    """on_tick (a viewer's hook) is called once per tick with the time and the stiffness."""
+    seen = []
+    simulate(
+        exo,
+        Hold(500.0),
+        duration=0.3,
+        settings=SimSettings(realtime=True),  # paced run: the same ticks
+        on_tick=lambda t, q, extras: seen.append((t, "stiffness" in extras)),
+    )
+    assert len(seen) == 300 and all(flag for _, flag in seen)
+    assert seen[-1][0] == pytest.approx(0.3)

@@ -35,6 +35,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--out", type=Path, help="output folder (default out/<task>)")
     parser.add_argument("--html", type=Path, help="also write a self-contained HTML replay")
+    parser.add_argument(
+        "--live",
+        action="store_true",
+        help="watch the run in the live viewer (127.0.0.1), paced to real time",
+    )
     parser.set_defaults(func=run)
 
 
@@ -51,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError("TASK", args.task, f"one of {sorted(TASKS)}")
     from exo_vsa.report import plot_run
     from exo_vsa.robot import Patient, load_exoskeleton
-    from exo_vsa.sim import simulate
+    from exo_vsa.sim import SimSettings, simulate
 
     defaults = Patient()
     patient = Patient(
@@ -67,7 +72,24 @@ def run(args: argparse.Namespace) -> int:
     task = cls(**kwargs)
     exo = load_exoskeleton(patient=patient)
     out = args.out or Path("out") / args.task
-    log = simulate(exo, task, args.duration, out_dir=out)
+    viewer = None
+    if args.live:
+        from exo_vsa.viz import start_live_viewer
+
+        viewer = start_live_viewer(exo.urdf_xml, hand_frame=exo.hand_frame)
+    settings = SimSettings(realtime=viewer is not None)
+    try:
+        log = simulate(
+            exo,
+            task,
+            args.duration,
+            settings=settings,
+            out_dir=out,
+            on_tick=None if viewer is None else viewer.on_state,
+        )
+    finally:
+        if viewer is not None:
+            viewer.close()
     plots = plot_run(log, out, exo)
     print(f"{args.task}: {log.metrics['duration_s']:.1f} s simulated")
     for key in SHOWN:

@@ -81,6 +81,9 @@ class SimSettings:
             of critical damping on a 0.15 kg·m^2 link (a bumper's restitution, chosen).
         actuators: False removes the actuators (zero torque on the links): passive physics.
         limits: False removes the range-of-motion stops (passive-physics tests).
+        realtime: Pace the run to wall-clock time (sleeping between ticks when ahead), e.g.
+            to watch it in a live viewer: the viewer's drawing thread gets the interpreter
+            while the loop sleeps. Default False: as fast as possible.
         max_speed: A link or internal-gear rate beyond this [rad/s] is a divergence. Default
             200: 44 times the actuator's nominal output speed (4.5 rad/s), unreachable by the
             physical system.
@@ -96,6 +99,7 @@ class SimSettings:
     limit_damping: float = 5.0
     actuators: bool = True
     limits: bool = True
+    realtime: bool = False
     max_speed: float = 200.0
     progress: bool | None = None
 
@@ -160,7 +164,7 @@ class Simulator:
         allocator_settings: AllocatorSettings | None = None,
         dynamics: DynamicsParams | None = None,
         duration: float = 10.0,
-        on_tick: Callable[[float, np.ndarray, dict[str, Any]], None] | None = None,
+        on_tick: Callable[[float, np.ndarray, dict[str, Any]], object] | None = None,
     ) -> None:
         if not (math.isfinite(duration) and duration > 0.0):
             raise ParameterError("duration", duration, "a finite value > 0 s")
@@ -484,11 +488,17 @@ class Simulator:
             show = sys.stderr.isatty()
         bar = _progress(ticks, show, self.task.name)
         wall = time.perf_counter()
+        pace = self.settings.realtime
+        started, t0 = wall, self.t
         try:
             for j in range(ticks):
                 self.step()
                 if bar is not None and j % 100 == 99:
                     bar.update(100)
+                if pace and j % 10 == 9:
+                    ahead = (self.t - t0) - (time.perf_counter() - started)
+                    if ahead > 0.0:
+                        time.sleep(ahead)
         except SimulationError as error:
             error.log = self.log(time.perf_counter() - wall, str(error))  # type: ignore[attr-defined]
             raise
@@ -538,7 +548,7 @@ def simulate(
     settings: SimSettings | None = None,
     allocator_settings: AllocatorSettings | None = None,
     out_dir: Any = None,
-    on_tick: Callable[[float, np.ndarray, dict[str, Any]], None] | None = None,
+    on_tick: Callable[[float, np.ndarray, dict[str, Any]], object] | None = None,
 ) -> SimLog:
     """Run ``task`` on ``exo`` for ``duration`` [s] (default: the task's) and return the log.
 
