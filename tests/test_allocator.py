@@ -201,14 +201,16 @@ def test_achieved_cartesian_stiffness_is_the_congruence(exo):
 
 
 def test_infeasible_torque_is_cut_and_reported(exo):
-    """A demand above the nominal torque is cut to the envelope and flagged."""
+    """A demand above the nominal torque is cut to envelope_use x the envelope and flagged."""
     allocator = ImpedanceAllocator(exo)
     target = ImpedanceTarget(joint_torque=[100.0, 0.0, 0.0, 0.0])
     for _ in range(300):
         allocation = allocator.solve(ELBOW_BENT, target)
     assert allocation.torque_cut[0] and not allocation.torque_cut[1:].any()
     assert allocation.cut
-    assert allocation.torque[0] == pytest.approx(true_envelope(exo, allocation)[0], rel=2e-3)
+    use = allocator.settings.envelope_use
+    assert allocation.torque[0] == pytest.approx(use * true_envelope(exo, allocation)[0], rel=2e-3)
+    assert np.allclose(allocator.torque_limit(allocation), use * true_envelope(exo, allocation))
 
 
 def test_feedforward_torque_gets_lowest_stiffness(exo):

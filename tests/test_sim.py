@@ -253,3 +253,18 @@ def test_tick_callback_sees_every_tick(exo):
     )
     assert len(seen) == 300 and all(flag for _, flag in seen)
     assert seen[-1][0] == pytest.approx(0.3)
+
+
+def test_interaction_torque_discounts_the_external_wrench(exo):
+    """With a 5 N push at the hand the exo's torque on the arm is arm gravity minus J^T F."""
+    wrench = np.array([0.0, 0.0, -5.0, 0.0, 0.0, 0.0])
+    log = simulate(exo, Hold(300.0, wrench=wrench), duration=3.0, patient=Damped(2.0))
+    q = log.q[-300:].mean(axis=0)
+    data = exo.arm_model.createData()
+    gravity = pin.rnea(exo.arm_model, data, q, np.zeros(4), np.zeros(4))
+    jac = pin.computeFrameJacobian(
+        exo.model, exo.model.createData(), q, exo.hand_frame_id, pin.LOCAL_WORLD_ALIGNED
+    )
+    expected = gravity - jac.T @ wrench
+    assert np.allclose(log.external_torque[-1], (jac.T @ wrench), atol=0.05)
+    assert np.allclose(log.interaction_torque[-300:].mean(axis=0), expected, atol=0.05)

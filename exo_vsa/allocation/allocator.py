@@ -39,7 +39,7 @@ import pinocchio as pin
 import scipy.sparse as sparse
 
 from exo_vsa.actuator import DSOVSAParams, vsm
-from exo_vsa.allocation.envelope import envelope_constants
+from exo_vsa.allocation.envelope import envelope_constants, true_envelope
 from exo_vsa.allocation.problem import (
     PROXIMAL_FLOOR,
     ROWS_PER_JOINT,
@@ -320,9 +320,10 @@ class ImpedanceAllocator:
         self._q = np.zeros(2 * n)
         # OSQP's extension wants its own infinity (the public wrapper clamps; we bypass it).
         self._l = np.full(m, -OSQP_INFINITY)
-        self._l[n : 2 * n] = -(1.0 - self.settings.envelope_margin)  # see build_problem
+        box = self.settings.envelope_use * (1.0 - self.settings.envelope_margin)
+        self._l[n : 2 * n] = -box  # see build_problem
         self._u = np.zeros(m)
-        self._u[n : 2 * n] = 1.0 - self.settings.envelope_margin
+        self._u[n : 2 * n] = box
         self._zeros_x, self._zeros_y = np.zeros(2 * n), np.zeros(m)
         self._w_tau = math.nan  # no torque weight loaded yet
         j = self.joints
@@ -366,6 +367,12 @@ class ImpedanceAllocator:
         self.compliance = compliance
         self._cold = True
         self.failures = 0
+
+    def torque_limit(self, allocation: Allocation) -> np.ndarray:
+        """Torque magnitude [N·m] each joint may be commanded at ``allocation``'s stiffness:
+        ``envelope_use`` times the true envelope (the bound the QP itself respects)."""
+        envelope = true_envelope(allocation.compliance, *self.joints.constants)
+        return np.asarray(self.settings.envelope_use * envelope)
 
     def frame_id(self, name: str) -> int:
         """Pinocchio frame index of ``name``; raises :class:`FrameNotFound`."""

@@ -247,9 +247,9 @@ def build_problem(
     lower[:n] = compliance_bounds[:, 0] / scale
     upper[:n] = compliance_bounds[:, 1] / scale
     A[range(n, 2 * n), range(n, 2 * n)] = 1.0
-    lower[n : 2 * n] = -(1.0 - margin)  # nominal torque, strictly inside by OSQP's tolerance
-    upper[n : 2 * n] = 1.0 - margin
     shrink = envelope_use * (1.0 - margin)
+    lower[n : 2 * n] = -shrink  # nominal torque, with the same headroom as the spring rows
+    upper[n : 2 * n] = shrink
     piece_1 = shrink * theta / (scale * nominal)  # theta/c0, relative to nominal
     piece_2 = shrink * spring / (np.sqrt(scale) * nominal)  # h sqrt(k/c0), relative
     joints = np.arange(n)

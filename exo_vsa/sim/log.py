@@ -9,13 +9,19 @@ Arrays (N samples, n actuated joints; SI units):
 - ``stiffness`` (N, n) [N·m/rad] (allocated), ``pivot`` (N, n) [m] (actuator state),
   ``deflection`` (N, n) [rad] (``q - theta_pos``), ``spring_torque`` (N, n) [N·m] (actuator
   torque on the link, spring + damping + hard stop)
-- ``patient_torque`` (N, n) [N·m], ``limit_torque`` (N, n) [N·m] (range-of-motion stops)
+- ``patient_torque`` (N, n) [N·m], ``limit_torque`` (N, n) [N·m] (range-of-motion stops),
+  ``external_torque`` (N, n) [N·m] (the task's external wrench at the hand, ``J^T F``)
 - ``interaction_torque`` (N, n) [N·m]: torque the exoskeleton applies to the arm, from the
-  arm-alone inverse dynamics minus the patient's own torques (NaN without an arm)
-- ``current`` (N, 2n) [A] (M1, M2 per joint), ``motor_speed`` (N, 2n) [rad/s]
-- ``hard_stop`` (N, n), ``limit_contact`` (N, n), ``envelope_cut`` (N, n), ``rejected`` (N, n):
-  event flags (0/1)
-- ``allocator_status`` (N,) 1 = solved, 0 = safe command (failure), -1 = not solved this tick;
+  arm-alone inverse dynamics minus the patient's own and the external torques (NaN without an
+  arm)
+- ``current`` (N, 2n) [A] and ``motor_speed`` (N, 2n) [rad/s]: the M1 columns of every joint,
+  then the M2 columns
+- ``hard_stop`` (N, n), ``limit_contact`` (N, n), ``envelope_cut`` (N, n), ``rejected`` (N, n),
+  ``torque_cut`` (N, n): event flags (0/1); ``torque_cut``: the task's feed-forward was limited
+  to the torque the allocated stiffness can hold, ``envelope_cut``: the cascade PI brought a
+  set point inside the envelope
+- ``allocator_status`` (N,) 1 = solved, 0 = safe command (solver failure, or a task target
+  refused and the last stiffness held), -1 = no solve this tick;
   ``allocator_time`` (N,) [s] (NaN where not solved); ``cartesian_stiffness`` (N, 3, 3) [N/m]
   achieved at the last solve; ``tick_time`` (N,) [s] wall time per tick
 

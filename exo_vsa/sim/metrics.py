@@ -7,13 +7,17 @@ Common metrics (``metrics.json``; SI unless the key names a unit):
   reference); ``tracking_rms_hand_m``: RMS distance of the hand to ``hand_ref``
 - ``interaction_torque_peak_Nm`` / ``interaction_torque_rms_Nm``: torque the exoskeleton applies
   to the arm (arm-alone inverse dynamics minus the patient's torques), max |.| and RMS
-- ``max_deflection_fraction``: largest ``|deflection| / max_deflection(pivot)`` (1 = the hard stop)
+- ``max_deflection_fraction``: largest ``|deflection|`` over the deflection where the hard stop
+  engages (``max_deflection(pivot)`` grown by the structure in series; 1 = the hard stop)
 - ``allocator_failures``: solves that returned the safe command; plus ``allocator_rejected``
   (invalid targets held), ``allocator_solve_median_us`` / ``_p99_us``
-- ``exo_work_J``: work done by the actuators on the links, ``sum tau_spring * v dt``;
-  ``patient_work_J`` likewise; ``assistance_ratio`` = exo positive work / total positive work
+- ``exo_work_J``: net work the exoskeleton does on the arm, ``sum tau_interaction * v dt``;
+  ``actuator_work_J``: work of the actuators on the links (exo + arm); ``patient_work_J`` that of
+  the patient's torques; ``assistance_ratio`` = exo positive work on the arm / (that + the
+  patient's positive work), each clipped per joint before summing
 - ``stiffness_*``: per-joint mean, min, max [N·m/rad]
 - events: ``hard_stop_ticks``, ``limit_contact_ticks``, ``envelope_cut_ticks``,
+  ``torque_cut_ticks`` (feed-forward limited to the allocated envelope),
   ``rejected_command_ticks``; ``tick_median_us``, ``tick_p99_us``
 """
 
@@ -54,7 +58,11 @@ def finish_log(sim: Any, wall_time: float | None, error: str | None) -> SimLog:
     exo = sim.exo
     arrays["hand_position"] = hand_positions(exo, arrays["q"])
     arrays["interaction_torque"] = interaction_torques(
-        exo, arrays["q"], arrays["v"], arrays["a"], arrays["patient_torque"]
+        exo,
+        arrays["q"],
+        arrays["v"],
+        arrays["a"],
+        arrays["patient_torque"] + arrays["external_torque"],
     )
     log = SimLog(
         arrays=arrays,
@@ -94,11 +102,11 @@ def hand_positions(exo: Any, q: np.ndarray) -> np.ndarray:
 
 
 def interaction_torques(
-    exo: Any, q: np.ndarray, v: np.ndarray, a: np.ndarray, patient: np.ndarray
+    exo: Any, q: np.ndarray, v: np.ndarray, a: np.ndarray, applied: np.ndarray
 ) -> np.ndarray:
     """Torque the exoskeleton applies to the arm [N·m] (N, n): arm-alone inverse dynamics
-    (Pinocchio ``rnea`` of ``exo.arm_model``) minus the patient's own joint torques; NaN when
-    no arm is attached."""
+    (Pinocchio ``rnea`` of ``exo.arm_model``) minus the other torques acting on the arm
+    (``applied``: the patient's own and the external wrench's); NaN when no arm is attached."""
     n = len(exo.joint_names)
     if exo.arm_model is None:
         return np.full((len(q), n), np.nan)
@@ -107,7 +115,7 @@ def interaction_torques(
     out = np.empty((len(q), n))
     for k in range(len(q)):
         out[k] = pin.rnea(model, data, q[k], v[k], a[k])[v_idx]
-    return out - patient
+    return out - applied
 
 
 def _rms(x: np.ndarray) -> float | None:
@@ -126,15 +134,17 @@ def common_metrics(log: SimLog, sim: Any, wall_time: float | None) -> dict[str, 
     interaction = log.interaction_torque
     finite = interaction[np.isfinite(interaction)]
     bounds = np.empty_like(log.pivot)
+    structure = sim.dynamics.structural_stiffness
     for i, params in enumerate(exo.actuator_params):
         pivot = np.clip(log.pivot[:, i], 0.0, params.stroke)
-        bounds[:, i] = np.asarray(vsm_max_deflection(params, pivot))
+        bounds[:, i] = stop_deflection(params, structure, pivot)
     with np.errstate(divide="ignore", invalid="ignore"):
         fraction = np.where(bounds > 0, np.abs(log.deflection) / bounds, 0.0)
     v_act = log.v[:, list(exo.v_indices)]
-    exo_power = np.sum(log.spring_torque * v_act, axis=1)
-    patient_power = np.sum(log.patient_torque * v_act, axis=1)
-    positive_exo = float(np.sum(np.clip(exo_power, 0, None)) * dt)
+    actuator_power = log.spring_torque * v_act  # on the links (exo + arm), per joint [W]
+    arm_power = np.where(np.isfinite(interaction), interaction * v_act, 0.0)  # exo on the arm
+    patient_power = log.patient_torque * v_act
+    positive_exo = float(np.sum(np.clip(arm_power, 0, None)) * dt)  # clipped per joint
     positive_patient = float(np.sum(np.clip(patient_power, 0, None)) * dt)
     solve = log.allocator_time[np.isfinite(log.allocator_time)]
     ticks = log.tick_time[np.isfinite(log.tick_time)]
@@ -152,7 +162,8 @@ def common_metrics(log: SimLog, sim: Any, wall_time: float | None) -> dict[str, 
         "allocator_rejected": int(sim.rejected_targets),
         "allocator_solve_median_us": float(np.median(solve) * 1e6) if solve.size else None,
         "allocator_solve_p99_us": float(np.percentile(solve, 99) * 1e6) if solve.size else None,
-        "exo_work_J": float(np.sum(exo_power) * dt),
+        "exo_work_J": float(np.sum(arm_power) * dt),
+        "actuator_work_J": float(np.sum(actuator_power) * dt),
         "patient_work_J": float(np.sum(patient_power) * dt),
         "assistance_ratio": positive_exo / (positive_exo + positive_patient)
         if positive_exo + positive_patient > 0
@@ -163,6 +174,7 @@ def common_metrics(log: SimLog, sim: Any, wall_time: float | None) -> dict[str, 
         "hard_stop_ticks": int(log.hard_stop.sum()),
         "limit_contact_ticks": int(log.limit_contact.sum()),
         "envelope_cut_ticks": int(log.envelope_cut.sum()),
+        "torque_cut_ticks": int(log.torque_cut.sum()),
         "rejected_command_ticks": int(log.rejected.sum()),
         "tick_median_us": float(np.median(ticks) * 1e6) if ticks.size else None,
         "tick_p99_us": float(np.percentile(ticks, 99) * 1e6) if ticks.size else None,
@@ -170,8 +182,14 @@ def common_metrics(log: SimLog, sim: Any, wall_time: float | None) -> dict[str, 
     }
 
 
-def vsm_max_deflection(params: Any, pivot: np.ndarray) -> np.ndarray:
-    """:func:`exo_vsa.actuator.vsm.max_deflection` on an array of pivots [m] -> [rad]."""
+def stop_deflection(params: Any, structure: float, pivot: np.ndarray) -> np.ndarray:
+    """Deflection [rad] where the hard stop engages at each pivot [m]: the VSM's
+    ``max_deflection`` grown by the structure in series, ``(1 + delta / k_struct)`` (as
+    :class:`~exo_vsa.actuator.DSOVSA` models it); inf at the rigid end."""
     from exo_vsa.actuator import vsm
 
-    return np.asarray(vsm.max_deflection(params, pivot))
+    bound = np.asarray(vsm.max_deflection(params, pivot), dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        delta = np.asarray(vsm.stiffness(params, pivot), dtype=float)
+        grown = bound * (1.0 + delta / structure)
+    return np.where(pivot >= params.stroke, np.inf, grown)

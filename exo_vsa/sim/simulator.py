@@ -3,7 +3,7 @@
 One tick (period ``dt``, default 1 ms):
 
 1. Sensors: each actuator's two motor encoders and the output encoder, quantised.
-2. Task: at the allocator rate (default 200 Hz) :meth:`Task.target` -> allocator -> each
+2. Task: at the allocator rate (default 100 Hz) :meth:`Task.target` -> allocator -> each
    joint's stiffness; every tick :meth:`Task.command` -> ``(q_eq, tau_ff)``.
 3. Each joint's :class:`~exo_vsa.actuator.CascadePI` renders the allocated stiffness through
    the equilibrium (reference section 4) -> motor currents.
@@ -136,6 +136,8 @@ _JOINT_COLUMNS = (
     "limit_contact",
     "envelope_cut",
     "rejected",
+    "external_torque",
+    "torque_cut",
 )
 
 
@@ -214,6 +216,9 @@ class Simulator:
         self.tick = 0
         self.allocation: Allocation | None = None
         self.stiffness = [float(vsm.stiffness(p, s.initial_pivot)) for p in exo.actuator_params]
+        #: Torque each joint may be commanded until the next solve [N·m] (before the first:
+        #: the nominal torque).
+        self.torque_limit = [p.nominal_torque for p in exo.actuator_params]
         self._init_actuators()
         self._buffers(max(1, math.ceil(duration / s.dt)))
         self.failures = 0
@@ -319,10 +324,20 @@ class Simulator:
         # -- sensors, controllers, actuator derivatives (floats)
         q_list, v_list = q.tolist(), v.tolist()
         q_eq_list, ff_list = q_eq.tolist(), torque_ff.tolist()
+        row = self._row
+        # the allocator's envelope decision holds between solves: each tick's feed-forward is
+        # limited to the torque the allocated stiffness can hold (envelope_use), flagged if cut
+        c_cut, torque_limit = 17 * n, self.torque_limit
+        for i in range(n):
+            bound, value = torque_limit[i], ff_list[i]
+            if value > bound or value < -bound:
+                ff_list[i] = bound if value > 0.0 else -bound
+                row[c_cut + i] = 1.0
+            else:
+                row[c_cut + i] = 0.0
         out_res = s.output_encoder_resolution
         actuated, limits = s.actuators, s.limits
         stiffness = self.stiffness
-        row = self._row
         e_pos, e_piv, damping, rhs = self._scratch
         tau_list = [0.0] * self.model.nv
         limit = self._limit
@@ -365,11 +380,17 @@ class Simulator:
             tau_list[iv] = patient[i] + stop
         tau_other = np.array(tau_list)
         wrench = self.task.external_wrench(t, q, v)
+        c_external = 16 * n
         if wrench is not None:
             jac = pin.computeFrameJacobian(
                 self.model, self.data, q, self.exo.hand_frame_id, pin.LOCAL_WORLD_ALIGNED
             )
-            tau_other += jac.T @ wrench
+            external = jac.T @ wrench
+            tau_other += external
+            for i, iv in enumerate(self.v_idx):
+                row[c_external + i] = float(external[iv])
+        else:
+            row[c_external : c_external + n] = self._zeros
         t_control = clock()
         # -- links: explicit part, then the implicit spring solve (module docstring)
         acc_other = pin.aba(self.model, self.data, q, v, tau_other)
@@ -409,6 +430,9 @@ class Simulator:
         for i, (act, _, iq, _, _, a_pp, a_pv, _, _) in enumerate(self._joints):
             state = act.state
             spring_i = spring_list[i]
+            # logged at time t, like q, v and the commands (before the actuator update)
+            row[3 * n + i] = act._r0 * (1.0 - cos(min(max(state[1], 0.0), pi)))
+            row[4 * n + i] = q_list[iq] - state[0]
             if actuated:
                 rate_pos = state[2] + h * (e_pos[i] - a_pp * spring_i)
                 rate_piv = state[3] + h * (e_piv[i] - a_pv * spring_i)
@@ -418,8 +442,6 @@ class Simulator:
                 act.state = state
             row[i], row[n + i] = q_eq_list[i], ff_list[i]
             row[2 * n + i] = stiffness[i]
-            row[3 * n + i] = act._r0 * (1.0 - cos(min(max(state[1], 0.0), pi)))
-            row[4 * n + i] = q_list[iq] - state[0]
             row[5 * n + i] = spring_i
             row[6 * n + i] = patient[i]
             row[7 * n + i] = limit[i]
@@ -462,6 +484,7 @@ class Simulator:
             return
         self.allocation = allocation
         self.stiffness = allocation.stiffness.tolist()
+        self.torque_limit = self.allocator.torque_limit(allocation).tolist()
         row[0] = 0.0 if allocation.fallback else 1.0
         row[1] = allocation.solve_time
         self.failures += int(allocation.fallback)

@@ -192,31 +192,4 @@ class AssistReachingTask(ReferenceTask):
             out["aan_stiffness_final_N_per_m"] = float(values[-1])
             out["aan_stiffness_mean_N_per_m"] = float(values.mean())
             out["aan_stiffness_max_N_per_m"] = float(values.max())
-        out.update(work_metrics(log))
-        return out
-
-
-def work_metrics(log: Any) -> dict[str, Any]:
-    """Positive mechanical work by the exo's springs and by the patient [J], and the assistance
-    ratio ``W_exo+ / (W_exo+ + W_patient+)`` [-] (None when the log lacks the arrays)."""
-    try:
-        t = np.asarray(log.t)
-        v = np.asarray(log.v)
-        spring = np.asarray(log.spring_torque)
-        patient = np.asarray(log.patient_torque)
-    except AttributeError:
-        return {}
-    if t.size < 2 or spring.shape != v.shape or patient.shape != v.shape:
-        return {}
-    dt = np.diff(t, prepend=t[0])
-    exo_power = np.sum(spring * v, axis=1)
-    patient_power = np.sum(patient * v, axis=1)
-    exo_positive = float(np.sum(np.maximum(exo_power, 0.0) * dt))
-    patient_positive = float(np.sum(np.maximum(patient_power, 0.0) * dt))
-    total = exo_positive + patient_positive
-    return {
-        "exo_positive_work_J": exo_positive,
-        "exo_net_work_J": float(np.sum(exo_power * dt)),
-        "patient_positive_work_J": patient_positive,
-        "assistance_ratio": exo_positive / total if total > 0.0 else None,
-    }
+        return out  # work and assistance ratio: the simulator's common metrics

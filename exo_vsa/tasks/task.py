@@ -4,8 +4,9 @@ Each tick (1 kHz) the simulator asks the task for the joint equilibrium ``q_eq``
 feed-forward torque ``tau_ff`` [N·m] that every joint's cascade PI renders through its physical
 spring, ``tau = tau_ff + k (q_eq - q)`` (reference section 4); at the allocator rate it asks for
 the :class:`~exo_vsa.allocation.ImpedanceTarget` (Cartesian stiffness at the hand, wrench, joint
-torque, joint stiffness) from which the allocator chooses ``k`` and the torque actually
-delivered inside each actuator's envelope.
+torque, joint stiffness) from which the allocator chooses ``k`` inside each actuator's envelope.
+Until the next solve, each tick's ``tau_ff`` is limited to the torque that stiffness can hold
+(``ImpedanceAllocator.torque_limit``; logged as ``torque_cut`` when it acts).
 """
 
 from __future__ import annotations
