@@ -23,7 +23,10 @@ step of semi-implicit Euler of links and actuators together:
 with the link accelerations ``M^-1 (tau_other + s+)`` (Pinocchio ``aba`` and
 ``computeMinverse``) and the actuators' ``e - a_pp s+``. Eliminating the rates leaves one
 n x n linear system per tick, ``(I + h D (M^-1 + A)) s+ = s0 + c w - D (w + h b)``. It is stable
-at any stiffness (the rigid mode included) and first-order accurate in the spring. The links
+at any stiffness (the rigid mode included) and first-order accurate in the spring; like any
+implicit Euler step it adds numerical damping, about ``omega h / 2`` of critical (measured on
+the default exo: 0.015 at 165 N·m/rad where the model's own is 0.006, 0.046 at 3000 N·m/rad
+against 0.007), so spring oscillations decay faster here than on hardware. The links
 are then advanced by the explicit midpoint rule (second order, one more ``aba``) under the
 other torques and the spring torque held at ``s+``; the actuators by semi-implicit Euler with
 the same ``s+``. With the actuators removed this is plain explicit midpoint: energy and
