@@ -43,14 +43,8 @@ class CoupledVSA(DSOVSA):
         d = self.dynamics
         sine, cosine = math.sin(deflection), math.cos(deflection)
         elastic = stiffness * (sine * cosine + d.damping_time * rate) + d.deflection_damping * rate
-        limit = self._contact_deflection(lever)
-        contact = False
-        if deflection > limit:
-            elastic += d.stop_stiffness * (deflection - limit) + d.stop_damping * rate
-            contact = True
-        elif deflection < -limit:
-            elastic += d.stop_stiffness * (deflection + limit) + d.stop_damping * rate
-            contact = True
+        stop, contact = self._stop(deflection, self._contact_deflection(lever), rate)
+        elastic += stop
         angle = min(max(state[1], 0.0), math.pi)
         back_drive = -self._stiffness_slope(lever) * 0.5 * sine * sine * self._r0 * math.sin(angle)
         return -elastic, back_drive, contact

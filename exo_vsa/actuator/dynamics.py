@@ -259,15 +259,17 @@ class DSOVSA:
         rate = v_out - state[2]
         d = self.dynamics
         elastic = stiffness * (deflection + d.damping_time * rate) + d.deflection_damping * rate
-        limit = self._contact_deflection(lever)
-        contact = False
+        stop, contact = self._stop(deflection, self._contact_deflection(lever), rate)
+        return -(elastic + stop), 0.0, contact
+
+    def _stop(self, deflection: float, limit: float, rate: float) -> tuple[float, bool]:
+        """Hard-stop contact beyond ``limit`` [rad]: (elastic torque to add [N·m], engaged)."""
+        d = self.dynamics
         if deflection > limit:
-            elastic += d.stop_stiffness * (deflection - limit) + d.stop_damping * rate
-            contact = True
-        elif deflection < -limit:
-            elastic += d.stop_stiffness * (deflection + limit) + d.stop_damping * rate
-            contact = True
-        return -elastic, 0.0, contact
+            return d.stop_stiffness * (deflection - limit) + d.stop_damping * rate, True
+        if deflection < -limit:
+            return d.stop_stiffness * (deflection + limit) + d.stop_damping * rate, True
+        return 0.0, False
 
     def spring_torque(self, state: list[float], q_out: float, v_out: float) -> float:
         """Torque the actuator applies to the output link [N·m] (spring, damping, hard stop).
