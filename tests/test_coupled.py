@@ -4,6 +4,7 @@ import math
 
 import pytest
 
+from exo_vsa.actuator import CascadePI, kernels
 from exo_vsa.actuator.coupled import CoupledCascadePI, CoupledVSA
 from exo_vsa.actuator.dynamics import DSOVSA
 from exo_vsa.actuator.params import DSOVSAParams
@@ -58,8 +59,11 @@ def test_load_back_drives_the_pivot():
 
 def test_controller_moves_pivot_with_deflection():
     """To hold a stiffness the coupled controller asks for a stiffer pivot when deflected."""
-    controller = CoupledCascadePI()
-    straight = controller._pivot_target(100.0, 0.0)
-    deflected = controller._pivot_target(100.0, 0.2)
+    constants = CoupledCascadePI()._c
+    straight = kernels.pivot_target(constants, 100.0, 0.0)
+    deflected = kernels.pivot_target(constants, 100.0, 0.2)
     assert deflected > straight
-    assert controller._deflection_target(-1.0, 100.0) == pytest.approx(0.5 * math.asin(0.02))
+    assert kernels.deflection_target(constants, -1.0, 100.0) == pytest.approx(0.5 * math.asin(0.02))
+    # the DSO-VSA's set point does not depend on the deflection
+    dso = CascadePI()._c
+    assert kernels.pivot_target(dso, 100.0, 0.2) == kernels.pivot_target(dso, 100.0, 0.0)

@@ -18,36 +18,16 @@ from __future__ import annotations
 
 import math
 
+from exo_vsa.actuator import kernels as kn
 from exo_vsa.actuator.controller import CascadePI
 from exo_vsa.actuator.dynamics import DSOVSA
 
 
 class CoupledVSA(DSOVSA):
-    """The coupled baseline plant (same state layout and API as :class:`DSOVSA`)."""
+    """The coupled baseline plant (same state layout and API as :class:`DSOVSA`); its spring
+    is the kernels' ``LAW_COUPLED`` (:func:`exo_vsa.actuator.kernels.spring`)."""
 
-    def _stiffness_slope(self, lever: float) -> float:
-        """d k / d l_s [N·m/rad/m] of the series stiffness at a pivot [m]."""
-        gain, ks = self._gain, self._ks
-        gap = self._lt - lever
-        num = gain * lever * lever
-        den = num + ks * gap * gap
-        dnum = 2.0 * gain * lever
-        dden = dnum - 2.0 * ks * gap
-        return ks * (dnum * den - num * dden) / (den * den)
-
-    def _spring(self, state: list[float], q_out: float, v_out: float) -> tuple[float, float, bool]:
-        lever = self.pivot(state)
-        stiffness = self._stiffness_at(lever)
-        deflection = q_out - state[0]
-        rate = v_out - state[2]
-        d = self.dynamics
-        sine, cosine = math.sin(deflection), math.cos(deflection)
-        elastic = stiffness * (sine * cosine + d.damping_time * rate) + d.deflection_damping * rate
-        stop, contact = self._stop(deflection, self._contact_deflection(lever), rate)
-        elastic += stop
-        angle = min(max(state[1], 0.0), math.pi)
-        back_drive = -self._stiffness_slope(lever) * 0.5 * sine * sine * self._r0 * math.sin(angle)
-        return -elastic, back_drive, contact
+    law = kn.LAW_COUPLED
 
     def local_stiffness(self, state: list[float], q_out: float) -> float:
         """Stiffness ``k(l_s) cos(2 phi)`` felt at the current deflection [N·m/rad]."""
@@ -55,16 +35,10 @@ class CoupledVSA(DSOVSA):
 
 
 class CoupledCascadePI(CascadePI):
-    """The same cascade PI, with the set points of the coupled law.
+    """The same cascade PI, with the set points of the coupled law (``LAW_COUPLED``).
 
     The pivot set point makes the local stiffness ``k(l_s) cos(2 phi_meas)`` equal the
     desired one; the deflection set point inverts ``torque = -k sin(2 phi) / 2``.
     """
 
-    def _pivot_target(self, stiffness: float, deflection: float) -> float:
-        cosine = math.cos(2.0 * deflection)
-        return self._pivot_angle_for(stiffness / max(cosine, 0.1))
-
-    def _deflection_target(self, torque: float, stiffness: float) -> float:
-        ratio = max(-1.0, min(1.0, 2.0 * torque / stiffness))
-        return -0.5 * math.asin(ratio)
+    law = kn.LAW_COUPLED

@@ -29,6 +29,10 @@ Deflection hard stop. The spring's travel (or the 30 deg stop) ends where the sp
 reaches ``delta * max_deflection(l_s)``; beyond it a stiff, damped contact
 (``stop_stiffness``, ``stop_damping``) adds to the spring and the event is reported.
 
+Implementation: the spring and the derivative are the compiled
+:func:`exo_vsa.actuator.kernels.spring` and :func:`~exo_vsa.actuator.kernels.plant_derivative`
+(the simulator's bank calls the same functions); this class holds their constants.
+
 Integrating it. The stiffest mode is the spring against the internal gear's reflected inertia
 (and the link's inertia in a multi-joint simulator). RK4 is stable for ``omega h < 2.8`` and
 accurate (< 0.1 % per cycle) for ``omega h < 0.5``, with
@@ -43,16 +47,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+
+from exo_vsa.actuator import kernels as kn
 from exo_vsa.actuator.motor import MotorParams, m1_dt50, m2_ec60
 from exo_vsa.actuator.params import DSOVSAParams
 from exo_vsa.exceptions import ParameterError
 
 State = list  # [theta_pos, theta_pivot, rate_pos, rate_pivot] floats
-
-_PI = math.pi
-_INF = math.inf
-_cos = math.cos
-_tanh = math.tanh
 
 
 @dataclass(frozen=True)
@@ -135,7 +137,10 @@ class DSOVSA:
     Attributes:
         state: Current state (a list of 4 floats, see module docstring).
         max_substep: Largest RK4 substep :meth:`step` uses [s].
+        law: Spring law (``kernels.LAW_DSO``; the coupled baseline overrides it).
     """
+
+    law = kn.LAW_DSO
 
     def __init__(
         self,
@@ -165,41 +170,9 @@ class DSOVSA:
         self._lt = p.stroke
         self._gain = p.lever_gain
         self._ks = d.structural_stiffness
-        self._hr = p.spring_max_compression / p.output_radius
-        # Hot-path constants as plain floats (the parameter dataclasses are frozen): the
-        # per-tick methods read these instead of walking ``self.params``/``self.dynamics``.
-        m1c, m2c = d.motor_1, d.motor_2
+        #: Constant vector of the compiled kernels (``kernels.P_*`` layout).
+        self._p = plant_constants(p, d, self._inv, self.law)
         self._n1, self._n2 = p.ratio_ring, p.ratio_sun
-        self._motor_1 = (
-            m1c.continuous_current,
-            m1c.torque_constant,
-            m1c.viscous_friction,
-            m1c.coulomb_friction,
-            m1c.friction_speed,
-        )
-        self._motor_2 = (
-            m2c.continuous_current,
-            m2c.torque_constant,
-            m2c.viscous_friction,
-            m2c.coulomb_friction,
-            m2c.friction_speed,
-        )
-        self._theta_mech = p.max_deflection_mech
-        self._spring_constants = (
-            d.damping_time,
-            d.deflection_damping,
-            d.stop_stiffness,
-            d.stop_damping,
-        )
-        self._pivot_constants = (
-            d.pivot_viscous,
-            d.pivot_friction,
-            d.friction_speed,
-            d.travel_stiffness,
-            d.travel_damping,
-        )
-        # A subclass with its own spring law (e.g. the coupled baseline) keeps the generic path.
-        self._plain_spring = type(self)._spring is DSOVSA._spring
         omega_max = math.sqrt((d.structural_stiffness + d.stop_stiffness) * c / det)
         omega_max = max(omega_max, math.sqrt(d.travel_stiffness * a / det))
         self.max_substep = 0.5 / omega_max
@@ -212,7 +185,7 @@ class DSOVSA:
 
     def stiffness(self, state: list[float]) -> float:
         """Stiffness acting on the link [N·m/rad]: the law in series with the structure."""
-        return self._stiffness_at(self.pivot(state))
+        return float(kn.series_stiffness_at(self._gain, self._lt, self._ks, self.pivot(state)))
 
     def theta_pos(self, state: list[float]) -> float:
         """Internal gear angle theta_pos [rad]."""
@@ -232,45 +205,7 @@ class DSOVSA:
             self._n2 * (state[2] - state[3]),
         )
 
-    def _stiffness_at(self, lever: float) -> float:
-        num = self._gain * lever * lever
-        gap = self._lt - lever
-        return num * self._ks / (num + self._ks * gap * gap)
-
     # ---------------------------------------------------------------------- spring and contact
-    def _contact_deflection(self, lever: float) -> float:
-        """Deflection [rad] where the hard stop engages: the spring torque reaches
-        ``delta * max_deflection`` (spring and structure in series)."""
-        gap = self._lt - lever
-        if gap <= 0.0:
-            return math.inf
-        theta_mech = self.params.max_deflection_mech
-        if lever <= 0.0:
-            return theta_mech
-        bound = min(theta_mech, self._hr * gap / lever)
-        delta = self._gain * lever * lever / (gap * gap)
-        return bound * (1.0 + delta / self._ks)
-
-    def _spring(self, state: list[float], q_out: float, v_out: float) -> tuple[float, float, bool]:
-        """(torque on link [N·m], generalised force on theta_pivot [N·m], contact flag)."""
-        lever = self.pivot(state)
-        stiffness = self._stiffness_at(lever)
-        deflection = q_out - state[0]
-        rate = v_out - state[2]
-        d = self.dynamics
-        elastic = stiffness * (deflection + d.damping_time * rate) + d.deflection_damping * rate
-        stop, contact = self._stop(deflection, self._contact_deflection(lever), rate)
-        return -(elastic + stop), 0.0, contact
-
-    def _stop(self, deflection: float, limit: float, rate: float) -> tuple[float, bool]:
-        """Hard-stop contact beyond ``limit`` [rad]: (elastic torque to add [N·m], engaged)."""
-        d = self.dynamics
-        if deflection > limit:
-            return d.stop_stiffness * (deflection - limit) + d.stop_damping * rate, True
-        if deflection < -limit:
-            return d.stop_stiffness * (deflection + limit) + d.stop_damping * rate, True
-        return 0.0, False
-
     def spring_torque(self, state: list[float], q_out: float, v_out: float) -> float:
         """Torque the actuator applies to the output link [N·m] (spring, damping, hard stop).
 
@@ -279,7 +214,7 @@ class DSOVSA:
             q_out: Output link angle [rad].
             v_out: Output link rate [rad/s].
         """
-        return self._spring(state, q_out, v_out)[0]
+        return float(kn.spring(self._p, state[0], state[1], state[2], q_out, v_out)[0])
 
     def spring_gradient(self, state: list[float], q_out: float) -> tuple[float, float]:
         """``(-d tau_link / d q_out, -d tau_link / d v_out)`` [N·m/rad, N·m·s/rad] at a state.
@@ -288,26 +223,23 @@ class DSOVSA:
         engaged): what a linearly implicit integrator needs to treat the stiff coupling
         implicitly (e.g. ``(J + h c + h^2 k) dv = h (tau + ...)`` per joint).
         """
-        angle = state[1]
-        clamped = 0.0 if angle < 0.0 else (_PI if angle > _PI else angle)
-        lever = self._r0 * (1.0 - _cos(clamped))
-        damping_time, deflection_damping, stop_stiffness, stop_damping = self._spring_constants
-        stiffness = self._stiffness_at(lever)
-        damping = deflection_damping + damping_time * stiffness
-        if abs(q_out - state[0]) > self._contact_deflection(lever):
-            stiffness += stop_stiffness
-            damping += stop_damping
-        return stiffness, damping
+        _, _, contact, stiffness = kn.spring(self._p, state[0], state[1], state[2], q_out, 0.0)
+        p = self._p
+        damping = p[kn.P_DEFLECTION_DAMPING] + p[kn.P_DAMPING_TIME] * stiffness
+        if contact:
+            stiffness += p[kn.P_STOP_STIFFNESS]
+            damping += p[kn.P_STOP_DAMPING]
+        return float(stiffness), float(damping)
 
     def in_contact(self, state: list[float], q_out: float) -> bool:
         """Whether the deflection is beyond the hard stop at this state [-]."""
-        return abs(q_out - state[0]) > self._contact_deflection(self.pivot(state))
+        return bool(kn.spring(self._p, state[0], state[1], state[2], q_out, 0.0)[2])
 
     # ------------------------------------------------------------------------------ dynamics
     def derivative(
         self, state: list[float], current_1: float, current_2: float, q_out: float, v_out: float
     ) -> tuple[tuple[float, float, float, float], float, bool]:
-        """Continuous-time state derivative (floats only, no numpy).
+        """Continuous-time state derivative (:func:`kernels.plant_derivative`).
 
         Args:
             state: ``[theta_pos, theta_pivot, rate_pos, rate_pivot]`` [rad, rad, rad/s, rad/s].
@@ -320,8 +252,8 @@ class DSOVSA:
             ``(state_dot, torque_on_link, contact)``: the derivative (4 floats), the torque the
             actuator applies to the link [N·m] and whether the deflection hard stop is engaged.
         """
-        rates, torque, contact, _, _ = self._derivative(
-            state, current_1, current_2, q_out, v_out, False
+        rates, torque, contact, _, _ = self.derivative_and_gradient(
+            state, current_1, current_2, q_out, v_out
         )
         return rates, torque, contact
 
@@ -338,99 +270,19 @@ class DSOVSA:
             three values, then ``-d tau_link / d q_out`` [N·m/rad] and ``-d tau_link / d v_out``
             [N·m·s/rad] as :meth:`spring_gradient` returns them.
         """
-        return self._derivative(state, current_1, current_2, q_out, v_out, True)
-
-    def _derivative(
-        self,
-        state: list[float],
-        current_1: float,
-        current_2: float,
-        q_out: float,
-        v_out: float,
-        gradient: bool,
-    ) -> tuple[tuple[float, float, float, float], float, bool, float, float]:
-        """Body of :meth:`derivative` (floats only, constants cached in ``__init__``); the
-        gradient is computed only if asked (else zeros)."""
         theta_pos, angle, rate_pos, rate_pivot = state
-        rho = self._rho
-        n1, n2 = self._n1, self._n2
-        omega_1 = n1 * (rate_pos + rho * rate_pivot)
-        omega_2 = n2 * (rate_pos - rate_pivot)
-        lim, kt, viscous, coulomb, speed = self._motor_1
-        i1 = lim if current_1 > lim else (-lim if current_1 < -lim else current_1)
-        t1 = kt * i1 - viscous * omega_1 - coulomb * _tanh(omega_1 / speed)
-        lim, kt, viscous, coulomb, speed = self._motor_2
-        i2 = lim if current_2 > lim else (-lim if current_2 < -lim else current_2)
-        t2 = kt * i2 - viscous * omega_2 - coulomb * _tanh(omega_2 / speed)
-        tau_ring = n1 * t1
-        tau_sun = n2 * t2
-        damping_time, deflection_damping, stop_stiffness, stop_damping = self._spring_constants
-        if self._plain_spring:
-            # _spring inlined (pivot, _stiffness_at, _contact_deflection): same operations
-            clamped = 0.0 if angle < 0.0 else (_PI if angle > _PI else angle)
-            lever = self._r0 * (1.0 - _cos(clamped))
-            gain, lt, ks = self._gain, self._lt, self._ks
-            num = gain * lever * lever
-            gap = lt - lever
-            stiffness = num * ks / (num + ks * gap * gap)
-            deflection = q_out - theta_pos
-            rate = v_out - rate_pos
-            elastic = stiffness * (deflection + damping_time * rate) + deflection_damping * rate
-            if gap <= 0.0:
-                limit = _INF
-            elif lever <= 0.0:
-                limit = self._theta_mech
-            else:
-                bound = self._hr * gap / lever
-                theta_mech = self._theta_mech
-                if not bound < theta_mech:
-                    bound = theta_mech
-                limit = bound * (1.0 + num / (gap * gap) / ks)
-            contact = False
-            if deflection > limit:
-                elastic += stop_stiffness * (deflection - limit) + stop_damping * rate
-                contact = True
-            elif deflection < -limit:
-                elastic += stop_stiffness * (deflection + limit) + stop_damping * rate
-                contact = True
-            torque_link = -elastic
-            engaged = contact
-            q_pivot = rho * tau_ring - tau_sun
-        else:
-            torque_link, pivot_force, contact = self._spring(state, q_out, v_out)
-            q_pivot = rho * tau_ring - tau_sun + pivot_force
-            engaged = contact
-            if gradient:
-                lever = self.pivot(state)
-                stiffness = self._stiffness_at(lever)
-                engaged = abs(q_out - theta_pos) > self._contact_deflection(lever)
-        q_pos = tau_ring + tau_sun - torque_link
-        viscous, friction, speed, travel_k, travel_c = self._pivot_constants
-        q_pivot = q_pivot - viscous * rate_pivot - friction * _tanh(rate_pivot / speed)
-        if angle < 0.0:
-            q_pivot -= travel_k * angle + travel_c * rate_pivot
-        elif angle > _PI:
-            q_pivot -= travel_k * (angle - _PI) + travel_c * rate_pivot
-        inv_pp, inv_pv, inv_vv = self._inv
-        k_total = c_total = 0.0
-        if gradient:
-            c_total = deflection_damping + damping_time * stiffness
-            k_total = stiffness
-            if engaged:
-                k_total += stop_stiffness
-                c_total += stop_damping
-        return (
-            (
-                rate_pos,
-                rate_pivot,
-                inv_pp * q_pos + inv_pv * q_pivot,
-                inv_pv * q_pos + inv_vv * q_pivot,
-            ),
-            torque_link,
-            contact,
-            k_total,
-            c_total,
+        acc_pos, acc_pivot, torque, contact, stiffness, damping = kn.plant_derivative(
+            self._p,
+            float(theta_pos),
+            float(angle),
+            float(rate_pos),
+            float(rate_pivot),
+            float(current_1),
+            float(current_2),
+            float(q_out),
+            float(v_out),
         )
+        return (rate_pos, rate_pivot, acc_pos, acc_pivot), torque, contact, stiffness, damping
 
     def step(
         self, dt: float, current_1: float, current_2: float, q_out: float, v_out: float = 0.0
@@ -462,8 +314,8 @@ class DSOVSA:
             s = [s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) for i in range(4)]
             q += h * v_out
         self.state = s
-        torque, _, contact = self._spring(s, q, v_out)
-        return torque, contact
+        torque, _, contact, _ = kn.spring(self._p, s[0], s[1], s[2], q, v_out)
+        return float(torque), bool(contact)
 
     def stable_dt(self, link_inertia: float) -> float:
         """Largest accurate step [s] for an integrator that also carries a link of inertia
@@ -485,7 +337,53 @@ def series_stiffness(params: DSOVSAParams, dynamics: DynamicsParams, pivot: floa
     """
     if not 0.0 <= pivot <= params.stroke:
         raise ParameterError("pivot", pivot, f"a value in [0, {params.stroke!r}] m")
-    num = params.lever_gain * pivot * pivot
-    gap = params.stroke - pivot
-    ks = dynamics.structural_stiffness
-    return num * ks / (num + ks * gap * gap)
+    return float(
+        kn.series_stiffness_at(
+            params.lever_gain, params.stroke, dynamics.structural_stiffness, pivot
+        )
+    )
+
+
+def plant_constants(
+    params: DSOVSAParams,
+    dynamics: DynamicsParams,
+    inverse_mass: tuple[float, float, float],
+    law: int = kn.LAW_DSO,
+) -> np.ndarray:
+    """The plant's constant vector (``kernels.P_*`` layout, SI units).
+
+    Args:
+        params, dynamics: The actuator's parameters.
+        inverse_mass: Entries (pos-pos, pos-pivot, pivot-pivot) of the inverse mass matrix
+            [1/(kg·m^2)].
+        law: Spring law (``kernels.LAW_*``).
+    """
+    p, d = params, dynamics
+    m1, m2 = d.motor_1, d.motor_2
+    c = np.zeros(kn.PLANT_CONSTANTS)
+    c[kn.P_N1], c[kn.P_N2] = p.ratio_ring, p.ratio_sun
+    c[kn.P_RHO] = p.sun_radius / p.ring_radius
+    c[kn.P_R0] = p.internal_gear_radius
+    c[kn.P_GAIN] = p.lever_gain
+    c[kn.P_LT] = p.stroke
+    c[kn.P_KS] = d.structural_stiffness
+    c[kn.P_HR] = p.spring_max_compression / p.output_radius
+    c[kn.P_THETA_MECH] = p.max_deflection_mech
+    for offset, motor in ((kn.P_M1_LIMIT, m1), (kn.P_M2_LIMIT, m2)):
+        c[offset] = motor.continuous_current
+        c[offset + 1] = motor.torque_constant
+        c[offset + 2] = motor.viscous_friction
+        c[offset + 3] = motor.coulomb_friction
+        c[offset + 4] = motor.friction_speed
+    c[kn.P_DAMPING_TIME] = d.damping_time
+    c[kn.P_DEFLECTION_DAMPING] = d.deflection_damping
+    c[kn.P_STOP_STIFFNESS] = d.stop_stiffness
+    c[kn.P_STOP_DAMPING] = d.stop_damping
+    c[kn.P_PIVOT_VISCOUS] = d.pivot_viscous
+    c[kn.P_PIVOT_FRICTION] = d.pivot_friction
+    c[kn.P_FRICTION_SPEED] = d.friction_speed
+    c[kn.P_TRAVEL_STIFFNESS] = d.travel_stiffness
+    c[kn.P_TRAVEL_DAMPING] = d.travel_damping
+    c[kn.P_INV_PP], c[kn.P_INV_PV], c[kn.P_INV_VV] = inverse_mass
+    c[kn.P_LAW] = law
+    return c

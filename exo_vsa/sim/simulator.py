@@ -50,13 +50,12 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg.lapack import dposv
 
 from exo_vsa.actuator import DSOVSA, CascadeGains, CascadePI, DynamicsParams, dtm, vsm
-from exo_vsa.actuator.sensors import _quantise_unchecked as quantise
 from exo_vsa.allocation import Allocation, AllocatorSettings, ImpedanceAllocator
 from exo_vsa.exceptions import ExoVsaError, ParameterError, SimulationError
 from exo_vsa.patients import PatientModel
+from exo_vsa.sim import kernel
 from exo_vsa.sim.log import SimLog
 from exo_vsa.tasks import Task
 
@@ -177,6 +176,13 @@ class Simulator:
         self.settings = s = settings or SimSettings()
         self.on_tick = on_tick
         model = exo.model
+        if model.nq != model.nv:
+            raise ParameterError(
+                "model",
+                f"nq = {model.nq}, nv = {model.nv}",
+                "a chain with nq == nv (revolute or "
+                "prismatic joints, no free-flyer, spherical or continuous joints)",
+            )
         self.model, self.data = model, model.createData()
         self.n = len(exo.joint_names)
         self.v_idx = list(exo.v_indices)
@@ -198,21 +204,12 @@ class Simulator:
         )
         self.allocate_every = max(1, round(period / s.dt))
         self.dynamics = dynamics or DynamicsParams()
-        self.actuators = [DSOVSA(p, self.dynamics) for p in exo.actuator_params]
+        self._actuators = [DSOVSA(p, self.dynamics) for p in exo.actuator_params]
         self.controllers = [
             CascadePI(p, self.dynamics, _gains_for(s.dt)) for p in exo.actuator_params
         ]
-        self.motor_resolution = [
-            p.encoder_resolution
-            if s.motor_encoder_resolution is None
-            else s.motor_encoder_resolution
-            for p in exo.actuator_params
-        ]
         self.lower = [float(x) for x in exo.lower]
         self.upper = [float(x) for x in exo.upper]
-        # actuator mass-matrix inverses (pos-pos, pos-pivot entries)
-        self._a_pp = [act._inv[0] for act in self.actuators]
-        self._a_pv = [act._inv[1] for act in self.actuators]
         self.q = q0
         self.v = np.zeros(model.nv)
         self.t = 0.0
@@ -223,42 +220,28 @@ class Simulator:
         #: the nominal torque).
         self.torque_limit = [p.nominal_torque for p in exo.actuator_params]
         self._init_actuators()
+        self._bank()
         self._buffers(max(1, math.ceil(duration / s.dt)))
         self.failures = 0
         self.rejected_targets = 0
-        n = self.n
-        self._row = [0.0] * (len(_JOINT_COLUMNS) * n)
-        self._scratch = tuple([0.0] * n for _ in range(4))
-        self._limit = [0.0] * n
-        self._zeros = [0.0] * n
-        self._flat = bool(model.nq == model.nv)  # q + h v integrates the configuration
-        self._subset = self.v_idx != list(range(model.nv))  # unactuated DoFs exist
-        #: Per joint: actuator, controller, q index, v index, encoder resolution, actuator
-        #: inverse-mass entries (pos-pos, pos-pivot), range-of-motion limits [rad].
-        self._joints = [
-            (
-                self.actuators[i],
-                self.controllers[i],
-                self.q_idx[i],
-                self.v_idx[i],
-                self.motor_resolution[i],
-                self._a_pp[i],
-                self._a_pv[i],
-                self.lower[i],
-                self.upper[i],
-            )
-            for i in range(n)
-        ]
         self._dof_names = _dof_names(model)
         #: Accumulated wall time per stage [s]: allocator, task, control, dynamics, log.
         self.stage_time = [0.0] * 5
+
+    @property
+    def actuators(self) -> list[DSOVSA]:
+        """The actuators, their ``state`` as of the last tick (the bank holds it while
+        running)."""
+        for act, state in zip(self._actuators, self._plant_s.tolist(), strict=True):
+            act.state = state
+        return self._actuators
 
     # ------------------------------------------------------------------------------ setup
     def _init_actuators(self) -> None:
         """Pivots at ``initial_pivot``; internal gears pre-deflected to hold the task's
         feed-forward torque at t = 0 (the run starts in static equilibrium)."""
         _, torque = self.task.command(0.0, self.q, self.v)
-        for i, act in enumerate(self.actuators):
+        for i, act in enumerate(self._actuators):
             p = act.params
             theta_pivot = float(vsm.angle_from_pivot(p, self.settings.initial_pivot))
             q_i = float(self.q[self.q_idx[i]])
@@ -274,6 +257,40 @@ class Simulator:
                 self.controllers[i].preload(
                     ring / p.ratio_ring / m1.torque_constant, sun / p.ratio_sun / m2.torque_constant
                 )
+
+    def _bank(self) -> None:
+        """The compiled bank's arrays (:mod:`exo_vsa.sim.kernel`): the controllers' states
+        become rows of one array (each controller keeps a view of its row)."""
+        s, n, nv = self.settings, self.n, self.model.nv
+        self._ctrl_c = np.array([c._c for c in self.controllers])
+        self._ctrl_s = np.array([c._s for c in self.controllers])
+        for i, controller in enumerate(self.controllers):
+            controller._s = self._ctrl_s[i]
+        self._plant_c = np.array([act._p for act in self._actuators])
+        self._plant_s = np.array([act.state for act in self._actuators], dtype=float)
+        joint = np.zeros((n, kernel.JOINT_COLUMNS))
+        for i, p in enumerate(self.exo.actuator_params):
+            resolution = s.motor_encoder_resolution
+            joint[i, kernel.J_RESOLUTION] = (
+                p.encoder_resolution if resolution is None else resolution
+            )
+        joint[:, kernel.J_LOWER] = self.lower
+        joint[:, kernel.J_UPPER] = self.upper
+        joint[:, kernel.J_STIFFNESS] = self.stiffness
+        joint[:, kernel.J_TORQUE_LIMIT] = self.torque_limit
+        self._joint = joint
+        self._index = np.array([self.exo.q_indices, self.exo.v_indices], dtype=np.int64).T.copy()
+        sim = np.zeros(kernel.SIM_CONSTANTS)
+        sim[kernel.SIM_OUTPUT_RESOLUTION] = s.output_encoder_resolution
+        sim[kernel.SIM_ACTUATED] = float(s.actuators)
+        sim[kernel.SIM_LIMITS] = float(s.limits)
+        sim[kernel.SIM_LIMIT_STIFFNESS] = s.limit_stiffness
+        sim[kernel.SIM_LIMIT_DAMPING] = s.limit_damping
+        sim[kernel.SIM_MAX_SPEED] = s.max_speed
+        self._sim_c = sim
+        self._tau = np.zeros(nv)
+        self._matrix = np.zeros((n, n))
+        self._q_mid, self._v_mid = np.zeros(nv), np.zeros(nv)
 
     def _buffers(self, ticks: int) -> None:
         n, nv = self.n, self.model.nv
@@ -303,7 +320,7 @@ class Simulator:
         """
         clock = time.perf_counter
         start = clock()
-        s, n, h = self.settings, self.n, self.dt
+        n, h = self.n, self.dt
         q, v, t, k = self.q, self.v, self.t, self.tick
         if k >= len(self._rows):
             self._grow()
@@ -322,143 +339,74 @@ class Simulator:
             refs[:n] = q_ref
         if hand_ref is not None:
             refs[n:] = hand_ref
-        patient = self.patient.torque(t, q, v).tolist()
+        patient = self.patient.torque(t, q, v)
         t_task = clock()
-        # -- sensors, controllers, actuator derivatives (floats)
-        q_list, v_list = q.tolist(), v.tolist()
-        q_eq_list, ff_list = q_eq.tolist(), torque_ff.tolist()
-        row = self._row
-        # the allocator's envelope decision holds between solves: each tick's feed-forward is
-        # limited to the torque the allocated stiffness can hold (envelope_use), flagged if cut
-        c_cut, torque_limit = 17 * n, self.torque_limit
-        for i in range(n):
-            bound, value = torque_limit[i], ff_list[i]
-            if value > bound or value < -bound:
-                ff_list[i] = bound if value > 0.0 else -bound
-                row[c_cut + i] = 1.0
-            else:
-                row[c_cut + i] = 0.0
-        out_res = s.output_encoder_resolution
-        actuated, limits = s.actuators, s.limits
-        stiffness = self.stiffness
-        e_pos, e_piv, damping, rhs = self._scratch
-        tau_list = [0.0] * self.model.nv
-        limit = self._limit
-        c_current, c_speed, c_flags = 8 * n, 10 * n, 12 * n
-        for i, (act, ctrl, iq, iv, res, a_pp, a_pv, low, high) in enumerate(self._joints):
-            qi, vi = q_list[iq], v_list[iv]
-            state = act.state
-            if actuated:
-                phi_1, phi_2 = act.motor_angles(state)
-                i1, i2, status = ctrl.update_impedance(
-                    stiffness[i],
-                    q_eq_list[i],
-                    ff_list[i],
-                    quantise(phi_1, res),
-                    quantise(phi_2, res),
-                    quantise(qi, out_res),
-                    vi,
-                )
-                deriv, torque_link, contact, kk, cc = act.derivative_and_gradient(
-                    state, i1, i2, qi, vi
-                )
-                e_pos[i] = deriv[2] + a_pp * torque_link
-                e_piv[i] = deriv[3] + a_pv * torque_link
-                damping[i] = d = h * kk + cc
-                rhs[i] = torque_link + (cc - d) * (vi - state[2])  # h b term added below
-                w1, w2 = act.motor_rates(state)
-                row[c_current + i], row[c_current + n + i] = i1, i2
-                row[c_speed + i], row[c_speed + n + i] = w1, w2
-                row[c_flags + i] = 1.0 if contact else 0.0
-                row[c_flags + 2 * n + i] = 1.0 if status.envelope_cut else 0.0
-                row[c_flags + 3 * n + i] = 1.0 if status.rejected else 0.0
-            # range-of-motion stops (explicit, stiff damped contact on the link)
-            stop = 0.0
-            if limits and qi < low:
-                stop = s.limit_stiffness * (low - qi) - s.limit_damping * min(vi, 0.0)
-            elif limits and qi > high:
-                stop = s.limit_stiffness * (high - qi) - s.limit_damping * max(vi, 0.0)
-            limit[i] = stop
-            row[c_flags + n + i] = 1.0 if stop != 0.0 else 0.0
-            tau_list[iv] = patient[i] + stop
-        tau_other = np.array(tau_list)
+        # -- sensors, feed-forward bound, controllers, actuator derivatives, stops (compiled)
+        model, data, joint, index, tau = self.model, self.data, self._joint, self._index, self._tau
+        row = self._rows[k]
+        kernel.control(
+            self._ctrl_c,
+            self._ctrl_s,
+            self._plant_c,
+            self._plant_s,
+            joint,
+            q,
+            v,
+            np.asarray(q_eq, dtype=float),
+            np.asarray(torque_ff, dtype=float),
+            np.asarray(patient, dtype=float),
+            index,
+            self._sim_c,
+            h,
+            row,
+            tau,
+        )
         wrench = self.task.external_wrench(t, q, v)
-        c_external = 16 * n
         if wrench is not None:
             jac = pin.computeFrameJacobian(
-                self.model, self.data, q, self.exo.hand_frame_id, pin.LOCAL_WORLD_ALIGNED
+                model, data, q, self.exo.hand_frame_id, pin.LOCAL_WORLD_ALIGNED
             )
             external = jac.T @ wrench
-            tau_other += external
-            for i, iv in enumerate(self.v_idx):
-                row[c_external + i] = float(external[iv])
-        else:
-            row[c_external : c_external + n] = self._zeros
+            tau += external
+            row[16 * n : 17 * n] = external[index[:, 1]]
         t_control = clock()
-        # -- links: explicit part, then the implicit spring solve (module docstring)
-        acc_other = pin.aba(self.model, self.data, q, v, tau_other)
+        # -- links: explicit part, the implicit spring solve, explicit midpoint (docstring)
+        acc = pin.aba(model, data, q, v, tau)
+        q_mid, v_mid = self._q_mid, self._v_mid
+        actuated = self.settings.actuators
         if actuated:
-            minv = pin.computeMinverse(self.model, self.data, q)
-            minv_a = minv[np.ix_(self.v_idx, self.v_idx)] if self._subset else minv
-            matrix = minv_a.tolist()
-            acc_list = acc_other.tolist()
-            scaled = [0.0] * n
-            for i, (_, _, _, iv, _, a_pp, _, _, _) in enumerate(self._joints):
-                hd = h * damping[i]
-                # (I + h D (M^-1 + A)) s = rhs, scaled by (h D)^-1 into a symmetric positive
-                # definite system ((h D)^-1 + A + M^-1) s = (h D)^-1 rhs (D > 0: the spring's
-                # damping), solved by LAPACK's Cholesky (dposv).
-                scaled[i] = (rhs[i] - hd * (acc_list[iv] - e_pos[i])) / hd
-                matrix[i][i] += 1.0 / hd + a_pp
-            spring = dposv(np.array(matrix), np.array(scaled))[1]
-            acc = acc_other + (minv[:, self.v_idx] if self._subset else minv) @ spring
-            if self._subset:
-                tau_other[self.v_idx] += spring
-            else:
-                tau_other += spring
-            spring_list = spring.tolist()
+            minv = pin.computeMinverse(model, data, q)
+            if not kernel.spring_solve(
+                minv, acc, self._plant_c, joint, index, h, tau, self._matrix, q, v, q_mid, v_mid
+            ):
+                self._diverged(self.exo.joint_names[0], t, "spring solve not positive definite")
         else:
-            acc = acc_other
-            spring_list = self._zeros
-        # explicit midpoint (second order) for the links, the spring torque held at s+
-        half = 0.5 * h
-        v_mid = v + half * acc
-        q_mid = q + half * v if self._flat else pin.integrate(self.model, q, half * v)
-        acc = pin.aba(self.model, self.data, q_mid, v_mid, tau_other)
-        v_new = v + h * acc
-        q_new = q + h * v_mid if self._flat else pin.integrate(self.model, q, h * v_mid)
-        # -- actuators: same implicit spring torque; log row
-        limit_speed = s.max_speed
-        cos, pi = math.cos, math.pi
-        for i, (act, _, iq, _, _, a_pp, a_pv, _, _) in enumerate(self._joints):
-            state = act.state
-            spring_i = spring_list[i]
-            # logged at time t, like q, v and the commands (before the actuator update)
-            row[3 * n + i] = act._r0 * (1.0 - cos(min(max(state[1], 0.0), pi)))
-            row[4 * n + i] = q_list[iq] - state[0]
-            if actuated:
-                rate_pos = state[2] + h * (e_pos[i] - a_pp * spring_i)
-                rate_piv = state[3] + h * (e_piv[i] - a_pv * spring_i)
-                if not (abs(rate_pos) < limit_speed and abs(rate_piv) < limit_speed):
-                    self._diverged(self.exo.joint_names[i], t + h, "actuator")
-                state = [state[0] + h * rate_pos, state[1] + h * rate_piv, rate_pos, rate_piv]
-                act.state = state
-            row[i], row[n + i] = q_eq_list[i], ff_list[i]
-            row[2 * n + i] = stiffness[i]
-            row[5 * n + i] = spring_i
-            row[6 * n + i] = patient[i]
-            row[7 * n + i] = limit[i]
-        for j, rate in enumerate(v_new.tolist()):
-            if not abs(rate) < limit_speed:
-                self._diverged(self._dof_names[j], t + h, f"rate {rate!r} rad/s")
+            kernel.midpoint(q, v, acc, h, q_mid, v_mid)
+        acc = pin.aba(model, data, q_mid, v_mid, tau)
+        q_new, v_new = np.empty(model.nq), np.empty(model.nv)
+        diverged = kernel.advance(
+            self._plant_c,
+            self._plant_s,
+            joint,
+            index,
+            h,
+            self._sim_c,
+            t,
+            q,
+            v,
+            v_mid,
+            acc,
+            q_new,
+            v_new,
+            row,
+            self._state[k],
+        )
+        if diverged >= 0:
+            if diverged < n:
+                self._diverged(self.exo.joint_names[diverged], t + h, "actuator")
+            j = diverged - n
+            self._diverged(self._dof_names[j], t + h, f"rate {float(v_new[j])!r} rad/s")
         t_dynamics = clock()
-        self._rows[k] = row
-        state_row = self._state[k]
-        state_row[0] = t
-        nv = self.model.nv
-        state_row[1 : 1 + nv] = q
-        state_row[1 + nv : 1 + 2 * nv] = v
-        state_row[1 + 2 * nv :] = acc
         self.q, self.v = q_new, v_new
         self.t = (k + 1) * h
         self.tick = k + 1
@@ -471,7 +419,8 @@ class Simulator:
         stages[3] += t_dynamics - t_control
         stages[4] += end - t_dynamics
         if self.on_tick is not None:
-            extras: dict[str, Any] = {"stiffness": self.stiffness, "spring_torque": spring_list}
+            springs = joint[:, kernel.J_SPRING].tolist() if actuated else [0.0] * n
+            extras: dict[str, Any] = {"stiffness": self.stiffness, "spring_torque": springs}
             if self.allocation is not None:
                 extras["cartesian_stiffness"] = self.allocation.cartesian_stiffness
             self.on_tick(self.t, self.q, extras)
@@ -487,7 +436,10 @@ class Simulator:
             return
         self.allocation = allocation
         self.stiffness = allocation.stiffness.tolist()
-        self.torque_limit = self.allocator.torque_limit(allocation).tolist()
+        limit = self.allocator.torque_limit(allocation)
+        self.torque_limit = limit.tolist()
+        self._joint[:, kernel.J_STIFFNESS] = allocation.stiffness
+        self._joint[:, kernel.J_TORQUE_LIMIT] = limit
         row[0] = 0.0 if allocation.fallback else 1.0
         row[1] = allocation.solve_time
         self.failures += int(allocation.fallback)
