@@ -71,7 +71,11 @@ def run(task_id: str, duration: float, allocator_rate: float | None) -> dict:
         "allocator_rate_hz": settings.allocator_rate,
         "median_us": float(np.median(ticks) * 1e6),
         "p99_us": float(np.percentile(ticks, 99) * 1e6),
-        "real_time_factor": duration / wall,
+        # the closed loop's own (Simulator.run's stepping loop, as metrics.json reports it)
+        "real_time_factor": float(log.metrics["real_time_factor"]),
+        # including the log's post-processing (interaction torques, hand positions, metrics)
+        "real_time_factor_with_log": duration / wall,
+        "mean_us": float(np.mean(ticks) * 1e6),
         "stage_share": {name: t / total for name, t in zip(STAGES, sim.stage_time, strict=True)},
     }
 
@@ -112,9 +116,10 @@ def main() -> None:
     print(f"closed loop, task {result['task']}, {args.duration:g} s simulated, 4 DSO-VSAs")
     print(
         f"  allocator at {result['allocator_rate_hz']:g} Hz: tick median "
-        f"{result['median_us']:.1f} us, p99 {result['p99_us']:.1f} us, real-time factor "
-        f"{result['real_time_factor']:.1f}, tick / aba {result['tick_over_aba']:.0f} "
-        f"(aba {result['aba_us']:.2f} us)"
+        f"{result['median_us']:.1f} us, mean {result['mean_us']:.1f} us, p99 "
+        f"{result['p99_us']:.1f} us, real-time factor {result['real_time_factor']:.1f} "
+        f"({result['real_time_factor_with_log']:.1f} with the log's post-processing), "
+        f"tick / aba {result['tick_over_aba']:.0f} (aba {result['aba_us']:.2f} us)"
     )
     shares = ", ".join(f"{k} {100 * v:.0f} %" for k, v in result["stage_share"].items())
     print(f"  stage shares: {shares}")

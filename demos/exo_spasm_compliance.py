@@ -1,57 +1,90 @@
-"""An elbow spasm during passive ROM, rendered at four joint stiffnesses: what compliance does.
+"""An elbow spasm during passive ROM at seven elbow stiffnesses: what compliance does.
 
-Runs ``passive-rom`` with a relaxed arm plus a 15 N·m elbow flexor spasm at t = 2 s (50 ms rise,
-1 s long) at: the stiffest the allocator allows (pivot 59 mm), 3000 N·m/rad, the softest
-stiffness whose envelope still holds the spasm with the allocator's 80 % margin
-(``vsm.stiffness_for_torque``), and 100 N·m/rad (below it). Prints the peak interaction torque
-during the spasm and the deflection-stop contacts of each run.
+Runs ``passive-rom`` (shoulder at 3000 N·m/rad) with a relaxed arm plus a 15 N·m elbow flexor
+spasm at t = 1 s (50 ms rise, 0.8 s long), the elbow asked for stiffnesses from the rigid end
+(pivot 59 mm, 64,000 N·m/rad) down to 25 N·m/rad, for two spasm models:
 
-What it shows (measured): a stiff drive holds the spasm with an interaction peak of about the
-spasm torque (12.7 N·m at the stiffest, 14.9 N·m at 3000 N·m/rad); a soft spring lets the arm
-accelerate into it, and the overshoot of the underdamped series spring runs into the deflection
-stop even at the stiffness that holds the spasm statically (120 N·m/rad): hard impacts of
-157-190 N·m. Compliance alone does not lower the interaction torque of a step-like spasm; it
-needs travel and damping to go with it.
+- an ideal torque source (``SpasmParams.stiffness = 0``): 15 N·m whatever the joint does;
+- a yielding muscle (``stiffness = 40`` N·m/rad): its torque falls as the joint gives way.
+
+Prints the peak elbow interaction torque during the spasm and the deflection-stop ticks, and
+plots both against the elbow stiffness, plus the interaction torque over time
+(``out/demos/spasm/spasm_compliance.png``).
+
+What it shows (measured): with the yielding muscle a soft elbow lowers the peak from 13.4 N·m
+(rigid) to 8.1 N·m at 40 and 5.3 N·m at 25 N·m/rad, no stop touched; around 300 N·m/rad the
+underdamped series spring overshoots (16 N·m). With the ideal torque source compliance cannot
+help: the static torque is 15 N·m at any stiffness, and below ~150 N·m/rad the spring's
+envelope cannot hold it, so the arm runs into the deflection stop (185-400 N·m impacts).
 """
 
 from pathlib import Path
 
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
 import numpy as np
 
 from exo_vsa.actuator import vsm
 from exo_vsa.allocation import AllocatorSettings
-from exo_vsa.patients import CompositePatient, PatientModel, RelaxedArm, SpasmEvent, SpasmParams
+from exo_vsa.patients import CompositePatient, RelaxedArm, SpasmEvent, SpasmParams
 from exo_vsa.robot import load_exoskeleton
-from exo_vsa.sim import simulate
+from exo_vsa.sim import SimSettings, simulate
 from exo_vsa.tasks import PassiveROMParams, PassiveROMTask
 
 OUT = Path("out") / "demos" / "spasm"
-SPASM = SpasmParams(joint=3, onset=2.0, duration=1.0, torque=15.0, rise_time=0.05)
+ELBOW = 3
+MUSCLE_STIFFNESS = {"ideal torque source": 0.0, "yielding muscle, 40 N·m/rad": 40.0}
 
 
-class SpasmROMTask(PassiveROMTask):
-    """Passive ROM whose default patient has an elbow flexor spasm at t = 2 s."""
-
-    def patient(self) -> PatientModel:
-        return CompositePatient([RelaxedArm(), SpasmEvent(SPASM)])
+def run(exo, elbow_stiffness: float, muscle_stiffness: float):  # noqa: ANN001, ANN201
+    """One 2.2 s run; returns the log and the peak elbow interaction torque [N·m]."""
+    spasm = SpasmParams(
+        joint=ELBOW, onset=1.0, duration=0.8, torque=15.0, rise_time=0.05,
+        stiffness=muscle_stiffness,
+    )  # fmt: skip
+    patient = CompositePatient([RelaxedArm(), SpasmEvent(spasm)])
+    stiffness = (3000.0, 3000.0, 3000.0, elbow_stiffness)  # [N·m/rad]
+    task = PassiveROMTask(params=PassiveROMParams(joint_stiffness=stiffness))
+    log = simulate(exo, task, 2.2, patient=patient, settings=SimSettings(progress=False))
+    during = (log.t >= 1.0) & (log.t <= 2.0)
+    return log, float(np.abs(log.interaction_torque[during, ELBOW]).max())
 
 
 def main() -> None:
     exo = load_exoskeleton()
-    params = exo.actuator_params[SPASM.joint]
-    stiffest = float(vsm.stiffness(params, AllocatorSettings().pivot_max))
-    holding = float(vsm.stiffness_for_torque(params, SPASM.torque / 0.8))
-    for stiffness in (stiffest, 3000.0, holding, 100.0):  # [N·m/rad]
-        task = SpasmROMTask(params=PassiveROMParams(joint_stiffness=stiffness))
-        out = OUT / f"k{stiffness:.0f}"
-        log = simulate(exo, task, 4.0, out_dir=out)  # [s]
-        during = (log.t >= SPASM.onset) & (log.t <= SPASM.onset + SPASM.duration + 0.2)
-        peak = float(np.abs(log.interaction_torque[during, SPASM.joint]).max())
-        stops = int(log.hard_stop[:, SPASM.joint].sum())
-        print(
-            f"elbow stiffness {stiffness:8.0f} N·m/rad: peak interaction torque during the "
-            f"spasm {peak:6.1f} N·m, deflection-stop ticks {stops:4d} -> {out}/"
-        )
+    rigid = float(vsm.stiffness(exo.actuator_params[ELBOW], AllocatorSettings().pivot_max))
+    stiffnesses = [rigid, 3000.0, 300.0, 100.0, 60.0, 40.0, 25.0]  # [N·m/rad]
+    OUT.mkdir(parents=True, exist_ok=True)
+    fig, (ax_peak, ax_time) = plt.subplots(1, 2, figsize=(12, 4.5))
+    for label, muscle in MUSCLE_STIFFNESS.items():
+        peaks = []
+        for k in stiffnesses:
+            log, peak = run(exo, k, muscle)
+            peaks.append(peak)
+            stops = int(log.hard_stop[:, ELBOW].sum())
+            print(
+                f"{label:28s} elbow {k:8.0f} N·m/rad: peak interaction {peak:6.1f} N·m, "
+                f"deflection-stop ticks {stops:4d}"
+            )
+            if k in (rigid, 40.0):
+                ax_time.plot(
+                    log.t, log.interaction_torque[:, ELBOW], label=f"{label}, {k:.0f} N·m/rad"
+                )
+        ax_peak.loglog(stiffnesses, peaks, "o-", label=label)
+    ax_peak.axhline(15.0, color="k", lw=0.8, ls="--", label="spasm torque")
+    ax_peak.set_xlabel("elbow stiffness [N·m/rad]")
+    ax_peak.set_ylabel("peak elbow interaction torque [N·m]")
+    ax_peak.set_title("15 N·m elbow spasm during passive ROM")
+    ax_peak.legend()
+    ax_time.set_xlabel("time [s]")
+    ax_time.set_ylabel("elbow interaction torque [N·m]")
+    ax_time.set_ylim(-30.0, 30.0)
+    ax_time.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(OUT / "spasm_compliance.png", dpi=120)
+    print(f"plot: {OUT / 'spasm_compliance.png'}")
 
 
 if __name__ == "__main__":

@@ -108,6 +108,27 @@ def test_spasticity_rejects_bad_sign():
         SpasticityParams(stretch_sign=(1.0, 0.0, 1.0, 1.0))
 
 
+def test_a_stiff_spasm_yields_with_the_joint():
+    """With muscle stiffness K_m the spasm torque falls linearly as the joint yields the way it
+    pulls, vanishes after |T| / K_m, and equals the plain profile while the joint is held."""
+    exo = load_exoskeleton()
+    p = SpasmParams(joint=3, onset=0.0, duration=1.0, torque=-12.0, rise_time=0.1, stiffness=40.0)
+    spasm = SpasmEvent(p)
+    spasm.reset(exo)
+    q, v = np.zeros(4), np.zeros(4)
+    q[3] = 1.0
+    assert spasm.torque(0.05, q, v)[3] == pytest.approx(spasm_profile(p, 0.05))  # held at onset
+    assert spasm.onset_angle == 1.0
+    for yielded in (0.0, 0.1, 0.2, 0.3):
+        q[3] = 1.0 - yielded  # a negative torque pulls toward smaller angles
+        assert spasm.torque(0.5, q, v)[3] == pytest.approx(-(12.0 - 40.0 * yielded))
+    q[3] = 1.0 - 0.31
+    assert spasm.torque(0.5, q, v)[3] == 0.0  # spent: a muscle only pulls
+    spasm.reset(exo)
+    assert spasm.onset_angle is None
+    assert SpasmEvent(SpasmParams(onset=0.0)).params.stiffness == 0.0  # default: torque source
+
+
 def test_spasm_profile_rises_holds_and_falls():
     """Zero before onset, the peak on the plateau, half at mid-rise, zero after the fall."""
     p = SpasmParams(joint=3, onset=1.0, duration=0.5, torque=-12.0, rise_time=0.1)

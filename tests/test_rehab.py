@@ -44,22 +44,50 @@ def test_every_task_runs_briefly(exo, name):
     assert log.metrics["allocator_failures"] == 0
 
 
-def test_a_spasm_is_carried_by_a_stiff_drive(exo):
-    """A 15 N·m elbow spasm at 3000 N·m/rad: the exo takes it, peak interaction ~ spasm torque.
-
-    (The issue's claim that a low stiffness lowers this peak does not hold for a step-like
-    spasm on an underdamped series spring: see ``demos/exo_spasm_compliance.py``.)
-    """
+def _spasm_run(exo, elbow_stiffness: float, muscle_stiffness: float):  # noqa: ANN202
+    """Passive ROM with a 15 N·m elbow flexor spasm at t = 1 s (0.8 s long, 50 ms rise), the
+    elbow asked for ``elbow_stiffness`` [N·m/rad] and the shoulder for 3000; returns the log
+    and the peak elbow interaction torque during the spasm [N·m]."""
     import numpy as np
 
     from exo_vsa.patients import CompositePatient, RelaxedArm, SpasmEvent, SpasmParams
     from exo_vsa.tasks import PassiveROMParams
 
-    spasm = SpasmParams(joint=3, onset=1.0, duration=0.8, torque=15.0, rise_time=0.05)
+    spasm = SpasmParams(
+        joint=3, onset=1.0, duration=0.8, torque=15.0, rise_time=0.05, stiffness=muscle_stiffness
+    )
     patient = CompositePatient([RelaxedArm(), SpasmEvent(spasm)])
-    task = PassiveROMTask(params=PassiveROMParams(joint_stiffness=3000.0))
+    stiffness = (3000.0, 3000.0, 3000.0, elbow_stiffness)
+    task = PassiveROMTask(params=PassiveROMParams(joint_stiffness=stiffness))
     log = simulate(exo, task, 2.2, patient=patient)
     during = (log.t >= 1.0) & (log.t <= 2.0)
-    peak = np.abs(log.interaction_torque[during, 3]).max()
-    assert 0.85 * spasm.torque < peak < 1.15 * spasm.torque
+    return log, float(np.abs(log.interaction_torque[during, 3]).max())
+
+
+def test_a_spasm_is_carried_by_a_stiff_drive(exo):
+    """A 15 N·m torque-source elbow spasm at 3000 N·m/rad: peak interaction ~ spasm torque."""
+    log, peak = _spasm_run(exo, 3000.0, 0.0)
+    assert 0.85 * 15.0 < peak < 1.15 * 15.0
     assert log.metrics["hard_stop_ticks"] == 0
+
+
+def test_a_low_stiffness_lowers_the_spasm_interaction_peak(exo):
+    """A yielding spasm (muscle stiffness 40 N·m/rad): 40 N·m/rad at the elbow meets a peak
+    interaction torque well below the rigid drive's (pivot at its 59 mm end), no stop hit."""
+    from exo_vsa.actuator import vsm
+    from exo_vsa.allocation import AllocatorSettings
+
+    rigid = float(vsm.stiffness(exo.actuator_params[3], AllocatorSettings().pivot_max))
+    rigid_log, rigid_peak = _spasm_run(exo, rigid, 40.0)
+    soft_log, soft_peak = _spasm_run(exo, 40.0, 40.0)
+    assert rigid_peak > 12.0  # the rigid drive meets (nearly) the whole spasm
+    assert soft_peak < 0.7 * rigid_peak
+    assert soft_log.metrics["hard_stop_ticks"] == 0 and rigid_log.metrics["hard_stop_ticks"] == 0
+
+
+def test_a_torque_source_spasm_drives_a_soft_spring_into_its_stop(exo):
+    """Why the muscle's stiffness matters: an ideal 15 N·m torque source on a 40 N·m/rad elbow
+    spring (envelope ~13 N·m) bottoms it out, and the impact exceeds the rigid drive's peak."""
+    log, peak = _spasm_run(exo, 40.0, 0.0)
+    assert log.metrics["hard_stop_ticks"] > 0
+    assert peak > 15.0

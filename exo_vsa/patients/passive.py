@@ -11,7 +11,6 @@ double-exponential form of Esteki & Mansour 1997 and Riener & Edrich 1999):
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -19,6 +18,7 @@ import numpy as np
 
 from exo_vsa.exceptions import ParameterError
 from exo_vsa.patients._checks import check_joint_count, per_joint
+from exo_vsa.patients.kernels import passive_torque
 from exo_vsa.patients.model import PatientModel
 
 
@@ -101,24 +101,21 @@ class RelaxedArm(PatientModel):
         self._amplitude = p.stop_amplitude
         self._rate = p.stop_rate
         self._out = np.zeros(self._rest.size)
-        self._rows = [
-            tuple(float(x) for x in row)
-            for row in zip(
-                self._rest, self._stiffness, self._damping, self._lower, self._upper, strict=True
-            )
-        ]
+        self._rows = np.array(
+            [self._rest, self._stiffness, self._damping, self._lower, self._upper], dtype=float
+        ).T.copy()
 
     def reset(self, exo: Any) -> None:
         check_joint_count("rest", self._rest, len(exo.joint_names))
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        # Python floats: faster than numpy ufuncs on 4 elements (called at 1 kHz)
-        out, amplitude, rate, exp = self._out, self._amplitude, self._rate, math.exp
-        angles, rates = q.tolist(), v.tolist()
-        for j, (rest, k, b, low, high) in enumerate(self._rows):
-            angle = angles[j]
-            value = k * (rest - angle) - b * rates[j]
-            value += amplitude * exp(min(rate * (low - angle), 50.0))
-            value -= amplitude * exp(min(rate * (angle - high), 50.0))
-            out[j] = value
+        out = self._out
+        passive_torque(
+            self._rows,
+            self._amplitude,
+            self._rate,
+            np.asarray(q, dtype=float),
+            np.asarray(v, dtype=float),
+            out,
+        )
         return out

@@ -1,4 +1,17 @@
-"""Spasm event: an involuntary torque step at one joint, with smooth rise and fall."""
+"""Spasm event: an involuntary torque step at one joint, with smooth rise and fall.
+
+By default the spasm is an ideal torque source: its torque does not depend on how the joint
+moves. A real contraction's does: the muscle's torque falls as the joint yields in the direction
+it pulls (its stiffness, which grows linearly with the active torque: Bennett, Exp. Brain Res.
+95, 1993, elbow). ``SpasmParams.stiffness`` models that: with activation ``a(t)`` (the
+raised-cosine profile, 0..1) and ``q_0`` the joint angle at onset,
+
+.. math::
+    \\tau = a(t) \\mathrm{sign}(T) \\max(0, |T| - K_m \\mathrm{sign}(T) (q - q_0))
+
+so a drive that holds the joint rigidly meets the full ``T``, one that yields by ``|T| / K_m``
+meets none (the muscle only pulls), and one that stretches the muscle meets more.
+"""
 
 from __future__ import annotations
 
@@ -27,6 +40,11 @@ class SpasmParams:
             Lancet Neurol. 6, 2007, review of spastic movement disorder).
         rise_time: Raised-cosine rise and fall time [s] (default 0.05 s: twitch contraction
             time of human muscle 50-100 ms, Buller et al. 1960s; chosen at the fast end).
+        stiffness: The contracting muscle's own stiffness K_m [N·m/rad] (module docstring).
+            Default 0: an ideal torque source (the spasm torque whatever the joint does). Elbow
+            stiffness at 10-20 N·m of flexor torque is of the order of tens of N·m/rad and
+            grows linearly with the torque (Bennett 1993); e.g. 40 N·m/rad: a 15 N·m spasm
+            spends itself over 0.375 rad (21 deg) of yield.
     """
 
     joint: int = 3
@@ -34,6 +52,7 @@ class SpasmParams:
     duration: float = 1.0
     torque: float = 15.0
     rise_time: float = 0.05
+    stiffness: float = 0.0
 
     def __post_init__(self) -> None:
         if not (isinstance(self.joint, int) and self.joint >= 0):
@@ -42,12 +61,14 @@ class SpasmParams:
         scalar("duration", self.duration, 0.0)
         scalar("torque", self.torque, -math.inf)
         scalar("rise_time", self.rise_time, 0.0)
+        scalar("stiffness", self.stiffness, 0.0)
         if self.rise_time > self.duration:
             raise ParameterError("rise_time", self.rise_time, f"<= duration = {self.duration} s")
 
 
 def spasm_profile(params: SpasmParams, t: float) -> float:
-    """Spasm torque at time ``t`` [N·m]: raised-cosine rise, plateau, raised-cosine fall."""
+    """Spasm torque at time ``t`` [N·m] with the joint held at its onset angle: raised-cosine
+    rise, plateau, raised-cosine fall."""
     start, rise = params.onset, params.rise_time
     end = start + params.duration
     if t <= start or t >= end + rise:
@@ -60,10 +81,14 @@ def spasm_profile(params: SpasmParams, t: float) -> float:
 
 
 class SpasmEvent(PatientModel):
-    """A torque step at one joint (see :class:`SpasmParams`).
+    """A torque step at one joint (see :class:`SpasmParams`), optionally yielding with the
+    joint (``SpasmParams.stiffness``, module docstring).
 
     Args:
         params: The spasm (defaults cite their sources).
+
+    Attributes:
+        onset_angle: The joint angle when the spasm began [rad] (None before onset).
     """
 
     name = "spasm"
@@ -71,13 +96,27 @@ class SpasmEvent(PatientModel):
     def __init__(self, params: SpasmParams | None = None) -> None:
         self.params = params or SpasmParams()
         self._out = np.zeros(self.params.joint + 1)
+        self.onset_angle: float | None = None
 
     def reset(self, exo: Any) -> None:
         n = len(exo.joint_names)
         if self.params.joint >= n:
             raise ParameterError("joint", self.params.joint, f"an index in [0, {n - 1}]")
         self._out = np.zeros(n)
+        self.onset_angle = None
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        self._out[self.params.joint] = spasm_profile(self.params, t)
+        p = self.params
+        value = spasm_profile(p, t)
+        if value != 0.0 and p.stiffness > 0.0:
+            angle = float(q[p.joint])
+            if self.onset_angle is None:
+                self.onset_angle = angle
+            # the muscle's torque falls as the joint yields the way it pulls (activation
+            # scales torque and stiffness alike); it only pulls
+            direction = 1.0 if p.torque > 0.0 else -1.0
+            activation = value / p.torque
+            yielded = direction * (angle - self.onset_angle)
+            value = activation * direction * max(0.0, abs(p.torque) - p.stiffness * yielded)
+        self._out[p.joint] = value
         return self._out

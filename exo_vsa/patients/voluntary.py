@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from exo_vsa.patients._checks import check_joint_count, per_joint, scalar
+from exo_vsa.patients.kernels import voluntary_torque
 from exo_vsa.patients.model import PatientModel
 
 #: ``intent(t) -> (q_desired [rad], v_desired [rad/s])``, both (n,), read-only.
@@ -95,11 +96,8 @@ class VoluntaryEffort(PatientModel):
         self._strength = self.params.array("strength")
         n = self._kp.size
         self._out = np.zeros(n)
-        self._zero_list = [0.0] * n
-        self._rows = [
-            (float(a), float(b), float(c))
-            for a, b, c in zip(self._kp, self._kd, self._strength, strict=True)
-        ]
+        self._zeros = np.zeros(n)
+        self._rows = np.array([self._kp, self._kd, self._strength], dtype=float).T.copy()
         self._hold_q = np.zeros(n)
         self._hold_v = np.zeros(n)
         self._arm: tuple[Any, Any] | None = None
@@ -125,14 +123,17 @@ class VoluntaryEffort(PatientModel):
         else:
             q_des, v_des = self.intent(t)
         if self._arm is not None:
-            gravity = pin.computeGeneralizedGravity(self._arm[0], self._arm[1], q).tolist()
+            gravity = pin.computeGeneralizedGravity(self._arm[0], self._arm[1], q)
         else:
-            gravity = self._zero_list
-        gain = self._gain
-        angles, rates, q_goal, v_goal = q.tolist(), v.tolist(), q_des.tolist(), v_des.tolist()
-        # Python floats: faster than numpy ufuncs on 4 elements (called at 1 kHz)
-        for j, (kp, kd, strength) in enumerate(self._rows):
-            value = kp * (q_goal[j] - angles[j]) + kd * (v_goal[j] - rates[j]) + gravity[j]
-            value = strength if value > strength else (-strength if value < -strength else value)
-            out[j] = gain * value
+            gravity = self._zeros
+        voluntary_torque(
+            self._rows,
+            self._gain,
+            np.asarray(q, dtype=float),
+            np.asarray(v, dtype=float),
+            np.asarray(q_des, dtype=float),
+            np.asarray(v_des, dtype=float),
+            gravity,
+            out,
+        )
         return out

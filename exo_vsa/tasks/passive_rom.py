@@ -29,19 +29,23 @@ class PassiveROMParams:
             devices run 2-10 deg/s to 1-2 s strokes; slow enough to stay below the 30-60 deg/s
             spastic reflex thresholds, Levin & Feldman 1994).
         hold_time: Rest at each end [s]. Default 0.5 s.
-        joint_stiffness: Joint stiffness asked of the allocator [N·m/rad]. Default 3000
-            (~52 N·m/deg): a 1 N·m disturbance moves the joint 0.02 deg.
+        joint_stiffness: Joint stiffness asked of the allocator [N·m/rad], one value for
+            every joint or one per joint. Default 3000 (~52 N·m/deg): a 1 N·m disturbance
+            moves the joint 0.02 deg.
     """
 
     start: tuple[float, ...] = (0.349066, 0.349066, 0.0, 0.523599)
     end: tuple[float, ...] = (0.349066, 1.396263, 0.0, 2.094395)
     move_time: float = 3.0
     hold_time: float = 0.5
-    joint_stiffness: float = 3000.0
+    joint_stiffness: float | tuple[float, ...] = 3000.0
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.joint_stiffness) and self.joint_stiffness > 0.0):
-            raise ParameterError("joint_stiffness", self.joint_stiffness, "> 0 [N·m/rad]")
+        values = np.asarray(self.joint_stiffness, dtype=float)
+        if values.ndim > 1 or not (np.isfinite(values).all() and (values > 0.0).all()):
+            raise ParameterError(
+                "joint_stiffness", self.joint_stiffness, "a value or one per joint, > 0 [N·m/rad]"
+            )
 
 
 class PassiveROMTask(ReferenceTask):
@@ -84,7 +88,12 @@ class PassiveROMTask(ReferenceTask):
             ]
         )
         finite_rows("feedforward", self.feedforward)
-        self._stiffness = np.full(self.n, p.joint_stiffness)
+        stiffness = np.asarray(p.joint_stiffness, dtype=float)
+        if stiffness.ndim == 1 and stiffness.shape != (self.n,):
+            raise ParameterError(
+                "joint_stiffness", p.joint_stiffness, f"a value or {self.n} values [N·m/rad]"
+            )
+        self._stiffness = np.broadcast_to(stiffness, (self.n,)).copy()
         self._cache = TargetCache()
         return ref.position[0].copy()
 
