@@ -4,8 +4,14 @@
 :func:`record_allocator` on commit abf046d (before the hot paths were optimised): a 2,000-tick
 CascadePI + DSOVSA closed loop with varying commands (including rejected ones), 500 ticks of
 the coupled baseline, and 500 allocator solves along a moving posture with changing targets.
-The allocator part was regenerated once for an intended change (the nominal-torque box shrunk
-by ``envelope_margin``, so solved torques stay strictly inside the true envelope).
+The allocator part was regenerated twice: for an intended change (the nominal-torque box
+shrunk by ``envelope_margin``, so solved torques stay strictly inside the true envelope), and
+when the small matrix products moved from numpy (BLAS) to explicit sums in the compiled kernel
+(:mod:`exo_vsa.allocation.kernel`). That last change moves values by rounding only, yet this
+sequence amplifies rounding: perturbing its postures by 2e-16 (relative) in the code before the
+change already moved the stiffness by 0.6 % median and 13 % at most over the 500 solves (OSQP's
+iterates flip where the objective is flat), so its recording is exact regression data, not a
+tolerance test; ``test_allocator.py`` checks the buffers against the reference assembly.
 Regenerate only for an intended behaviour change: ``.venv/bin/python tests/test_hotpath.py``.
 """
 

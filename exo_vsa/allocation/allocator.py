@@ -39,11 +39,10 @@ import pinocchio as pin
 import scipy.sparse as sparse
 
 from exo_vsa.actuator import DSOVSAParams, vsm
+from exo_vsa.allocation import kernel
 from exo_vsa.allocation.envelope import envelope_constants, true_envelope
 from exo_vsa.allocation.problem import (
-    PROXIMAL_FLOOR,
     ROWS_PER_JOINT,
-    SOFTNESS_KAPPA,
     TORQUE_PRIORITY,
     AllocationProblem,
     build_problem,
@@ -60,9 +59,7 @@ _sqrt = math.sqrt
 _isfinite = math.isfinite
 #: OSQP status names accepted as a solution.
 ACCEPTED_STATUS = ("solved",)
-#: A torque differing from its demand by more than this fraction of the nominal torque (plus 1e-3
-#: of the demand) is reported as "cut" (about 0.056 N·m for the prototype).
-TORQUE_CUT_TOLERANCE = 1e-3
+TORQUE_CUT_TOLERANCE = kernel.TORQUE_CUT_TOLERANCE
 
 
 class FrameNotFound(ParameterError):  # noqa: N818 - pink's name for the same error
@@ -345,13 +342,17 @@ class ImpedanceAllocator:
             )
             for i in range(n)
         ]
-        self._slope_at = [tuple(int(k) for k in row) for row in self._ax_slope]
-        self._slope_flat = self._ax_slope.ravel()
-        self._p_cc_diag_list = self._p_cc_diag.tolist()
-        self._torque_box = self._u[n : 2 * n].tolist()
-        self._p_cc_pairs = list(zip(self._p_cc[0].tolist(), self._p_cc[1].tolist(), strict=True))
+        # the compiled per-solve arithmetic's inputs (exo_vsa.allocation.kernel)
+        self._joint_constants = np.array(self._floats)
+        self._slope_at = self._ax_slope.astype(np.int64)
+        self._pairs = np.array(self._p_cc, dtype=np.int64).T.copy()
+        self._diagonal = self._p_cc_diag.astype(np.int64)
         self._shrink = self.settings.envelope_use * (1.0 - self.settings.envelope_margin)
-        self._nominal = theta.tolist(), spring.tolist(), nominal.tolist()
+        self._bounds = np.zeros((n, 2))
+        self._gram = np.zeros((n, n))
+        self._scratch = np.zeros((5, n))  # w_soft, w_prox, share, curvature, linear
+        self._no_sym = (np.zeros((n, n)), np.zeros(n))
+        self._no_joint = (np.zeros(n), np.zeros(n))
 
     # -- state --------------------------------------------------------------------------------
     def reset(self, stiffness: np.ndarray | None = None) -> None:
@@ -472,8 +473,7 @@ class ImpedanceAllocator:
         constant = w_cart * target.rank
         if target.joint_stiffness is not None:
             w_joint = self._weights(target)[1]
-            self._joint_target = (w_joint, target.joint_stiffness)
-            self._joint_floats = (w_joint.tolist(), target.joint_stiffness.tolist())
+            self._joint_target = (np.array(w_joint, dtype=float), target.joint_stiffness)
             constant += float(np.sum(w_joint))
         w_tau = target.torque_weight * TORQUE_PRIORITY
         if w_tau != self._w_tau:  # the torque weight rarely changes between targets
@@ -486,99 +486,65 @@ class ImpedanceAllocator:
             self._projector = projector_of(target.sqrt_stiffness)
 
     def _fill(self, jacobian: np.ndarray, target: ImpedanceTarget) -> tuple:
-        """Write this tick's values into the buffers (same values as :meth:`build`).
-
-        Per-joint arithmetic runs on Python floats in the same order as the array formulas
-        (the buffers are bit-identical); only the matrix products stay in numpy.
+        """Write this tick's values into the buffers (same values as :meth:`build`): the
+        matrix products in numpy, the per-joint arithmetic in :func:`kernel.fill`.
 
         Returns:
-            ``(demand [N·m], compliance bounds: n (low, high) pairs [rad/(N·m)])``.
+            ``(demand [N·m], compliance bounds (n, 2) [rad/(N·m)])``.
         """
-        n = self.n
         if target is not self._target:
             self._load_target(target)
-        scale = self.compliance.tolist()
+        scale = self.compliance
         self._previous = scale
-        weighted = target.sqrt_stiffness @ jacobian[:3]
-        gram = (weighted.T @ weighted).tolist()
-        px = self._px
-        w_cart2 = 2.0 * self._w_cart
-        block = [
-            w_cart2 * gram[r][c] * gram[r][c] * scale[r] * scale[c] for r, c in self._p_cc_pairs
-        ]
-        share = [scale[i] * gram[i][i] for i in range(n)]
-        curvature = [w_cart2 * x * x for x in share]
-        minus = -2.0 * self._w_cart
-        linear = [minus * x for x in share]
         self._symmetric_constant = 0.0
         w_sym = self.settings.symmetric_weight
+        h2, b2 = self._no_sym
         if w_sym > 0.0:
-            h2, b2, c2 = stiffness_relative_terms(weighted, self.compliance, self._projector)
-            h2_list, b2_list = h2.tolist(), b2.tolist()
-            for position, (r, c) in enumerate(self._p_cc_pairs):
-                block[position] += 2.0 * w_sym * h2_list[r][c] * scale[r] * scale[c]
-            for i in range(n):
-                curvature[i] += 2.0 * w_sym * h2_list[i][i] * scale[i] * scale[i]
-                linear[i] -= 2.0 * w_sym * b2_list[i] * scale[i]
-                share[i] += w_sym * scale[i] * _sqrt(h2_list[i][i])
+            weighted = target.sqrt_stiffness @ jacobian[:3]
+            h2, b2, c2 = stiffness_relative_terms(weighted, scale, self._projector)
             self._symmetric_constant = w_sym * c2
-        if self._joint_target is not None:
-            w_joint, stiffness_target = self._joint_floats
-            for i in range(n):
-                gain = scale[i] * stiffness_target[i]
-                w2 = 2.0 * w_joint[i]
-                curvature[i] += w2 * gain * gain
-                linear[i] -= w2 * gain
-                share[i] += w_joint[i] * gain
-        w_s, w_p = self.settings.softness_weight, self.settings.proximal_weight
-        w_soft = [w_s / (1.0 + (x / SOFTNESS_KAPPA) ** 4) for x in share]
-        w_prox = [w_p * (x + PROXIMAL_FLOOR) for x in curvature]
-        self._regularisation = (np.array(w_soft), np.array(w_prox))
-        for i, position in enumerate(self._p_cc_diag_list):
-            block[position] = curvature[i] + 2.0 * w_prox[i]
-        px[: len(block)] = block  # one write of the compliance block (diagonal included)
+        joint_weight, joint_stiffness = (
+            self._no_joint if self._joint_target is None else self._joint_target
+        )
         demand = self._demand(jacobian, target)
-        q = self._q
-        q[:n] = [linear[i] - (w_soft[i] + 2.0 * w_prox[i]) for i in range(n)]
-        q[n:] = self._q_torque * demand
-        shrink = self._shrink
-        low_pivot, high_pivot = self.settings.pivot_min, self.settings.pivot_max
-        bounds: list[tuple[float, float]] = []
-        lows: list[float] = []
-        highs: list[float] = []
-        slopes: list[float] = []
-        intercepts: list[float] = []
-        floats = self._floats
-        for i in range(n):
-            stroke, gain, step, _, _, theta, spring, nominal = floats[i]
-            c_prev = scale[i]
-            # _joint_bounds inlined
-            pivot = stroke / (1.0 + _sqrt(gain * c_prev))
-            low = pivot - step
-            if not low > low_pivot:
-                low = low_pivot
-            high = pivot + step
-            if not high < high_pivot:
-                high = high_pivot
-            if low > high:
-                low = high = pivot + step if pivot < low_pivot else pivot - step
-            # stiffer (larger pivot) = less compliant
-            c_low = ((stroke - high) / high) ** 2 / gain
-            c_high = ((stroke - low) / low) ** 2 / gain
-            bounds.append((c_low, c_high))
-            lows.append(c_low / c_prev)
-            highs.append(c_high / c_prev)
-            piece_1 = shrink * theta / (c_prev * nominal)
-            piece_2 = shrink * spring / (_sqrt(c_prev) * nominal)
-            half = 0.5 * piece_2
-            slopes += (piece_1, piece_1, half, half)
-            intercepts += (2.0 * piece_1, 2.0 * piece_1, 1.5 * piece_2, 1.5 * piece_2)
-        self._ax[self._slope_flat] = slopes
-        self._l[:n] = lows
-        highs += self._torque_box  # rows n..2n: the fixed torque box, then the tangent rows
-        highs += intercepts
-        self._u[:] = highs
-        return demand, bounds
+        w_soft, w_prox, share, curvature, linear = self._scratch
+        kernel.fill(
+            target.sqrt_stiffness,
+            jacobian,
+            self._gram,
+            scale,
+            self._w_cart,
+            self._pairs,
+            self._diagonal,
+            joint_weight,
+            joint_stiffness,
+            self._joint_target is not None,
+            h2,
+            b2,
+            w_sym,
+            self.settings.softness_weight,
+            self.settings.proximal_weight,
+            demand,
+            self._q_torque,
+            self._joint_constants,
+            self._shrink,
+            self.settings.pivot_min,
+            self.settings.pivot_max,
+            self._slope_at,
+            self._px,
+            self._q,
+            self._ax,
+            self._l,
+            self._u,
+            self._bounds,
+            w_soft,
+            w_prox,
+            share,
+            curvature,
+            linear,
+        )
+        self._regularisation = (w_soft.copy(), w_prox.copy())
+        return demand, self._bounds
 
     # -- solve --------------------------------------------------------------------------------
     def solve(self, q: np.ndarray, target: ImpedanceTarget) -> Allocation:
@@ -600,22 +566,26 @@ class ImpedanceAllocator:
         except Exception as error:  # noqa: BLE001 - a loop never dies on a solver failure
             status = f"error: {type(error).__name__}"
         osqp_time = time.perf_counter() - osqp_start
-        values = x.tolist() if x is not None else None
-        if status in ACCEPTED_STATUS and values is not None and all(map(_isfinite, values)):
+        n = self.n
+        compliance = np.empty(n)
+        floats = np.empty((3, n))  # stiffness, torque, pivot
+        flags = np.empty((3, n), dtype=bool)  # torque cut, envelope corrected, rate limited
+        cartesian_compliance = np.empty((3, 3))
+        accepted = kernel.record(
+            jacobian,
+            x if x is not None else self._zeros_x,
+            status in ACCEPTED_STATUS and x is not None,
+            self._previous,
+            bounds,
+            demand,
+            self._joint_constants,
+            compliance,
+            floats,
+            flags,
+            cartesian_compliance,
+        )
+        if accepted:
             self._cold = False
-            n = self.n
-            previous_list = self._previous
-            compliances = []
-            # Projection onto the box only absorbs OSQP's tolerance (eps relative).
-            for i, (low, high) in enumerate(bounds):
-                value = values[i] * previous_list[i]
-                if value < low:
-                    value = low
-                if value > high:
-                    value = high
-                compliances.append(value)
-            nominal = self._nominal[2]
-            torques = [values[n + i] * nominal[i] for i in range(n)]
             relative = x[:n]  # type: ignore[index]
             scaled = demand / self.joints.constants[2]
             w_soft, w_prox = self._regularisation
@@ -629,25 +599,32 @@ class ImpedanceAllocator:
                 + float(w_soft @ relative)
                 - float(w_prox @ (step * step))
             )
-            fallback = False
         else:
             self._cold = True
             self.failures += 1
-            compliances = list(self._previous)
-            torques = demand.tolist()
-            objective, fallback = math.nan, True
-        return self._record(
-            jacobian,
-            demand,
-            bounds,
-            compliances,
-            torques,
-            status,
-            iterations,
-            osqp_time,
-            start,
-            objective,
-            fallback,
+            objective = math.nan
+        self.compliance = compliance
+        cartesian_stiffness, singular = _inverse_spd(cartesian_compliance)
+        return _new_allocation(
+            {
+                "stiffness": floats[0],
+                "compliance": compliance,
+                "torque": floats[1],
+                "pivot": floats[2],
+                "torque_demand": demand,
+                "cartesian_stiffness": cartesian_stiffness,
+                "cartesian_compliance": cartesian_compliance,
+                "status": status,
+                "iterations": iterations,
+                "solve_time": time.perf_counter() - start,
+                "osqp_time": osqp_time,
+                "objective": objective,
+                "fallback": not accepted,
+                "torque_cut": flags[0],
+                "envelope_corrected": flags[1],
+                "rate_limited": flags[2],
+                "singular": singular,
+            }
         )
 
     def _osqp(self) -> tuple[np.ndarray, str, int, float]:
@@ -672,70 +649,6 @@ class ImpedanceAllocator:
         info = engine.info
         status = str(info.status)
         return engine.solution.x, status, int(info.iter), float(info.obj_val)
-
-    def _record(
-        self,
-        jacobian: np.ndarray,
-        demand: np.ndarray,
-        bounds: list[tuple[float, float]],
-        compliances: list[float],
-        torques: list[float],
-        status: str,
-        iterations: int,
-        osqp_time: float,
-        start: float,
-        objective: float,
-        fallback: bool,
-    ) -> Allocation:
-        n = self.n
-        stiffness, pivot = [0.0] * n, [0.0] * n
-        demands = demand.tolist()
-        cut, corrected, rate_limited = [False] * n, [False] * n, [False] * n
-        for i in range(n):
-            stroke, gain, step, c_min, c_max, theta, spring, nominal = self._floats[i]
-            c, tau = compliances[i], torques[i]
-            envelope = min(theta / c, spring / _sqrt(c), nominal)  # true envelope [N·m]
-            if abs(tau) > envelope:
-                corrected[i] = not fallback  # the safe command's cut is a torque cut
-                tau = math.copysign(envelope, tau)
-                torques[i] = tau
-            cut[i] = abs(tau - demands[i]) > TORQUE_CUT_TOLERANCE * (nominal + abs(demands[i]))
-            low, high = bounds[i]
-            tol = 1e-6 * high
-            rate_limited[i] = step < math.inf and (
-                (c <= low + tol and low > c_min + tol) or (c >= high - tol and high < c_max - tol)
-            )
-            stiffness[i] = 1.0 / c
-            pivot[i] = stroke / (1.0 + _sqrt(gain * c))
-        compliance = np.array(compliances)
-        self.compliance = compliance
-        linear = jacobian[:3]
-        cartesian_compliance = (linear * compliance) @ linear.T
-        cartesian_stiffness, singular = _inverse_spd(cartesian_compliance)
-        # one array per kind, its rows handed out (fewer small-array constructions)
-        floats = np.array((stiffness, torques, pivot))
-        flags = np.array((cut, corrected, rate_limited))
-        return _new_allocation(
-            {
-                "stiffness": floats[0],
-                "compliance": compliance,
-                "torque": floats[1],
-                "pivot": floats[2],
-                "torque_demand": demand,
-                "cartesian_stiffness": cartesian_stiffness,
-                "cartesian_compliance": cartesian_compliance,
-                "status": status,
-                "iterations": iterations,
-                "solve_time": time.perf_counter() - start,
-                "osqp_time": osqp_time,
-                "objective": objective,
-                "fallback": fallback,
-                "torque_cut": flags[0],
-                "envelope_corrected": flags[1],
-                "rate_limited": flags[2],
-                "singular": singular,
-            }
-        )
 
 
 def _new_allocation(fields: dict[str, Any]) -> Allocation:
