@@ -39,7 +39,9 @@ pytest: $(STAMP) browser
 
 test: lint typecheck pytest
 
+# The benchmarks; mujoco (optional, not a dependency) adds the MuJoCo peer to bench/tick.py.
 bench: $(STAMP)
+	$(BIN)/python -m pip install -q -c constraints.txt mujoco || echo "mujoco not installed: no peer"
 	$(BIN)/python bench/allocator.py
 	$(BIN)/python bench/tick.py
 	$(BIN)/python bench/viz.py

@@ -80,13 +80,85 @@ def run(task_id: str, duration: float, allocator_rate: float | None) -> dict:
     }
 
 
-def mujoco_peer(duration: float) -> float | None:
-    """Median tick [us] of MuJoCo stepping the exo URDF with the same Python actuators."""
+def mujoco_peer(duration: float) -> dict | None:
+    """The same exo + arm URDF stepped by MuJoCo, with the same actuator and controller kernels
+    (``exo_vsa.sim.kernel.control`` / ``advance``) driving it through ``qfrc_applied``; and the
+    Pinocchio simulator on the same posture hold, side by side. None if mujoco is missing.
+
+    The peer holds the neutral posture at a fixed 500 N·m/rad with gravity feed-forward (no
+    allocator, no patient); its springs are explicit (MuJoCo's Euler step at 1 ms), ours
+    linearly implicit. Returns the medians of both loops and MuJoCo's ``mj_step`` alone [us],
+    and the largest mass-matrix and gravity differences between the two engines.
+    """
     try:
-        import mujoco  # noqa: F401
+        import mujoco
     except ImportError:
         return None
-    return None  # not measured: mujoco is not a dependency of this project
+    from exo_vsa.robot import Patient
+    from exo_vsa.robot.fit import fit_urdf
+    from exo_vsa.robot.loader import default_urdf_path
+    from exo_vsa.sim import kernel
+
+    exo = load_exoskeleton()
+    xml = fit_urdf(default_urdf_path().read_text(), Patient(), attach_arm=True)
+    model = mujoco.MjModel.from_xml_string(xml)
+    model.opt.timestep = 1e-3
+    data = mujoco.MjData(model)
+    task = HoldTask()
+    sim = Simulator(exo, task, settings=SimSettings(progress=False, limits=False), duration=1.0)
+    # the engines agree on the rigid-body model (the same URDF)
+    q_test = np.array([0.3, 0.5, 0.2, 1.0])
+    data.qpos[:] = q_test
+    mujoco.mj_forward(model, data)
+    mass = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, mass)
+    reference = pin.crba(exo.model, exo.model.createData(), q_test)
+    reference = np.triu(reference) + np.triu(reference, 1).T
+    mass_error = float(np.abs(mass - reference).max())
+    gravity_error = float(np.abs(data.qfrc_bias - exo.gravity(q_test)).max())
+    # the peer loop: sensors, PIs, actuators (the simulator's kernels), MuJoCo for the links
+    n, h = sim.n, sim.dt
+    joint = sim._joint
+    joint[:, kernel.J_STIFFNESS] = 500.0  # [N·m/rad]
+    data.qpos[:] = sim.q
+    data.qvel[:] = 0.0
+    mujoco.mj_forward(model, data)
+    zeros, tau, row = np.zeros(n), np.zeros(model.nv), np.empty(sim._rows.shape[1])
+    q_new, v_new, state_row = np.empty(model.nv), np.empty(model.nv), np.empty(3 * model.nv + 1)
+    ticks, steps = [], []
+    clock = time.perf_counter
+    for k in range(round(duration / h)):
+        start = clock()
+        t = k * h
+        q, v = data.qpos, data.qvel
+        q_eq, torque_ff = task.command(t, q, v)
+        kernel.control(
+            sim._ctrl_c, sim._ctrl_s, sim._plant_c, sim._plant_s, joint, q, v, q_eq,
+            torque_ff, zeros, sim._index, sim._sim_c, h, row, tau,
+        )  # fmt: skip
+        joint[:, kernel.J_SPRING] = joint[:, kernel.J_TORQUE]  # explicit springs
+        data.qfrc_applied[:] = tau + joint[:, kernel.J_TORQUE]
+        before = clock()
+        mujoco.mj_step(model, data)
+        steps.append(clock() - before)
+        kernel.advance(
+            sim._plant_c, sim._plant_s, joint, sim._index, h, sim._sim_c, t, q, v, v,
+            data.qacc, q_new, v_new, row, state_row,
+        )  # fmt: skip
+        ticks.append(clock() - start)
+    peer_error = float(np.abs(data.qpos - task.q0).max())
+    # the Pinocchio simulator on the same hold (allocator at its default rate)
+    ours = Simulator(exo, HoldTask(), settings=SimSettings(progress=False), duration=duration)
+    log = ours.run(duration)
+    return {
+        "mujoco_peer_us": float(np.median(ticks) * 1e6),
+        "mujoco_step_us": float(np.median(steps) * 1e6),
+        "pinocchio_hold_us": float(np.median(log.tick_time) * 1e6),
+        "mujoco_hold_error_rad": peer_error,
+        "pinocchio_hold_error_rad": float(np.abs(log.q[-1] - ours.task.q0).max()),
+        "mass_matrix_difference": mass_error,
+        "gravity_difference_Nm": gravity_error,
+    }
 
 
 def main() -> None:
@@ -97,6 +169,7 @@ def main() -> None:
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     exo = load_exoskeleton()
+    run(args.task, 0.05, None)  # compiles the kernels on a fresh install (cached after)
     aba = time_aba(exo)
     default = run(args.task, args.duration, None)
     every = run(args.task, args.duration, 1000.0)
@@ -109,7 +182,7 @@ def main() -> None:
     }
     peer = mujoco_peer(args.duration)
     if peer is not None:
-        result["mujoco_peer_us"] = peer
+        result.update(peer)
     if args.json:
         print(json.dumps(result))
         return
@@ -127,6 +200,17 @@ def main() -> None:
         f"  allocator every tick: tick median {result['median_us_allocator_every_tick']:.1f} us,"
         f" real-time factor {result['real_time_factor_allocator_every_tick']:.1f}"
     )
+    if peer is None:
+        print("  mujoco peer: not measured (mujoco is not installed; pip install mujoco)")
+    else:
+        print(
+            f"  posture hold, same URDF and actuator kernels: MuJoCo peer tick median "
+            f"{peer['mujoco_peer_us']:.1f} us (mj_step {peer['mujoco_step_us']:.1f} us), "
+            f"Pinocchio simulator {peer['pinocchio_hold_us']:.1f} us; held within "
+            f"{peer['mujoco_hold_error_rad']:.2e} / {peer['pinocchio_hold_error_rad']:.2e} rad; "
+            f"engines' mass matrices differ by {peer['mass_matrix_difference']:.1e} kg·m^2, "
+            f"gravity by {peer['gravity_difference_Nm']:.1e} N·m"
+        )
 
 
 if __name__ == "__main__":

@@ -33,7 +33,8 @@ J_E_PIVOT = 6  # pivot acceleration without the spring [rad/s^2]
 J_DAMPING = 7  # h k + c of the linearised spring [N·m·s/rad]
 J_RHS = 8  # right-hand side of the spring solve [N·m]
 J_SPRING = 9  # implicit spring torque s+ [N·m]
-JOINT_COLUMNS = 10
+J_TORQUE = 10  # explicit spring torque at t (on the link) [N·m]
+JOINT_COLUMNS = 11
 
 SIM_OUTPUT_RESOLUTION = 0  # output encoder [rad/pulse]
 SIM_ACTUATED = 1  # 1: actuators on
@@ -143,6 +144,7 @@ def control(  # noqa: ANN201
             acc_pos, acc_pivot, torque_link, contact, k_spring, c_spring = kn.plant_derivative(
                 pc, theta_pos, angle, rate_pos, rate_pivot, current_1, current_2, qi, vi
             )
+            joint[i, J_TORQUE] = torque_link
             joint[i, J_E_POS] = acc_pos + pc[kn.P_INV_PP] * torque_link
             joint[i, J_E_PIVOT] = acc_pivot + pc[kn.P_INV_PV] * torque_link
             damping = h * k_spring + c_spring
