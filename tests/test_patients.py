@@ -108,6 +108,19 @@ def test_spasticity_rejects_bad_sign():
         SpasticityParams(stretch_sign=(1.0, 0.0, 1.0, 1.0))
 
 
+def test_short_state_or_intent_arrays_raise():
+    """The compiled torque loops get arrays of the right size or a ParameterError first."""
+    exo = load_exoskeleton()
+    relaxed = RelaxedArm()
+    relaxed.reset(exo)
+    with pytest.raises(ParameterError, match="q"):
+        relaxed.torque(0.0, np.zeros(3), np.zeros(3))
+    voluntary = VoluntaryEffort(0.5, intent=lambda t: (np.zeros(2), np.zeros(2)))
+    voluntary.reset(exo)
+    with pytest.raises(ParameterError, match="intent"):
+        voluntary.torque(0.0, np.zeros(4), np.zeros(4))
+
+
 def test_a_stiff_spasm_yields_with_the_joint():
     """With muscle stiffness K_m the spasm torque falls linearly as the joint yields the way it
     pulls, vanishes after |T| / K_m, and equals the plain profile while the joint is held."""

@@ -11,7 +11,7 @@ import pytest
 
 from exo_vsa.actuator import vsm
 from exo_vsa.allocation import ImpedanceTarget
-from exo_vsa.exceptions import SimulationError
+from exo_vsa.exceptions import ParameterError, SimulationError
 from exo_vsa.patients import PatientModel
 from exo_vsa.robot import load_exoskeleton
 from exo_vsa.sim import SimLog, SimSettings, Simulator, simulate
@@ -239,6 +239,18 @@ def test_bad_task_commands_are_held_and_recorded(exo):
     assert log.error is None and np.isfinite(log.q).all()
     assert log.metrics["rejected_command_ticks"] >= 4 * 190  # every joint, every bad tick
     assert np.degrees(np.abs(log.q[-1] - exo.neutral())).max() < 1.0
+
+
+def test_wrongly_sized_task_commands_raise_before_the_compiled_loop(exo):
+    """A task returning 3 equilibria for 4 joints gets a ParameterError naming the field (the
+    compiled loop would read past the array)."""
+    task = Hold(500.0)
+    command = task.command
+    task.command = lambda t, q, v: (command(t, q, v)[0][:3], command(t, q, v)[1])
+    sim = Simulator(exo, task, duration=0.01)
+    with pytest.raises(ParameterError, match="q_eq"):
+        sim.step()
+    assert sim.tick == 0
 
 
 def test_tick_callback_sees_every_tick(exo):

@@ -32,3 +32,12 @@ def check_joint_count(name: str, array: np.ndarray, n: int) -> None:
     """Raise ParameterError if a per-joint parameter does not have ``n`` entries."""
     if array.shape != (n,):
         raise ParameterError(name, array.shape, f"({n},): one entry per actuated joint")
+
+
+def check_state(q: np.ndarray, v: np.ndarray, n: int, name: str = "q") -> None:
+    """Raise :class:`ParameterError` unless ``q`` and ``v`` are 1-D with at least ``n`` entries
+    (the compiled torque loops read ``n`` of each and do not bounds-check)."""
+    if q.ndim != 1 or v.ndim != 1 or q.shape[0] < n or v.shape[0] < n:
+        raise ParameterError(
+            name, (q.shape, v.shape), f"angles [rad] and rates [rad/s] of >= {n} joints"
+        )

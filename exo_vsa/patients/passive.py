@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from exo_vsa.exceptions import ParameterError
-from exo_vsa.patients._checks import check_joint_count, per_joint
+from exo_vsa.patients._checks import check_joint_count, check_state, per_joint
 from exo_vsa.patients.kernels import passive_torque
 from exo_vsa.patients.model import PatientModel
 
@@ -110,12 +110,7 @@ class RelaxedArm(PatientModel):
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         out = self._out
-        passive_torque(
-            self._rows,
-            self._amplitude,
-            self._rate,
-            np.asarray(q, dtype=float),
-            np.asarray(v, dtype=float),
-            out,
-        )
+        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+        check_state(q, v, out.shape[0])
+        passive_torque(self._rows, self._amplitude, self._rate, q, v, out)
         return out

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from exo_vsa.patients._checks import check_joint_count, per_joint, scalar
+from exo_vsa.patients._checks import check_joint_count, check_state, per_joint, scalar
 from exo_vsa.patients.kernels import voluntary_torque
 from exo_vsa.patients.model import PatientModel
 
@@ -122,18 +122,14 @@ class VoluntaryEffort(PatientModel):
             q_des, v_des = self._hold_q, self._hold_v
         else:
             q_des, v_des = self.intent(t)
+        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+        q_des, v_des = np.asarray(q_des, dtype=float), np.asarray(v_des, dtype=float)
+        n = out.shape[0]
+        check_state(q, v, n)
+        check_state(q_des, v_des, n, "intent")
         if self._arm is not None:
             gravity = pin.computeGeneralizedGravity(self._arm[0], self._arm[1], q)
         else:
             gravity = self._zeros
-        voluntary_torque(
-            self._rows,
-            self._gain,
-            np.asarray(q, dtype=float),
-            np.asarray(v, dtype=float),
-            np.asarray(q_des, dtype=float),
-            np.asarray(v_des, dtype=float),
-            gravity,
-            out,
-        )
+        voluntary_torque(self._rows, self._gain, q, v, q_des, v_des, gravity, out)
         return out

@@ -205,7 +205,8 @@ def spring_solve(  # noqa: ANN201
         q, v, q_mid, v_mid: As :func:`midpoint` (called with the updated ``acc``).
 
     Returns:
-        False if the system was not positive definite (a NaN or a non-physical damping).
+        -1, or the joint whose row made the system not positive definite (a NaN, or a spring
+        without any damping: ``h k + c = 0``).
     """
     n = joint.shape[0]
     for i in range(n):
@@ -213,6 +214,8 @@ def spring_solve(  # noqa: ANN201
         for j in range(n):
             matrix[i, j] = minv[vi, index[j, 1]]
         hd = h * joint[i, J_DAMPING]
+        if not hd > 0.0:
+            return i  # no damping at all (DynamicsParams with zero damping) or NaN
         joint[i, J_SPRING] = (joint[i, J_RHS] - hd * (acc[vi] - joint[i, J_E_POS])) / hd
         matrix[i, i] += 1.0 / hd + plant_c[i, kn.P_INV_PP]
     # Cholesky factorisation in place (lower triangle) and the two triangular solves
@@ -221,7 +224,7 @@ def spring_solve(  # noqa: ANN201
         for k in range(j):
             pivot -= matrix[j, k] * matrix[j, k]
         if not pivot > 0.0:
-            return False
+            return j
         pivot = math.sqrt(pivot)
         matrix[j, j] = pivot
         for i in range(j + 1, n):
@@ -246,7 +249,7 @@ def spring_solve(  # noqa: ANN201
         for r in range(nv):
             acc[r] += minv[r, vi] * spring_i
     midpoint(q, v, acc, h, q_mid, v_mid)
-    return True
+    return -1
 
 
 @njit(cache=True)

@@ -288,6 +288,7 @@ class Simulator:
         sim[kernel.SIM_LIMIT_DAMPING] = s.limit_damping
         sim[kernel.SIM_MAX_SPEED] = s.max_speed
         self._sim_c = sim
+        self._shape = (n,)
         self._tau = np.zeros(nv)
         self._matrix = np.zeros((n, n))
         self._q_mid, self._v_mid = np.zeros(nv), np.zeros(nv)
@@ -343,6 +344,15 @@ class Simulator:
         t_task = clock()
         # -- sensors, feed-forward bound, controllers, actuator derivatives, stops (compiled)
         model, data, joint, index, tau = self.model, self.data, self._joint, self._index, self._tau
+        q_eq = np.asarray(q_eq, dtype=float)
+        torque_ff = np.asarray(torque_ff, dtype=float)
+        patient = np.asarray(patient, dtype=float)
+        shape = self._shape
+        if q_eq.shape != shape or torque_ff.shape != shape or patient.shape != shape:
+            # the compiled loop does not bounds-check: refuse before it runs
+            for name, value in (("q_eq", q_eq), ("tau_ff", torque_ff), ("patient", patient)):
+                if value.shape != shape:
+                    raise ParameterError(name, value.shape, f"shape {shape}, one per joint")
         row = self._rows[k]
         kernel.control(
             self._ctrl_c,
@@ -352,9 +362,9 @@ class Simulator:
             joint,
             q,
             v,
-            np.asarray(q_eq, dtype=float),
-            np.asarray(torque_ff, dtype=float),
-            np.asarray(patient, dtype=float),
+            q_eq,
+            torque_ff,
+            patient,
             index,
             self._sim_c,
             h,
@@ -376,10 +386,13 @@ class Simulator:
         actuated = self.settings.actuators
         if actuated:
             minv = pin.computeMinverse(model, data, q)
-            if not kernel.spring_solve(
+            failed = kernel.spring_solve(
                 minv, acc, self._plant_c, joint, index, h, tau, self._matrix, q, v, q_mid, v_mid
-            ):
-                self._diverged(self.exo.joint_names[0], t, "spring solve not positive definite")
+            )
+            if failed >= 0:
+                self._diverged(
+                    self.exo.joint_names[failed], t, "spring solve not positive definite"
+                )
         else:
             kernel.midpoint(q, v, acc, h, q_mid, v_mid)
         acc = pin.aba(model, data, q_mid, v_mid, tau)
