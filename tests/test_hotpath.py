@@ -11,7 +11,10 @@ when the small matrix products moved from numpy (BLAS) to explicit sums in the c
 sequence amplifies rounding: perturbing its postures by 2e-16 (relative) in the code before the
 change already moved the stiffness by 0.6 % median and 13 % at most over the 500 solves (OSQP's
 iterates flip where the objective is flat), so its recording is exact regression data, not a
-tolerance test; ``test_allocator.py`` checks the buffers against the reference assembly.
+tolerance test; ``test_allocator.py`` checks the buffers against the reference assembly. (It
+was re-recorded once more when the objective's sums moved into the kernel: only the objective
+column changed, by at most 3.6e-12 on values up to 2e4, relative errors large only where the
+objective is ~1e-14.)
 Regenerate only for an intended behaviour change: ``.venv/bin/python tests/test_hotpath.py``.
 """
 

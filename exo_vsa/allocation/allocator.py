@@ -350,6 +350,8 @@ class ImpedanceAllocator:
         self._shrink = self.settings.envelope_use * (1.0 - self.settings.envelope_margin)
         self._bounds = np.zeros((n, 2))
         self._gram = np.zeros((n, n))
+        self._envelope = np.zeros(n)  # true envelope at the last solve's compliance [N·m]
+        self._last: Allocation | None = None
         self._scratch = np.zeros((5, n))  # w_soft, w_prox, share, curvature, linear
         self._no_sym = (np.zeros((n, n)), np.zeros(n))
         self._no_joint = (np.zeros(n), np.zeros(n))
@@ -372,6 +374,8 @@ class ImpedanceAllocator:
     def torque_limit(self, allocation: Allocation) -> np.ndarray:
         """Torque magnitude [N·m] each joint may be commanded at ``allocation``'s stiffness:
         ``envelope_use`` times the true envelope (the bound the QP itself respects)."""
+        if allocation is self._last:  # the envelope the solve just checked against
+            return self.settings.envelope_use * self._envelope
         envelope = true_envelope(allocation.compliance, *self.joints.constants)
         return np.asarray(self.settings.envelope_use * envelope)
 
@@ -543,7 +547,7 @@ class ImpedanceAllocator:
             curvature,
             linear,
         )
-        self._regularisation = (w_soft.copy(), w_prox.copy())
+        self._regularisation = (w_soft, w_prox)  # this solve's (scratch rows)
         return demand, self._bounds
 
     # -- solve --------------------------------------------------------------------------------
@@ -571,7 +575,9 @@ class ImpedanceAllocator:
         floats = np.empty((3, n))  # stiffness, torque, pivot
         flags = np.empty((3, n), dtype=bool)  # torque cut, envelope corrected, rate limited
         cartesian_compliance = np.empty((3, 3))
-        accepted = kernel.record(
+        cartesian_stiffness = np.empty((3, 3))
+        w_soft, w_prox = self._regularisation
+        accepted, objective, conditioned = kernel.record(
             jacobian,
             x if x is not None else self._zeros_x,
             status in ACCEPTED_STATUS and x is not None,
@@ -583,29 +589,23 @@ class ImpedanceAllocator:
             floats,
             flags,
             cartesian_compliance,
+            obj_val + self._constant + self._symmetric_constant,
+            self._w_tau,
+            w_soft,
+            w_prox,
+            self._envelope,
+            cartesian_stiffness,
         )
+        singular = False
+        if not conditioned:
+            cartesian_stiffness, singular = _inverse_spd(cartesian_compliance)
         if accepted:
             self._cold = False
-            relative = x[:n]  # type: ignore[index]
-            scaled = demand / self.joints.constants[2]
-            w_soft, w_prox = self._regularisation
-            step = relative - 1.0
-            objective = (
-                obj_val
-                + self._constant
-                + self._symmetric_constant
-                + float(w_prox.sum())
-                + self._w_tau * float(scaled @ scaled)
-                + float(w_soft @ relative)
-                - float(w_prox @ (step * step))
-            )
         else:
             self._cold = True
             self.failures += 1
-            objective = math.nan
         self.compliance = compliance
-        cartesian_stiffness, singular = _inverse_spd(cartesian_compliance)
-        return _new_allocation(
+        allocation = _new_allocation(
             {
                 "stiffness": floats[0],
                 "compliance": compliance,
@@ -626,6 +626,8 @@ class ImpedanceAllocator:
                 "singular": singular,
             }
         )
+        self._last = allocation
+        return allocation
 
     def _osqp(self) -> tuple[np.ndarray, str, int, float]:
         if self._solver is None:
@@ -667,17 +669,9 @@ def _csc(values: np.ndarray, index: tuple[np.ndarray, np.ndarray], shape: tuple[
 
 def _inverse_spd(matrix: np.ndarray) -> tuple[np.ndarray, bool]:
     """Inverse of a symmetric PSD 3x3 with eigenvalues floored at 1e-12 of the largest."""
-    (a, b, c), (_, d, e), (_, _, f) = matrix.tolist()
-    # Adjugate of the symmetric matrix [[a, b, c], [b, d, e], [c, e, f]] (numpy's 3x3 linalg
-    # costs several microseconds a call; this is exact algebra).
-    co_a, co_b, co_c = d * f - e * e, c * e - b * f, b * e - c * d
-    det = a * co_a + b * co_b + c * co_c
-    trace = a + d + f
-    if det > 1e-24 * trace**3:  # well conditioned: eigenvalues > ~1e-12 of the largest
-        co_d, co_e, co_f = a * f - c * c, b * c - a * e, a * d - b * b
-        co_a, co_b, co_c = co_a / det, co_b / det, co_c / det
-        co_d, co_e, co_f = co_d / det, co_e / det, co_f / det
-        return np.array([[co_a, co_b, co_c], [co_b, co_d, co_e], [co_c, co_e, co_f]]), False
+    inverse = np.empty((3, 3))
+    if kernel.inverse_3x3(np.ascontiguousarray(matrix, dtype=float), inverse):
+        return inverse, False  # well conditioned: the adjugate, exact algebra
     eigenvalues, eigenvectors = np.linalg.eigh(matrix)
     floor = 1e-12 * max(float(eigenvalues.max()), 1e-300)
     singular = bool(eigenvalues.min() < floor)

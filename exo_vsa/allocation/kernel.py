@@ -188,7 +188,13 @@ def record(  # noqa: ANN201
     floats,  # noqa: ANN001
     flags,  # noqa: ANN001
     cartesian_compliance,  # noqa: ANN001
-) -> bool:
+    objective_offset: float,
+    w_tau: float,
+    w_soft,  # noqa: ANN001
+    w_prox,  # noqa: ANN001
+    envelope_out,  # noqa: ANN001
+    cartesian_stiffness,  # noqa: ANN001
+):
     """The command of a solve: OSQP's solution if ``solved`` and finite, else the safe command
     (hold ``scale``, command the demand), checked against the true envelope.
 
@@ -204,9 +210,17 @@ def record(  # noqa: ANN201
         floats: (3, n) written: stiffness [N·m/rad], torque [N·m], pivot [m].
         flags: (3, n) written: torque cut, envelope corrected, rate limited.
         cartesian_compliance: (3, 3) written: ``J diag(c) J^T`` [m/N] (explicit sums).
+        objective_offset: OSQP's objective value plus the constant terms the QP drops [-].
+        w_tau: Torque weight [-].
+        w_soft, w_prox: The regularisation weights of this solve (n,) [-].
+        envelope_out: (n,) written: the true envelope at the commanded compliance [N·m].
+        cartesian_stiffness: (3, 3) written if well conditioned: the inverse of
+            ``cartesian_compliance`` [N/m] (adjugate / determinant).
 
     Returns:
-        Whether the solution was used (False: the safe command).
+        ``(accepted, objective, well_conditioned)``: whether the solution was used (False: the
+        safe command), the objective [-] (NaN for the safe command) and whether the 3x3
+        inverse was written (else the caller floors the eigenvalues).
     """
     n = scale.shape[0]
     accepted = solved
@@ -233,6 +247,7 @@ def record(  # noqa: ANN201
             envelope = spring
         if nominal < envelope:
             envelope = nominal
+        envelope_out[i] = envelope
         corrected = False
         if abs(torque) > envelope:
             corrected = accepted  # the safe command's cut is a torque cut
@@ -255,4 +270,46 @@ def record(  # noqa: ANN201
                 total += jacobian[a, i] * compliance[i] * jacobian[b, i]
             cartesian_compliance[a, b] = total
             cartesian_compliance[b, a] = total
-    return accepted
+    objective = math.nan
+    if accepted:
+        # the terms the QP drops: the constant, the torque match's, the regularisation's
+        objective = objective_offset
+        total = 0.0
+        for i in range(n):
+            total += w_prox[i]
+        objective += total
+        total = 0.0
+        for i in range(n):
+            scaled = demand[i] / joints[i, K_NOMINAL]
+            total += scaled * scaled
+        objective += w_tau * total
+        total = 0.0
+        for i in range(n):
+            total += w_soft[i] * x[i]
+        objective += total
+        total = 0.0
+        for i in range(n):
+            step = x[i] - 1.0
+            total += w_prox[i] * (step * step)
+        objective -= total
+    return accepted, objective, inverse_3x3(cartesian_compliance, cartesian_stiffness)
+
+
+@njit(cache=True)
+def inverse_3x3(matrix, out) -> bool:  # noqa: ANN001
+    """Inverse of a symmetric PSD 3x3 by its adjugate into ``out``, if well conditioned
+    (eigenvalues above ~1e-12 of the largest); False (``out`` untouched) otherwise."""
+    a, b, c = matrix[0, 0], matrix[0, 1], matrix[0, 2]
+    d, e, f = matrix[1, 1], matrix[1, 2], matrix[2, 2]
+    co_a, co_b, co_c = d * f - e * e, c * e - b * f, b * e - c * d
+    det = a * co_a + b * co_b + c * co_c
+    trace = a + d + f
+    if not det > 1e-24 * trace**3.0:
+        return False
+    co_d, co_e, co_f = a * f - c * c, b * c - a * e, a * d - b * b
+    co_a, co_b, co_c = co_a / det, co_b / det, co_c / det
+    co_d, co_e, co_f = co_d / det, co_e / det, co_f / det
+    out[0, 0], out[0, 1], out[0, 2] = co_a, co_b, co_c
+    out[1, 0], out[1, 1], out[1, 2] = co_b, co_d, co_e
+    out[2, 0], out[2, 1], out[2, 2] = co_c, co_e, co_f
+    return True
