@@ -253,6 +253,49 @@ def test_wrongly_sized_task_commands_raise_before_the_compiled_loop(exo):
     assert sim.tick == 0
 
 
+def test_stiffness_and_torque_limit_are_assignable_between_solves(exo):
+    """Setting Simulator.stiffness / torque_limit reaches the next tick (compiled bank), a bad
+    value raises; the controllers' status reflects the bank's last tick."""
+    sim = Simulator(exo, Hold(500.0), duration=0.1)
+    sim.step()  # the first tick solves
+    sim.stiffness = [5.0, 5.0, 5.0, 5.0]
+    sim.torque_limit = [0.0, 0.0, 0.0, 0.0]
+    sim.step()
+    log = sim.log()
+    assert np.array_equal(log.stiffness[1], [5.0] * 4)
+    assert np.array_equal(log.torque_ff[1], [0.0] * 4) and log.torque_cut[1].any()
+    assert sim.stiffness == [5.0] * 4 and sim.torque_limit == [0.0] * 4
+    assert sim.controllers[0].status.deflection_active
+    with pytest.raises(ParameterError, match="stiffness"):
+        sim.stiffness = [1.0, math.nan, 1.0, 1.0]
+    with pytest.raises(ParameterError, match="torque_limit"):
+        sim.torque_limit = [1.0, 1.0]
+
+
+def test_kernel_cache_is_keyed_by_every_kernel_source():
+    """The numba cache folder is named after a hash of all kernel sources (a stale compiled
+    caller cannot survive an edit of a callee in another file)."""
+    import os
+
+    import numba
+
+    from exo_vsa import _numba
+
+    assert _numba.sources_digest() in str(_numba.cache_dir())
+    if not os.environ.get("NUMBA_CACHE_DIR"):
+        assert str(_numba.cache_dir()) == numba.config.CACHE_DIR
+    assert "actuator/kernels.py" in _numba.KERNEL_SOURCES
+
+
+def test_quantise_kernel_passes_non_finite_angles_through():
+    """A NaN or inf reading stays NaN/inf (numba's floor would make it a huge finite angle)."""
+    from exo_vsa.sim.kernel import _quantise
+
+    assert math.isnan(_quantise(math.nan, 1e-3))
+    assert _quantise(math.inf, 1e-3) == math.inf
+    assert _quantise(0.01234, 1e-3) == pytest.approx(0.012)
+
+
 def test_tick_callback_sees_every_tick(exo):
     """on_tick (a viewer's hook) is called once per tick with the time and the stiffness."""
     seen = []

@@ -142,7 +142,6 @@ class CascadePI:
         gains: Controller gains; default :class:`CascadeGains`.
 
     Attributes:
-        status: :class:`ControlStatus` of the last tick.
         law: Spring law the set points invert (``kernels.LAW_DSO``; the coupled baseline
             overrides it).
     """
@@ -161,8 +160,13 @@ class CascadePI:
         self.dt = 1.0 / self.gains.rate
         self._c = controller_constants(self.params, self.dynamics, self.gains, self.law)
         self._s = np.zeros(kn.CONTROLLER_STATE)
-        self.status = ControlStatus()
         self.reset()
+
+    @property
+    def status(self) -> ControlStatus:
+        """:class:`ControlStatus` of the last tick (also when the simulator's compiled bank
+        ran it)."""
+        return status_from_flags(int(self._s[kn.S_FLAGS]))
 
     @property
     def rate_references(self) -> tuple[float, float, float, float]:
@@ -282,8 +286,7 @@ class CascadePI:
             float(q_out),
             float(v_out),
         )
-        self.status = status = status_from_flags(flags)
-        return current_1, current_2, status
+        return current_1, current_2, status_from_flags(flags)
 
 
 def status_from_flags(flags: int) -> ControlStatus:

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from exo_vsa._numba import njit
 
 _PI = math.pi
 _INF = math.inf
@@ -82,7 +82,8 @@ S_RATE_POS_REF = 14  # last references after the speed saturation [rad/s]
 S_RATE_PIVOT_REF = 15
 S_W1_REF = 16
 S_W2_REF = 17
-CONTROLLER_STATE = 18
+S_FLAGS = 18  # last tick's FLAG_* bits
+CONTROLLER_STATE = 19
 
 # ---------------------------------------------------------------- status flag bits
 FLAG_CURRENT_SATURATED = 1
@@ -385,6 +386,7 @@ def cascade_tick(  # noqa: ANN201
     )
     if saturated_1 or saturated_2:
         flags |= FLAG_CURRENT_SATURATED
+    s[S_FLAGS] = flags
     return current_1, current_2, flags
 
 

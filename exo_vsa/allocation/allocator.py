@@ -325,7 +325,7 @@ class ImpedanceAllocator:
         self._w_tau = math.nan  # no torque weight loaded yet
         j = self.joints
         theta, spring, nominal = j.constants
-        # Per-joint constants as Python floats: the per-joint loop avoids numpy scalars.
+        # Per-joint constants (K_* columns of exo_vsa.allocation.kernel, in that order).
         self._floats = [
             tuple(
                 float(v)

@@ -16,12 +16,11 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
+from exo_vsa._numba import njit
 from exo_vsa.allocation.problem import PROXIMAL_FLOOR, SOFTNESS_KAPPA
 
 K_STROKE = 0  # l_t [m]
-K_GAIN = 1  # r_tau^2 k_s [N·m/rad / m^2... the stiffness law's gain]
+K_GAIN = 1  # lever gain of the stiffness law k = gain (l / (l_t - l))^2 [N·m/rad]
 K_PIVOT_STEP = 2  # pivot travel per solve [m] (inf: no rate limit)
 K_COMPLIANCE_MIN = 3  # [rad/(N·m)]
 K_COMPLIANCE_MAX = 4

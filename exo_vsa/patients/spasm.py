@@ -88,7 +88,8 @@ class SpasmEvent(PatientModel):
         params: The spasm (defaults cite their sources).
 
     Attributes:
-        onset_angle: The joint angle when the spasm began [rad] (None before onset).
+        onset_angle: The joint angle when the spasm began [rad]; recorded only for a yielding
+            spasm (``stiffness > 0``), None before its onset and for a torque source.
     """
 
     name = "spasm"

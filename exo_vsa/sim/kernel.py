@@ -16,8 +16,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
+from exo_vsa._numba import njit
 from exo_vsa.actuator import kernels as kn
 
 # per-joint constants
@@ -60,8 +59,8 @@ R_HARD_STOP, R_LIMIT_CONTACT, R_ENVELOPE_CUT, R_REJECTED, R_EXTERNAL, R_TORQUE_C
 @njit(cache=True)
 def _quantise(angle: float, resolution: float) -> float:
     """Encoder reading [rad] (floor to the resolution; 0 = ideal)."""
-    if resolution == 0.0:
-        return angle
+    if resolution == 0.0 or not math.isfinite(angle):
+        return angle  # (numba's floor of NaN/inf would be a huge finite int64)
     return resolution * math.floor(angle / resolution)
 
 

@@ -215,10 +215,6 @@ class Simulator:
         self.t = 0.0
         self.tick = 0
         self.allocation: Allocation | None = None
-        self.stiffness = [float(vsm.stiffness(p, s.initial_pivot)) for p in exo.actuator_params]
-        #: Torque each joint may be commanded until the next solve [N·m] (before the first:
-        #: the nominal torque).
-        self.torque_limit = [p.nominal_torque for p in exo.actuator_params]
         self._init_actuators()
         self._bank()
         self._buffers(max(1, math.ceil(duration / s.dt)))
@@ -230,11 +226,37 @@ class Simulator:
 
     @property
     def actuators(self) -> list[DSOVSA]:
-        """The actuators, their ``state`` as of the last tick (the bank holds it while
-        running)."""
+        """The actuators, their ``state`` a snapshot of the last tick's (the compiled bank
+        holds the state while running: assigning ``state`` here does not reach it)."""
         for act, state in zip(self._actuators, self._plant_s.tolist(), strict=True):
             act.state = state
         return self._actuators
+
+    @property
+    def stiffness(self) -> list[float]:
+        """Stiffness each joint renders until the next solve [N·m/rad] (before the first: the
+        stiffness at ``initial_pivot``). Assignable (one value >= 0 per joint)."""
+        return self._joint[:, kernel.J_STIFFNESS].tolist()  # type: ignore[no-any-return]
+
+    @stiffness.setter
+    def stiffness(self, values: Any) -> None:
+        self._joint[:, kernel.J_STIFFNESS] = self._per_joint("stiffness", values, "N·m/rad")
+
+    @property
+    def torque_limit(self) -> list[float]:
+        """Torque each joint may be commanded until the next solve [N·m] (before the first:
+        the nominal torque). Assignable (one value >= 0 per joint)."""
+        return self._joint[:, kernel.J_TORQUE_LIMIT].tolist()  # type: ignore[no-any-return]
+
+    @torque_limit.setter
+    def torque_limit(self, values: Any) -> None:
+        self._joint[:, kernel.J_TORQUE_LIMIT] = self._per_joint("torque_limit", values, "N·m")
+
+    def _per_joint(self, name: str, values: Any, unit: str) -> np.ndarray:
+        array = np.asarray(values, dtype=float)
+        if array.shape != (self.n,) or not (array >= 0.0).all():  # NaN fails too
+            raise ParameterError(name, values, f"{self.n} values >= 0 [{unit}] (inf allowed)")
+        return array
 
     # ------------------------------------------------------------------------------ setup
     def _init_actuators(self) -> None:
@@ -276,8 +298,9 @@ class Simulator:
             )
         joint[:, kernel.J_LOWER] = self.lower
         joint[:, kernel.J_UPPER] = self.upper
-        joint[:, kernel.J_STIFFNESS] = self.stiffness
-        joint[:, kernel.J_TORQUE_LIMIT] = self.torque_limit
+        params = self.exo.actuator_params
+        joint[:, kernel.J_STIFFNESS] = [vsm.stiffness(p, s.initial_pivot) for p in params]
+        joint[:, kernel.J_TORQUE_LIMIT] = [p.nominal_torque for p in params]
         self._joint = joint
         self._index = np.array([self.exo.q_indices, self.exo.v_indices], dtype=np.int64).T.copy()
         sim = np.zeros(kernel.SIM_CONSTANTS)
@@ -390,8 +413,12 @@ class Simulator:
                 minv, acc, self._plant_c, joint, index, h, tau, self._matrix, q, v, q_mid, v_mid
             )
             if failed >= 0:
-                self._diverged(
-                    self.exo.joint_names[failed], t, "spring solve not positive definite"
+                joint_name = self.exo.joint_names[failed]
+                raise SimulationError(
+                    f"joint {joint_name!r}: the implicit spring solve is not positive definite "
+                    f"at t = {t:.4f} s (a NaN, or a spring without any damping)",
+                    joint=joint_name,
+                    time=t,
                 )
         else:
             kernel.midpoint(q, v, acc, h, q_mid, v_mid)
@@ -448,11 +475,8 @@ class Simulator:
             row[0] = 0.0
             return
         self.allocation = allocation
-        self.stiffness = allocation.stiffness.tolist()
-        limit = self.allocator.torque_limit(allocation)
-        self.torque_limit = limit.tolist()
         self._joint[:, kernel.J_STIFFNESS] = allocation.stiffness
-        self._joint[:, kernel.J_TORQUE_LIMIT] = limit
+        self._joint[:, kernel.J_TORQUE_LIMIT] = self.allocator.torque_limit(allocation)
         row[0] = 0.0 if allocation.fallback else 1.0
         row[1] = allocation.solve_time
         self.failures += int(allocation.fallback)
