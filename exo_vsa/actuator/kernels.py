@@ -280,11 +280,8 @@ def cascade_tick(  # noqa: ANN201
     else:
         pivot_d = pivot_target(c, stiffness, q_out - theta_pos)
         envelope = envelope_at(c, gear_radius * (1.0 - math.cos(pivot_d)))
-    if torque > envelope:
-        torque = envelope
-        flags |= FLAG_ENVELOPE_CUT
-    elif torque < -envelope:
-        torque = -envelope
+    torque, cut = _clamp(torque, envelope)
+    if cut:
         flags |= FLAG_ENVELOPE_CUT
     # 2. outer loops
     error_pivot = pivot_d - theta_pivot
@@ -321,19 +318,13 @@ def cascade_tick(  # noqa: ANN201
         bound = c[C_ENVELOPE_MARGIN] * travel
         if impedance:
             pos_d = equilibrium + torque / delta_meas
-            if q_out - pos_d > bound:
-                pos_d = q_out - bound
-                flags |= FLAG_ENVELOPE_CUT
-            elif q_out - pos_d < -bound:
-                pos_d = q_out + bound
+            deflection_d, cut = _clamp(q_out - pos_d, bound)
+            if cut:
+                pos_d = q_out - deflection_d
                 flags |= FLAG_ENVELOPE_CUT
         else:
-            deflection_d = deflection_target(c, torque, delta_meas)
-            if deflection_d > bound:
-                deflection_d = bound
-                flags |= FLAG_ENVELOPE_CUT
-            elif deflection_d < -bound:
-                deflection_d = -bound
+            deflection_d, cut = _clamp(deflection_target(c, torque, delta_meas), bound)
+            if cut:
                 flags |= FLAG_ENVELOPE_CUT
             pos_d = q_out - deflection_d
     if active:
@@ -388,6 +379,16 @@ def cascade_tick(  # noqa: ANN201
         flags |= FLAG_CURRENT_SATURATED
     s[S_FLAGS] = flags
     return current_1, current_2, flags
+
+
+@njit(cache=True)
+def _clamp(value: float, bound: float):  # noqa: ANN202
+    """``(value brought inside [-bound, bound], whether it was outside)``."""
+    if value > bound:
+        return bound, True
+    if value < -bound:
+        return -bound, True
+    return value, False
 
 
 @njit(cache=True)
@@ -471,6 +472,20 @@ def spring(p, theta_pos: float, angle: float, rate_pos: float, q_out: float, v_o
 
 
 @njit(cache=True)
+def _motor_torque(p, first: int, current: float, omega: float) -> float:  # noqa: ANN001
+    """Shaft torque of one motor [N·m]: the driver saturates the current [A] at the continuous
+    current, minus viscous and (tanh-smoothed) Coulomb friction at rotor rate ``omega`` [rad/s].
+    ``first`` is the motor's first constant (``P_M1_LIMIT`` or ``P_M2_LIMIT``: limit, kt,
+    viscous, Coulomb, friction speed)."""
+    current = _clamp(current, p[first])[0]
+    return (
+        p[first + 1] * current
+        - p[first + 2] * omega
+        - p[first + 3] * math.tanh(omega / p[first + 4])
+    )
+
+
+@njit(cache=True)
 def plant_derivative(  # noqa: ANN201
     p,  # noqa: ANN001
     theta_pos: float,
@@ -498,22 +513,8 @@ def plant_derivative(  # noqa: ANN201
     rho, n1, n2 = p[P_RHO], p[P_N1], p[P_N2]
     omega_1 = n1 * (rate_pos + rho * rate_pivot)
     omega_2 = n2 * (rate_pos - rate_pivot)
-    lim = p[P_M1_LIMIT]
-    i1 = lim if current_1 > lim else (-lim if current_1 < -lim else current_1)
-    t1 = (
-        p[P_M1_KT] * i1
-        - p[P_M1_VISCOUS] * omega_1
-        - p[P_M1_COULOMB] * math.tanh(omega_1 / p[P_M1_SPEED])
-    )
-    lim = p[P_M2_LIMIT]
-    i2 = lim if current_2 > lim else (-lim if current_2 < -lim else current_2)
-    t2 = (
-        p[P_M2_KT] * i2
-        - p[P_M2_VISCOUS] * omega_2
-        - p[P_M2_COULOMB] * math.tanh(omega_2 / p[P_M2_SPEED])
-    )
-    tau_ring = n1 * t1
-    tau_sun = n2 * t2
+    tau_ring = n1 * _motor_torque(p, P_M1_LIMIT, current_1, omega_1)
+    tau_sun = n2 * _motor_torque(p, P_M2_LIMIT, current_2, omega_2)
     torque_link, pivot_force, contact, stiffness = spring(
         p, theta_pos, angle, rate_pos, q_out, v_out
     )
