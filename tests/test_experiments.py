@@ -50,15 +50,7 @@ def test_metrics_json_has_exactly_the_issue_keys(reproduced):
         assert set(metrics["decoupling"][name]) == {"pivot_std_mm", "torque_rms_error_Nm"}
     assert set(metrics["load_sharing"]) == {"ring_to_sun_torque_ratio"}
     assert set(metrics["nominal"]) == {"torque_Nm", "speed_rpm"}
-    for figure in (
-        "stiffness_law",
-        "calibration",
-        "stiffness_regulation",
-        "torque_control",
-        "decoupling",
-        "load_sharing",
-        "nominal",
-    ):
+    for figure in metrics:  # one PNG per experiment, named after its key
         assert (directory / f"{figure}.png").stat().st_size > 10_000
 
 

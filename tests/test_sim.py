@@ -3,6 +3,7 @@ divergence handling, the log, and another arm through the same simulator."""
 
 import json
 import math
+from pathlib import Path
 
 import example_robot_data as erd
 import numpy as np
@@ -284,7 +285,42 @@ def test_kernel_cache_is_keyed_by_every_kernel_source():
     assert _numba.sources_digest() in str(_numba.cache_dir())
     if not os.environ.get("NUMBA_CACHE_DIR"):
         assert str(_numba.cache_dir()) == numba.config.CACHE_DIR
-    assert "actuator/kernels.py" in _numba.KERNEL_SOURCES
+    # every module compiling with the shared njit is hashed (a new kernel file must be listed)
+    package = Path(_numba.__file__).parent
+    compiled = {
+        path.relative_to(package).as_posix()
+        for path in package.rglob("*.py")
+        if "from exo_vsa._numba import njit" in path.read_text()
+    }
+    assert compiled and compiled <= set(_numba.KERNEL_SOURCES)
+
+
+def test_log_row_layout_matches_the_kernel_blocks():
+    """The kernel's R_* block indices name the simulator's log columns in the same order."""
+    from exo_vsa.sim import kernel
+    from exo_vsa.sim.simulator import _JOINT_COLUMNS
+
+    blocks = {
+        "q_eq": kernel.R_Q_EQ,
+        "torque_ff": kernel.R_TORQUE_FF,
+        "stiffness": kernel.R_STIFFNESS,
+        "pivot": kernel.R_PIVOT,
+        "deflection": kernel.R_DEFLECTION,
+        "spring_torque": kernel.R_SPRING,
+        "patient_torque": kernel.R_PATIENT,
+        "limit_torque": kernel.R_LIMIT,
+        "current_1": kernel.R_CURRENT_1,
+        "current_2": kernel.R_CURRENT_2,
+        "motor_speed_1": kernel.R_SPEED_1,
+        "motor_speed_2": kernel.R_SPEED_2,
+        "hard_stop": kernel.R_HARD_STOP,
+        "limit_contact": kernel.R_LIMIT_CONTACT,
+        "envelope_cut": kernel.R_ENVELOPE_CUT,
+        "rejected": kernel.R_REJECTED,
+        "external_torque": kernel.R_EXTERNAL,
+        "torque_cut": kernel.R_TORQUE_CUT,
+    }
+    assert [blocks[name] for name in _JOINT_COLUMNS] == list(range(len(_JOINT_COLUMNS)))
 
 
 def test_quantise_kernel_passes_non_finite_angles_through():

@@ -401,7 +401,7 @@ class Simulator:
             )
             external = jac.T @ wrench
             tau += external
-            row[16 * n : 17 * n] = external[index[:, 1]]
+            row[kernel.R_EXTERNAL * n : (kernel.R_EXTERNAL + 1) * n] = external[index[:, 1]]
         t_control = clock()
         # -- links: explicit part, the implicit spring solve, explicit midpoint (docstring)
         acc = pin.aba(model, data, q, v, tau)
