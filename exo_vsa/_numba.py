@@ -1,13 +1,20 @@
-"""numba set-up shared by the compiled kernels: one on-disk cache per version of their sources.
+"""numba set-up shared by the compiled kernels: exo_vsa's own on-disk cache, and named records.
 
-numba re-validates a cached function against its own source file only, and freezes the globals
-it reads (layout indices, constants) at compile time. The simulator's bank
-(:mod:`exo_vsa.sim.kernel`) calls the actuator kernels of another file, and the allocator's
-kernel reads constants of :mod:`exo_vsa.allocation.problem`: an edit there would leave stale
-machine code in the callers' caches. So the cache lives in a folder named after a hash of every
-kernel source, ``$XDG_CACHE_HOME/exo_vsa/numba-<hash>`` (default ``~/.cache``); a changed source
-compiles afresh. A ``NUMBA_CACHE_DIR`` set by the user wins. If the folder cannot be written,
-numba falls back to its own locations.
+Cache. numba re-validates a cached function against its own source file only: the simulator's
+bank (:mod:`exo_vsa.sim.kernel`) calls the actuator kernels of another file, so an edit there
+would leave stale machine code in the callers' caches. exo_vsa's kernels are therefore cached in
+a folder named after a hash of every kernel source, ``$XDG_CACHE_HOME/exo_vsa/numba-<hash>``
+(default ``~/.cache``); a changed source compiles afresh. The folder is exo_vsa's alone: a cache
+locator registered here answers only for functions defined inside this package, so other
+libraries' kernels keep numba's own locations (and ``NUMBA_CACHE_DIR``, if the user set it,
+applies to them and to ours alike). If the folder cannot be written, numba falls back to its own
+locations.
+
+Records. Kernels read named fields, never integer offsets: parameters and states are numpy
+structured arrays whose dtype is declared once (:func:`record_dtype`) and filled by one ``pack``
+function per parameter dataclass. numba compiles field access to a load at a fixed offset;
+with ``NUMBA_DISABLE_JIT=1`` the same code runs as Python on ``np.recarray`` views (attribute
+access on the records), which :func:`records` returns in that mode.
 """
 
 from __future__ import annotations
@@ -16,33 +23,37 @@ import hashlib
 import os
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numba
+import numpy as np
+from numba.core import caching
 
-#: Every source whose code or constants a compiled kernel uses (relative to the package).
+#: Every source whose code a compiled kernel uses (relative to the package).
 KERNEL_SOURCES = (
+    "actuator/laws.py",
     "actuator/kernels.py",
     "sim/kernel.py",
     "allocation/kernel.py",
-    "allocation/problem.py",
     "patients/kernels.py",
     "_numba.py",
 )
 
+_PACKAGE = Path(__file__).resolve().parent
+
 
 def sources_digest() -> str:
     """Hash of :data:`KERNEL_SOURCES` (16 hex digits)."""
-    root = Path(__file__).parent
     digest = hashlib.sha256()
     for name in KERNEL_SOURCES:
         digest.update(name.encode())
-        digest.update((root / name).read_bytes())
+        digest.update((_PACKAGE / name).read_bytes())
     return digest.hexdigest()[:16]
 
 
 def cache_dir() -> Path:
     """The kernels' cache folder for the current sources."""
-    base = os.environ.get("XDG_CACHE_HOME")
+    base = os.environ.get("NUMBA_CACHE_DIR") or os.environ.get("XDG_CACHE_HOME")
     if not base:
         try:
             base = str(Path.home() / ".cache")
@@ -51,10 +62,56 @@ def cache_dir() -> Path:
     return Path(base) / "exo_vsa" / f"numba-{sources_digest()}"
 
 
-if not os.environ.get("NUMBA_CACHE_DIR"):
-    numba.config.CACHE_DIR = str(cache_dir())  # type: ignore[attr-defined]
+class _ExoVsaCacheLocator(caching.UserProvidedCacheLocator):
+    """numba cache locator for functions defined in exo_vsa's own sources only."""
 
-#: ``numba.njit`` with the cache above (import it from here, so the set-up runs first).
+    def __init__(self, py_func: Any, py_file: str) -> None:
+        super().__init__(py_func, py_file)
+        self._cache_path = str(cache_dir() / self.get_suitable_cache_subpath(py_file))
+
+    @classmethod
+    def from_function(cls, py_func: Any, py_file: str) -> Any:
+        try:
+            Path(py_file).resolve().relative_to(_PACKAGE)
+        except ValueError:
+            return None  # not ours: numba's own locators decide
+        return caching._SourceFileBackedLocatorMixin.from_function.__func__(  # type: ignore[attr-defined]
+            cls, py_func, py_file
+        )
+
+
+if _ExoVsaCacheLocator not in caching.CacheImpl._locator_classes:
+    caching.CacheImpl._locator_classes.insert(0, _ExoVsaCacheLocator)
+
+#: ``numba.njit`` (import it from here, so the set-up above runs first).
 njit = numba.njit
 
-__all__ = ["KERNEL_SOURCES", "cache_dir", "njit", "sources_digest"]
+
+def record_dtype(fields: list[tuple[Any, ...]]) -> np.dtype:
+    """An aligned structured dtype from ``(name, type[, shape])`` entries."""
+    return np.dtype(fields, align=True)
+
+
+def records(dtype: np.dtype, count: int = 1) -> Any:
+    """``count`` zeroed records of ``dtype``: a plain structured array for the compiled kernels,
+    an ``np.recarray`` (attribute access on each record) when the JIT is disabled."""
+    array = np.zeros(count, dtype=dtype)
+    if numba.config.DISABLE_JIT:
+        return array.view(np.recarray)
+    return array
+
+
+def jit_disabled() -> bool:
+    """Whether the kernels run as Python (``NUMBA_DISABLE_JIT=1``)."""
+    return bool(numba.config.DISABLE_JIT)
+
+
+__all__ = [
+    "KERNEL_SOURCES",
+    "cache_dir",
+    "jit_disabled",
+    "njit",
+    "record_dtype",
+    "records",
+    "sources_digest",
+]

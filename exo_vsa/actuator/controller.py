@@ -43,12 +43,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
 
+from exo_vsa._numba import records
 from exo_vsa.actuator import kernels as kn
 from exo_vsa.actuator.dynamics import DynamicsParams
 from exo_vsa.actuator.params import DSOVSAParams
+from exo_vsa.actuator.records import CONTROLLER_STATE, LAW_DSO, pack_actuator
 from exo_vsa.exceptions import CommandError, ParameterError
+from exo_vsa.validation import check_finite_fields
 
 
 @dataclass(frozen=True)
@@ -97,10 +99,7 @@ class CascadeGains:
     rate_filter: float = 0.001
 
     def __post_init__(self) -> None:
-        for name in self.__dataclass_fields__:
-            value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0.0:
-                raise ParameterError(name, value, "a finite value >= 0")
+        check_finite_fields(self, minimum=0.0)
         for name in ("rate", "velocity_bandwidth", "velocity_ti"):
             if getattr(self, name) <= 0.0:
                 raise ParameterError(name, getattr(self, name), "a value > 0")
@@ -134,7 +133,9 @@ class CascadePI:
     """Cascade PI of one DSO-VSA (reference section 4), state = integrators + last command.
 
     The tick itself is :func:`exo_vsa.actuator.kernels.cascade_tick` (compiled); this class
-    holds its constants and state vectors (``C_*`` and ``S_*`` layouts).
+    holds its records: the constants (:data:`~exo_vsa.actuator.records.ACTUATOR`) and the
+    state (:data:`~exo_vsa.actuator.records.CONTROLLER_STATE`), or a view of a bank's row
+    (``state=``: the simulator's bank owns the state of its controllers).
 
     Args:
         params: Static actuator parameters.
@@ -142,11 +143,13 @@ class CascadePI:
         gains: Controller gains; default :class:`CascadeGains`.
 
     Attributes:
-        law: Spring law the set points invert (``kernels.LAW_DSO``; the coupled baseline
+        law: Spring law the set points invert (``records.LAW_DSO``; the coupled baseline
             overrides it).
+        constants: The :data:`~exo_vsa.actuator.records.ACTUATOR` record the tick reads.
+        state: The :data:`~exo_vsa.actuator.records.CONTROLLER_STATE` record it updates.
     """
 
-    law = kn.LAW_DSO
+    law = LAW_DSO
 
     def __init__(
         self,
@@ -158,38 +161,39 @@ class CascadePI:
         self.dynamics = dynamics or DynamicsParams()
         self.gains = gains or CascadeGains()
         self.dt = 1.0 / self.gains.rate
-        self._c = controller_constants(self.params, self.dynamics, self.gains, self.law)
-        self._s = np.zeros(kn.CONTROLLER_STATE)
+        self.constants = pack_actuator(self.params, self.dynamics, self.gains, self.law)
+        self.state = records(CONTROLLER_STATE)[0]
         self.reset()
 
     @property
     def status(self) -> ControlStatus:
         """:class:`ControlStatus` of the last tick (also when the simulator's compiled bank
         ran it)."""
-        return status_from_flags(int(self._s[kn.S_FLAGS]))
+        return status_from_flags(int(self.state["flags"]))
 
     @property
     def rate_references(self) -> tuple[float, float, float, float]:
         """Last tick's references (thetadot_pos,d, thetadot_pivot,d, omega_M1,d, omega_M2,d)
         [rad/s], after the speed saturation."""
-        s = self._s
+        s = self.state
         return (
-            float(s[kn.S_RATE_POS_REF]),
-            float(s[kn.S_RATE_PIVOT_REF]),
-            float(s[kn.S_W1_REF]),
-            float(s[kn.S_W2_REF]),
+            float(s["rate_pos_ref"]),
+            float(s["rate_pivot_ref"]),
+            float(s["w1_ref"]),
+            float(s["w2_ref"]),
         )
 
     def reset(self) -> None:
         """Zero the integrators and the rate estimator; hold a zero-stiffness, zero-torque
         command."""
-        self._s[:] = 0.0
+        for name in CONTROLLER_STATE.names:
+            self.state[name] = 0
 
     def preload(self, current_1: float, current_2: float) -> None:
         """Start the inner velocity integrators at these currents [A] (e.g. the currents that
         hold a static load at t = 0, so a simulation starts in equilibrium)."""
-        self._s[kn.S_INT_V_1] = float(current_1)
-        self._s[kn.S_INT_V_2] = float(current_2)
+        self.state["int_v_1"] = float(current_1)
+        self.state["int_v_2"] = float(current_2)
 
     # -------------------------------------------------------------------------- validation
     @staticmethod
@@ -275,8 +279,8 @@ class CascadePI:
         v_out: float,
     ) -> tuple[float, float, ControlStatus]:
         current_1, current_2, flags = kn.cascade_tick(
-            self._c,
-            self._s,
+            self.constants,
+            self.state,
             float(stiffness),
             float(torque),
             float(equilibrium),
@@ -299,46 +303,3 @@ def status_from_flags(flags: int) -> ControlStatus:
         bool(flags & kn.FLAG_RIGID),
         bool(flags & kn.FLAG_DEFLECTION_ACTIVE),
     )
-
-
-def controller_constants(
-    params: DSOVSAParams, dynamics: DynamicsParams, gains: CascadeGains, law: int = kn.LAW_DSO
-) -> np.ndarray:
-    """The cascade PI's constant vector (``kernels.C_*`` layout, SI units)."""
-    p, d, g = params, dynamics, gains
-    dt = 1.0 / g.rate
-    m1, m2 = d.motor_1, d.motor_2
-    c = np.zeros(kn.CONTROLLER_CONSTANTS)
-    c[kn.C_RATIO_RING] = p.ratio_ring
-    c[kn.C_RATIO_SUN] = p.ratio_sun
-    c[kn.C_GEAR_RADIUS] = p.internal_gear_radius
-    c[kn.C_LEVER_GAIN] = p.lever_gain
-    c[kn.C_STROKE] = p.stroke
-    c[kn.C_NOMINAL_TORQUE] = p.nominal_torque
-    c[kn.C_DEFLECTION_MECH] = p.max_deflection_mech
-    c[kn.C_SPRING_COMPRESSION] = p.spring_max_compression
-    c[kn.C_OUTPUT_RADIUS] = p.output_radius
-    c[kn.C_KS] = d.structural_stiffness
-    c[kn.C_DT] = dt
-    c[kn.C_RHO] = p.sun_radius / p.ring_radius
-    c[kn.C_ALPHA] = p.alpha
-    c[kn.C_ONE_MINUS_ALPHA] = 1.0 - p.alpha
-    c[kn.C_BLEND] = dt / (dt + g.rate_filter)
-    c[kn.C_PIVOT_KP] = g.pivot_kp
-    c[kn.C_PIVOT_KI] = g.pivot_ki
-    c[kn.C_RATE_LIMIT] = g.pivot_rate_limit
-    c[kn.C_PIVOT_STEP] = g.pivot_acceleration * dt  # the pivot rate reference's slew per tick
-    c[kn.C_MIN_STIFFNESS] = g.min_stiffness
-    c[kn.C_ENVELOPE_MARGIN] = g.envelope_margin
-    c[kn.C_DEFLECTION_KP] = g.deflection_kp
-    c[kn.C_DEFLECTION_KI] = g.deflection_ki
-    c[kn.C_DECELERATION_2] = 2.0 * g.position_deceleration
-    c[kn.C_VELOCITY_TI] = g.velocity_ti
-    c[kn.C_KV_1] = m1.rotor_inertia * g.velocity_bandwidth / m1.torque_constant
-    c[kn.C_KV_2] = m2.rotor_inertia * g.velocity_bandwidth / m2.torque_constant
-    c[kn.C_IMAX_1] = m1.continuous_current
-    c[kn.C_IMAX_2] = m2.continuous_current
-    c[kn.C_WMAX_1] = m1.max_speed
-    c[kn.C_WMAX_2] = m2.max_speed
-    c[kn.C_LAW] = law
-    return c

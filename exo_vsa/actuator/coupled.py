@@ -18,16 +18,16 @@ from __future__ import annotations
 
 import math
 
-from exo_vsa.actuator import kernels as kn
 from exo_vsa.actuator.controller import CascadePI
 from exo_vsa.actuator.dynamics import DSOVSA
+from exo_vsa.actuator.records import LAW_COUPLED
 
 
 class CoupledVSA(DSOVSA):
     """The coupled baseline plant (same state layout and API as :class:`DSOVSA`); its spring
     is the kernels' ``LAW_COUPLED`` (:func:`exo_vsa.actuator.kernels.spring`)."""
 
-    law = kn.LAW_COUPLED
+    law = LAW_COUPLED
 
     def local_stiffness(self, state: list[float], q_out: float) -> float:
         """Stiffness ``k(l_s) cos(2 phi)`` felt at the current deflection [N·m/rad]."""
@@ -41,4 +41,4 @@ class CoupledCascadePI(CascadePI):
     desired one; the deflection set point inverts ``torque = -k sin(2 phi) / 2``.
     """
 
-    law = kn.LAW_COUPLED
+    law = LAW_COUPLED

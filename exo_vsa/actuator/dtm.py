@@ -13,7 +13,7 @@ allocation :func:`motor_rates` uses it, so a pure pivot change leaves ``theta_po
 
 from __future__ import annotations
 
-from exo_vsa.actuator._checks import ArrayLike
+from exo_vsa.validation import ArrayLike
 from exo_vsa.actuator.params import DSOVSAParams
 
 

@@ -47,12 +47,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from exo_vsa.actuator import kernels as kn
+from exo_vsa.actuator import laws
 from exo_vsa.actuator.motor import MotorParams, m1_dt50, m2_ec60
 from exo_vsa.actuator.params import DSOVSAParams
+from exo_vsa.actuator.records import LAW_DSO, mass_matrix, pack_actuator
 from exo_vsa.exceptions import ParameterError
+from exo_vsa.validation import check_finite_fields
 
 State = list  # [theta_pos, theta_pivot, rate_pos, rate_pivot] floats
 
@@ -103,26 +104,12 @@ class DynamicsParams:
     travel_damping: float = 40.0
 
     def __post_init__(self) -> None:
-        for name in (
-            "carrier_inertia",
-            "pivot_inertia",
-            "structural_stiffness",
-            "stop_stiffness",
-            "stop_damping",
-            "deflection_damping",
-            "damping_time",
-            "pivot_friction",
-            "pivot_viscous",
-            "friction_speed",
-            "travel_stiffness",
-            "travel_damping",
-        ):
-            value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0.0:
-                raise ParameterError(name, value, "a finite value >= 0")
-        for name in ("carrier_inertia", "pivot_inertia", "structural_stiffness", "friction_speed"):
-            if getattr(self, name) <= 0.0:
-                raise ParameterError(name, getattr(self, name), "a value > 0")
+        check_finite_fields(
+            self,
+            minimum=0.0,
+            names=[name for name in self.__dataclass_fields__ if not name.startswith("motor_")],
+            positive=("carrier_inertia", "pivot_inertia", "structural_stiffness", "friction_speed"),
+        )
 
 
 class DSOVSA:
@@ -137,10 +124,11 @@ class DSOVSA:
     Attributes:
         state: Current state (a list of 4 floats, see module docstring).
         max_substep: Largest RK4 substep :meth:`step` uses [s].
-        law: Spring law (``kernels.LAW_DSO``; the coupled baseline overrides it).
+        law: Spring law (``records.LAW_DSO``; the coupled baseline overrides it).
+        constants: The :data:`~exo_vsa.actuator.records.ACTUATOR` record the kernels read.
     """
 
-    law = kn.LAW_DSO
+    law = LAW_DSO
 
     def __init__(
         self,
@@ -150,29 +138,15 @@ class DSOVSA:
     ) -> None:
         self.params = params or DSOVSAParams()
         self.dynamics = dynamics or DynamicsParams()
-        p, d = self.params, self.dynamics
+        d = self.dynamics
         self.state = [0.0, 0.0, 0.0, 0.0] if state is None else [float(x) for x in state]
         if len(self.state) != 4 or not all(math.isfinite(x) for x in self.state):
             raise ParameterError("state", state, "4 finite floats")
-        rho = p.sun_radius / p.ring_radius
-        m1, m2 = d.motor_1, d.motor_2
-        j1 = m1.rotor_inertia * p.ratio_ring**2
-        j2 = m2.rotor_inertia * p.ratio_sun**2
-        a = j1 + j2 + d.carrier_inertia
-        b = j1 * rho - j2
-        c = j1 * rho * rho + j2 + d.pivot_inertia
+        #: Mass matrix of (theta_pos, theta_pivot) [kg·m^2].
+        self.mass_matrix = mass_matrix(self.params, d)
+        self.constants = pack_actuator(self.params, d, law=self.law)
+        (a, b), (_, c) = self.mass_matrix
         det = a * c - b * b
-        #: Mass matrix of (theta_pos, theta_pivot) [kg·m^2] and its inverse.
-        self.mass_matrix = ((a, b), (b, c))
-        self._inv = (c / det, -b / det, a / det)
-        self._rho = rho
-        self._r0 = p.internal_gear_radius
-        self._lt = p.stroke
-        self._gain = p.lever_gain
-        self._ks = d.structural_stiffness
-        #: Constant vector of the compiled kernels (``kernels.P_*`` layout).
-        self._p = plant_constants(p, d, self._inv, self.law)
-        self._n1, self._n2 = p.ratio_ring, p.ratio_sun
         omega_max = math.sqrt((d.structural_stiffness + d.stop_stiffness) * c / det)
         omega_max = max(omega_max, math.sqrt(d.travel_stiffness * a / det))
         self.max_substep = 0.5 / omega_max
@@ -180,12 +154,11 @@ class DSOVSA:
     # ---------------------------------------------------------------- accessors (floats only)
     def pivot(self, state: list[float]) -> float:
         """Pivot position l_s [m] of a state (travel clamped to [0, l_t])."""
-        angle = min(max(state[1], 0.0), math.pi)
-        return self._r0 * (1.0 - math.cos(angle))
+        return float(laws.pivot_of_angle(self.constants, state[1]))
 
     def stiffness(self, state: list[float]) -> float:
         """Stiffness acting on the link [N·m/rad]: the law in series with the structure."""
-        return float(kn.series_stiffness_at(self._gain, self._lt, self._ks, self.pivot(state)))
+        return float(laws.series_stiffness(self.constants, self.pivot(state)))
 
     def theta_pos(self, state: list[float]) -> float:
         """Internal gear angle theta_pos [rad]."""
@@ -193,17 +166,15 @@ class DSOVSA:
 
     def motor_angles(self, state: list[float]) -> tuple[float, float]:
         """Motor rotor angles ``(phi_1, phi_2)`` [rad] of a state (inverse DTM kinematics)."""
-        return (
-            self._n1 * (state[0] + self._rho * state[1]),
-            self._n2 * (state[0] - state[1]),
-        )
+        p = self.params
+        rho = p.sun_radius / p.ring_radius
+        return (p.ratio_ring * (state[0] + rho * state[1]), p.ratio_sun * (state[0] - state[1]))
 
     def motor_rates(self, state: list[float]) -> tuple[float, float]:
         """Motor rotor rates ``(omega_1, omega_2)`` [rad/s] of a state."""
-        return (
-            self._n1 * (state[2] + self._rho * state[3]),
-            self._n2 * (state[2] - state[3]),
-        )
+        p = self.params
+        rho = p.sun_radius / p.ring_radius
+        return (p.ratio_ring * (state[2] + rho * state[3]), p.ratio_sun * (state[2] - state[3]))
 
     # ---------------------------------------------------------------------- spring and contact
     def spring_torque(self, state: list[float], q_out: float, v_out: float) -> float:
@@ -214,7 +185,7 @@ class DSOVSA:
             q_out: Output link angle [rad].
             v_out: Output link rate [rad/s].
         """
-        return float(kn.spring(self._p, state[0], state[1], state[2], q_out, v_out)[0])
+        return float(kn.spring(self.constants, state[0], state[1], state[2], q_out, v_out)[0])
 
     def spring_gradient(self, state: list[float], q_out: float) -> tuple[float, float]:
         """``(-d tau_link / d q_out, -d tau_link / d v_out)`` [N·m/rad, N·m·s/rad] at a state.
@@ -223,17 +194,14 @@ class DSOVSA:
         engaged): what a linearly implicit integrator needs to treat the stiff coupling
         implicitly (e.g. ``(J + h c + h^2 k) dv = h (tau + ...)`` per joint).
         """
-        _, _, contact, stiffness = kn.spring(self._p, state[0], state[1], state[2], q_out, 0.0)
-        p = self._p
-        damping = p[kn.P_DEFLECTION_DAMPING] + p[kn.P_DAMPING_TIME] * stiffness
-        if contact:
-            stiffness += p[kn.P_STOP_STIFFNESS]
-            damping += p[kn.P_STOP_DAMPING]
-        return float(stiffness), float(damping)
+        a = self.constants
+        _, _, contact, stiffness = kn.spring(a, state[0], state[1], state[2], q_out, 0.0)
+        total, damping = kn.spring_gradient(a, stiffness, contact)
+        return float(total), float(damping)
 
     def in_contact(self, state: list[float], q_out: float) -> bool:
         """Whether the deflection is beyond the hard stop at this state [-]."""
-        return bool(kn.spring(self._p, state[0], state[1], state[2], q_out, 0.0)[2])
+        return bool(kn.spring(self.constants, state[0], state[1], state[2], q_out, 0.0)[2])
 
     # ------------------------------------------------------------------------------ dynamics
     def derivative(
@@ -272,7 +240,7 @@ class DSOVSA:
         """
         theta_pos, angle, rate_pos, rate_pivot = state
         acc_pos, acc_pivot, torque, contact, stiffness, damping = kn.plant_derivative(
-            self._p,
+            self.constants,
             float(theta_pos),
             float(angle),
             float(rate_pos),
@@ -314,7 +282,7 @@ class DSOVSA:
             s = [s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) for i in range(4)]
             q += h * v_out
         self.state = s
-        torque, _, contact, _ = kn.spring(self._p, s[0], s[1], s[2], q, v_out)
+        torque, _, contact, _ = kn.spring(self.constants, s[0], s[1], s[2], q, v_out)
         return float(torque), bool(contact)
 
     def stable_dt(self, link_inertia: float) -> float:
@@ -337,53 +305,4 @@ def series_stiffness(params: DSOVSAParams, dynamics: DynamicsParams, pivot: floa
     """
     if not 0.0 <= pivot <= params.stroke:
         raise ParameterError("pivot", pivot, f"a value in [0, {params.stroke!r}] m")
-    return float(
-        kn.series_stiffness_at(
-            params.lever_gain, params.stroke, dynamics.structural_stiffness, pivot
-        )
-    )
-
-
-def plant_constants(
-    params: DSOVSAParams,
-    dynamics: DynamicsParams,
-    inverse_mass: tuple[float, float, float],
-    law: int = kn.LAW_DSO,
-) -> np.ndarray:
-    """The plant's constant vector (``kernels.P_*`` layout, SI units).
-
-    Args:
-        params, dynamics: The actuator's parameters.
-        inverse_mass: Entries (pos-pos, pos-pivot, pivot-pivot) of the inverse mass matrix
-            [1/(kg·m^2)].
-        law: Spring law (``kernels.LAW_*``).
-    """
-    p, d = params, dynamics
-    m1, m2 = d.motor_1, d.motor_2
-    c = np.zeros(kn.PLANT_CONSTANTS)
-    c[kn.P_N1], c[kn.P_N2] = p.ratio_ring, p.ratio_sun
-    c[kn.P_RHO] = p.sun_radius / p.ring_radius
-    c[kn.P_R0] = p.internal_gear_radius
-    c[kn.P_GAIN] = p.lever_gain
-    c[kn.P_LT] = p.stroke
-    c[kn.P_KS] = d.structural_stiffness
-    c[kn.P_HR] = p.spring_max_compression / p.output_radius
-    c[kn.P_THETA_MECH] = p.max_deflection_mech
-    for offset, motor in ((kn.P_M1_LIMIT, m1), (kn.P_M2_LIMIT, m2)):
-        c[offset] = motor.continuous_current
-        c[offset + 1] = motor.torque_constant
-        c[offset + 2] = motor.viscous_friction
-        c[offset + 3] = motor.coulomb_friction
-        c[offset + 4] = motor.friction_speed
-    c[kn.P_DAMPING_TIME] = d.damping_time
-    c[kn.P_DEFLECTION_DAMPING] = d.deflection_damping
-    c[kn.P_STOP_STIFFNESS] = d.stop_stiffness
-    c[kn.P_STOP_DAMPING] = d.stop_damping
-    c[kn.P_PIVOT_VISCOUS] = d.pivot_viscous
-    c[kn.P_PIVOT_FRICTION] = d.pivot_friction
-    c[kn.P_FRICTION_SPEED] = d.friction_speed
-    c[kn.P_TRAVEL_STIFFNESS] = d.travel_stiffness
-    c[kn.P_TRAVEL_DAMPING] = d.travel_damping
-    c[kn.P_INV_PP], c[kn.P_INV_PV], c[kn.P_INV_VV] = inverse_mass
-    c[kn.P_LAW] = law
-    return c
+    return float(laws.series_stiffness(pack_actuator(params, dynamics), pivot))

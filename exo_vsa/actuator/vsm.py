@@ -13,12 +13,34 @@ the internal gear) and the spring torque acting on the output link is
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from functools import lru_cache
+from typing import Any
 
 import numpy as np
 
-from exo_vsa.actuator._checks import ArrayLike, checked, like_input
+from exo_vsa.actuator import laws
 from exo_vsa.actuator.params import DSOVSAParams
+from exo_vsa.actuator.records import pack_actuator
 from exo_vsa.exceptions import ParameterError
+from exo_vsa.validation import ArrayLike, checked, like_input
+
+
+@lru_cache(maxsize=64)
+def _record(params: DSOVSAParams) -> Any:
+    """The :data:`~exo_vsa.actuator.records.ACTUATOR` record the laws read (cached per
+    parameter set: the dataclass is frozen)."""
+    return pack_actuator(params)
+
+
+def _map(law: Callable[..., float], params: DSOVSAParams, values: np.ndarray) -> np.ndarray:
+    """Apply a compiled scalar law element-wise (the laws have one home: :mod:`laws`)."""
+    record = _record(params)
+    flat = values.ravel()
+    out = np.empty(flat.shape)
+    for k in range(flat.size):
+        out[k] = law(record, float(flat[k]))
+    return out.reshape(values.shape)
 
 
 def _pivot(params: DSOVSAParams, pivot: ArrayLike) -> np.ndarray:
@@ -26,7 +48,7 @@ def _pivot(params: DSOVSAParams, pivot: ArrayLike) -> np.ndarray:
 
 
 def stiffness(params: DSOVSAParams, pivot: ArrayLike) -> ArrayLike:
-    r"""Output stiffness [N·m/rad] at a pivot position [m].
+    r"""Output stiffness [N·m/rad] at a pivot position [m] (:func:`laws.stiffness`).
 
     :math:`\delta = r_\tau^2 k_s \left(\frac{l_s}{l_t - l_s}\right)^2` (DSO-VSA stiffness law).
     The stiffness does not depend on the deflection. ``pivot = 0`` gives 0; the rigid end
@@ -35,27 +57,21 @@ def stiffness(params: DSOVSAParams, pivot: ArrayLike) -> ArrayLike:
     Raises:
         ParameterError: If a pivot is NaN or outside [0, l_t].
     """
-    lever = _pivot(params, pivot)
-    with np.errstate(divide="ignore"):
-        ratio = lever / (params.stroke - lever)
-    result = np.where(lever >= params.stroke, np.inf, params.lever_gain * ratio**2)
-    return like_input(pivot, result)
+    return like_input(pivot, _map(laws.stiffness, params, _pivot(params, pivot)))
 
 
 def pivot_for_stiffness(params: DSOVSAParams, stiffness_value: ArrayLike) -> ArrayLike:
-    r"""Pivot position [m] giving a stiffness [N·m/rad]; inverse of :func:`stiffness`.
+    r"""Pivot position [m] giving a stiffness [N·m/rad]; inverse of :func:`stiffness`
+    (:func:`laws.pivot_for_stiffness`).
 
-    :math:`l_s = l_t \frac{s}{1 + s}` with :math:`s = \sqrt{\delta / (r_\tau^2 k_s)}`;
-    ``inf`` maps to the rigid end ``l_t``.
+    :math:`l_s = l_t / (1 + \sqrt{r_\tau^2 k_s / \delta})`; ``inf`` maps to the rigid end
+    ``l_t``.
 
     Raises:
         ParameterError: If a stiffness is NaN or negative.
     """
     target = checked("stiffness", stiffness_value, 0.0, math.inf, "N·m/rad")
-    root = np.sqrt(target / params.lever_gain)
-    with np.errstate(invalid="ignore"):
-        lever = np.where(np.isinf(root), params.stroke, params.stroke * root / (1.0 + root))
-    return like_input(stiffness_value, np.minimum(lever, params.stroke))
+    return like_input(stiffness_value, _map(laws.pivot_for_stiffness, params, target))
 
 
 def pivot_from_angle(params: DSOVSAParams, theta_pivot: ArrayLike) -> ArrayLike:
@@ -67,7 +83,7 @@ def pivot_from_angle(params: DSOVSAParams, theta_pivot: ArrayLike) -> ArrayLike:
         ParameterError: If an angle is NaN or outside [0, pi].
     """
     angle = checked("theta_pivot", theta_pivot, 0.0, math.pi, "rad")
-    return like_input(theta_pivot, params.internal_gear_radius * (1.0 - np.cos(angle)))
+    return like_input(theta_pivot, _map(laws.pivot_of_angle, params, angle))
 
 
 def angle_from_pivot(params: DSOVSAParams, pivot: ArrayLike) -> ArrayLike:
@@ -77,9 +93,7 @@ def angle_from_pivot(params: DSOVSAParams, pivot: ArrayLike) -> ArrayLike:
     Raises:
         ParameterError: If a pivot is NaN or outside [0, l_t].
     """
-    lever = _pivot(params, pivot)
-    cosine = np.clip(1.0 - lever / params.internal_gear_radius, -1.0, 1.0)  # rounding only
-    return like_input(pivot, np.arccos(cosine))
+    return like_input(pivot, _map(laws.angle_of_pivot, params, _pivot(params, pivot)))
 
 
 def crossover_pivot(params: DSOVSAParams) -> float:
@@ -92,7 +106,7 @@ def crossover_pivot(params: DSOVSAParams) -> float:
 
 
 def max_deflection(params: DSOVSAParams, pivot: ArrayLike) -> ArrayLike:
-    r"""Largest deflection magnitude [rad] at a pivot position [m].
+    r"""Largest deflection magnitude [rad] at a pivot position [m] (:func:`laws.spring_travel`).
 
     :math:`\theta_{\tau,max} = \min(\theta_{mech}, h_{s,max} (l_t - l_s) / (r_\tau l_s))`:
     the 30 deg mechanical stop binds below the crossover pivot, the spring's travel above it.
@@ -101,16 +115,16 @@ def max_deflection(params: DSOVSAParams, pivot: ArrayLike) -> ArrayLike:
     Raises:
         ParameterError: If a pivot is NaN or outside [0, l_t].
     """
-    lever = _pivot(params, pivot)
-    with np.errstate(divide="ignore"):
-        spring_bound = (
-            params.spring_max_compression * (params.stroke - lever) / (params.output_radius * lever)
-        )
-    return like_input(pivot, np.minimum(params.max_deflection_mech, spring_bound))
+    return like_input(pivot, _map(laws.spring_travel, params, _pivot(params, pivot)))
+
+
+def _envelope_at_pivot(record: Any, lever: float) -> float:
+    return laws.torque_envelope(record, laws.stiffness(record, lever))
 
 
 def max_torque(params: DSOVSAParams, pivot: ArrayLike) -> ArrayLike:
-    """Torque magnitude [N·m] the actuator can hold at a pivot position [m].
+    """Torque magnitude [N·m] the actuator can hold at a pivot position [m]
+    (:func:`laws.torque_envelope` at :func:`stiffness`).
 
     Spring envelope ``stiffness * max_deflection`` capped by ``nominal_torque`` (the motors'
     continuous torque). At ``pivot = 0`` it is 0; at the rigid end it is the nominal torque.
@@ -118,12 +132,7 @@ def max_torque(params: DSOVSAParams, pivot: ArrayLike) -> ArrayLike:
     Raises:
         ParameterError: If a pivot is NaN or outside [0, l_t].
     """
-    lever = _pivot(params, pivot)
-    inner = lever < params.stroke
-    safe = np.where(inner, lever, 0.0)
-    envelope = np.asarray(stiffness(params, safe)) * np.asarray(max_deflection(params, safe))
-    result = np.where(inner, np.minimum(envelope, params.nominal_torque), params.nominal_torque)
-    return like_input(pivot, result)
+    return like_input(pivot, _map(_envelope_at_pivot, params, _pivot(params, pivot)))
 
 
 def elastic_energy(params: DSOVSAParams, pivot: ArrayLike, deflection: ArrayLike) -> ArrayLike:
@@ -153,16 +162,16 @@ def elastic_energy(params: DSOVSAParams, pivot: ArrayLike, deflection: ArrayLike
 
 
 def stiffness_for_torque(params: DSOVSAParams, torque: ArrayLike) -> ArrayLike:
-    r"""Lowest stiffness [N·m/rad] whose envelope holds a torque magnitude [N·m].
+    r"""Lowest stiffness [N·m/rad] whose envelope holds a torque magnitude [N·m]
+    (:func:`laws.stiffness_for_torque`).
 
     Inverse of :func:`max_torque` in closed form: the envelope is
     :math:`\min(\delta\theta_{mech}, h_{s,max}\sqrt{k_s\delta})`, so
-    :math:`\delta = \max(\tau/\theta_{mech}, \tau^2/(h_{s,max}^2 k_s))`. Torques above the nominal
-    torque cannot be held at any stiffness.
+    :math:`\delta = \max(\tau/\theta_{mech}, \tau^2/(h_{s,max}^2 k_s))`. Torques above the
+    nominal torque cannot be held at any stiffness.
 
     Raises:
         ParameterError: If a torque is NaN, negative or above ``nominal_torque``.
     """
     value = checked("torque", torque, 0.0, params.nominal_torque, "N·m")
-    spring = value**2 / (params.spring_max_compression**2 * params.spring_constant)
-    return like_input(torque, np.maximum(value / params.max_deflection_mech, spring))
+    return like_input(torque, _map(laws.stiffness_for_torque, params, value))

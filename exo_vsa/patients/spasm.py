@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from exo_vsa.exceptions import ParameterError
-from exo_vsa.patients._checks import scalar
+from exo_vsa.validation import scalar
 from exo_vsa.patients.model import PatientModel
 
 

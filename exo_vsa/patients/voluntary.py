@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from exo_vsa.patients._checks import check_joint_count, check_state, per_joint, scalar
+from exo_vsa.validation import check_joint_count, check_state, per_joint, scalar
 from exo_vsa.patients.kernels import voluntary_torque
 from exo_vsa.patients.model import PatientModel
 

@@ -13,7 +13,7 @@ import pinocchio as pin
 from exo_vsa.allocation import ImpedanceTarget
 from exo_vsa.exceptions import ParameterError
 from exo_vsa.patients import CompositePatient, PatientModel, RelaxedArm, VoluntaryEffort
-from exo_vsa.patients._checks import scalar
+from exo_vsa.validation import scalar
 from exo_vsa.tasks.reference_task import ReferenceTask, TargetCache
 from exo_vsa.tasks.trajectory import waypoint_reference
 
