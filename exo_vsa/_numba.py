@@ -96,19 +96,25 @@ def records(dtype: np.dtype, count: int = 1) -> Any:
     """``count`` zeroed records of ``dtype``: a plain structured array for the compiled kernels,
     an ``np.recarray`` (attribute access on each record) when the JIT is disabled."""
     array = np.zeros(count, dtype=dtype)
-    if numba.config.DISABLE_JIT:
+    if jit_disabled():
         return array.view(np.recarray)
     return array
 
 
 def jit_disabled() -> bool:
     """Whether the kernels run as Python (``NUMBA_DISABLE_JIT=1``)."""
-    return bool(numba.config.DISABLE_JIT)
+    return bool(getattr(numba.config, "DISABLE_JIT", False))
+
+
+def field_names(dtype: np.dtype) -> tuple[str, ...]:
+    """The field names of a record dtype, in order."""
+    return tuple(dtype.names or ())
 
 
 __all__ = [
     "KERNEL_SOURCES",
     "cache_dir",
+    "field_names",
     "jit_disabled",
     "njit",
     "record_dtype",

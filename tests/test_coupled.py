@@ -59,11 +59,11 @@ def test_load_back_drives_the_pivot():
 
 def test_controller_moves_pivot_with_deflection():
     """To hold a stiffness the coupled controller asks for a stiffer pivot when deflected."""
-    constants = CoupledCascadePI()._c
+    constants = CoupledCascadePI().constants
     straight = kernels.pivot_target(constants, 100.0, 0.0)
     deflected = kernels.pivot_target(constants, 100.0, 0.2)
     assert deflected > straight
     assert kernels.deflection_target(constants, -1.0, 100.0) == pytest.approx(0.5 * math.asin(0.02))
     # the DSO-VSA's set point does not depend on the deflection
-    dso = CascadePI()._c
+    dso = CascadePI().constants
     assert kernels.pivot_target(dso, 100.0, 0.2) == kernels.pivot_target(dso, 100.0, 0.0)

@@ -266,7 +266,7 @@ def test_stiffness_and_torque_limit_are_assignable_between_solves(exo):
     assert np.array_equal(log.stiffness[1], [5.0] * 4)
     assert np.array_equal(log.torque_ff[1], [0.0] * 4) and log.torque_cut[1].any()
     assert sim.stiffness == [5.0] * 4 and sim.torque_limit == [0.0] * 4
-    assert sim.controllers[0].status.deflection_active
+    assert sim.bank.status(0).deflection_active
     with pytest.raises(ParameterError, match="stiffness"):
         sim.stiffness = [1.0, math.nan, 1.0, 1.0]
     with pytest.raises(ParameterError, match="torque_limit"):
@@ -275,52 +275,45 @@ def test_stiffness_and_torque_limit_are_assignable_between_solves(exo):
 
 def test_kernel_cache_is_keyed_by_every_kernel_source():
     """The numba cache folder is named after a hash of all kernel sources (a stale compiled
-    caller cannot survive an edit of a callee in another file)."""
-    import os
-
+    caller cannot survive an edit of a callee in another file), and it is exo_vsa's alone."""
     import numba
+    from numba.core import caching
 
     from exo_vsa import _numba
+    from exo_vsa.actuator import laws
 
     assert _numba.sources_digest() in str(_numba.cache_dir())
-    if not os.environ.get("NUMBA_CACHE_DIR"):
-        assert str(_numba.cache_dir()) == numba.config.CACHE_DIR
+    # our kernels are cached in our folder; another library's are not
+    ours = caching.FunctionCache(laws.stiffness.py_func)._cache_path
+    assert ours.startswith(str(_numba.cache_dir()))
+
+    def foreign(x):  # noqa: ANN001, ANN202 - defined in the tests, not in exo_vsa
+        return x
+
+    theirs = caching.FunctionCache(numba.njit(foreign).py_func)._cache_path
+    assert not theirs.startswith(str(_numba.cache_dir().parent))
     # every module compiling with the shared njit is hashed (a new kernel file must be listed)
     package = Path(_numba.__file__).parent
     compiled = {
         path.relative_to(package).as_posix()
         for path in package.rglob("*.py")
-        if "from exo_vsa._numba import njit" in path.read_text()
+        if "from exo_vsa._numba import" in path.read_text() and "njit" in path.read_text()
     }
     assert compiled and compiled <= set(_numba.KERNEL_SOURCES)
 
 
-def test_log_row_layout_matches_the_kernel_blocks():
-    """The kernel's R_* block indices name the simulator's log columns in the same order."""
-    from exo_vsa.sim import kernel
-    from exo_vsa.sim.simulator import _JOINT_COLUMNS
+def test_log_has_every_declared_column(exo):
+    """The log's arrays are the recorder's declared columns (merged where declared), one row
+    per tick, with the units the declaration gives."""
+    from exo_vsa.sim.recorder import COLUMNS, MERGED
 
-    blocks = {
-        "q_eq": kernel.R_Q_EQ,
-        "torque_ff": kernel.R_TORQUE_FF,
-        "stiffness": kernel.R_STIFFNESS,
-        "pivot": kernel.R_PIVOT,
-        "deflection": kernel.R_DEFLECTION,
-        "spring_torque": kernel.R_SPRING,
-        "patient_torque": kernel.R_PATIENT,
-        "limit_torque": kernel.R_LIMIT,
-        "current_1": kernel.R_CURRENT_1,
-        "current_2": kernel.R_CURRENT_2,
-        "motor_speed_1": kernel.R_SPEED_1,
-        "motor_speed_2": kernel.R_SPEED_2,
-        "hard_stop": kernel.R_HARD_STOP,
-        "limit_contact": kernel.R_LIMIT_CONTACT,
-        "envelope_cut": kernel.R_ENVELOPE_CUT,
-        "rejected": kernel.R_REJECTED,
-        "external_torque": kernel.R_EXTERNAL,
-        "torque_cut": kernel.R_TORQUE_CUT,
-    }
-    assert [blocks[name] for name in _JOINT_COLUMNS] == list(range(len(_JOINT_COLUMNS)))
+    log = simulate(exo, Hold(300.0), duration=0.05)
+    merged = {part for parts in MERGED.values() for part in parts}
+    expected = {c.name for c in COLUMNS} - merged | set(MERGED)
+    assert expected <= set(log.arrays)
+    assert all(len(log.arrays[name]) == 50 for name in expected)
+    assert log.current.shape == (50, 8) and log.q_eq.shape == (50, 4)
+    assert all(c.unit for c in COLUMNS)
 
 
 def test_quantise_kernel_passes_non_finite_angles_through():

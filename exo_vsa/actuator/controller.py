@@ -43,8 +43,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-
-from exo_vsa._numba import records
+from exo_vsa._numba import field_names, records
 from exo_vsa.actuator import kernels as kn
 from exo_vsa.actuator.dynamics import DynamicsParams
 from exo_vsa.actuator.params import DSOVSAParams
@@ -186,7 +185,7 @@ class CascadePI:
     def reset(self) -> None:
         """Zero the integrators and the rate estimator; hold a zero-stiffness, zero-torque
         command."""
-        for name in CONTROLLER_STATE.names:
+        for name in field_names(CONTROLLER_STATE):
             self.state[name] = 0
 
     def preload(self, current_1: float, current_2: float) -> None:

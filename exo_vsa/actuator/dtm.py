@@ -13,8 +13,8 @@ allocation :func:`motor_rates` uses it, so a pure pivot change leaves ``theta_po
 
 from __future__ import annotations
 
-from exo_vsa.validation import ArrayLike
 from exo_vsa.actuator.params import DSOVSAParams
+from exo_vsa.validation import ArrayLike
 
 
 def outputs(params: DSOVSAParams, theta_ring: ArrayLike, theta_sun: ArrayLike) -> tuple:

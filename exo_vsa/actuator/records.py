@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from exo_vsa._numba import record_dtype, records
+from exo_vsa._numba import field_names, record_dtype, records
 
 if TYPE_CHECKING:
     from exo_vsa.actuator.controller import CascadeGains
@@ -237,13 +237,13 @@ def pack_actuator(
 def plant_state_of(values: Any, out: Any) -> None:
     """Write ``[theta_pos, theta_pivot, rate_pos, rate_pivot]`` into a :data:`PLANT_STATE`
     record [rad, rad, rad/s, rad/s]."""
-    for name, value in zip(PLANT_STATE.names, values, strict=True):
+    for name, value in zip(field_names(PLANT_STATE), values, strict=True):
         out[name] = float(value)
 
 
 def plant_state_list(state: Any) -> list[float]:
     """A :data:`PLANT_STATE` record as ``[theta_pos, theta_pivot, rate_pos, rate_pivot]``."""
-    return [float(state[name]) for name in PLANT_STATE.names]
+    return [float(state[name]) for name in field_names(PLANT_STATE)]
 
 
 __all__ = [

@@ -16,10 +16,11 @@ from typing import Any
 
 import numpy as np
 
+from exo_vsa._numba import field_names, records
 from exo_vsa.exceptions import ParameterError
-from exo_vsa.validation import check_joint_count, check_state, per_joint
-from exo_vsa.patients.kernels import passive_torque
+from exo_vsa.patients.kernels import PASSIVE_JOINT, passive_torque
 from exo_vsa.patients.model import PatientModel
+from exo_vsa.validation import check_joint_count, check_state, per_joint
 
 
 @dataclass(frozen=True)
@@ -101,9 +102,9 @@ class RelaxedArm(PatientModel):
         self._amplitude = p.stop_amplitude
         self._rate = p.stop_rate
         self._out = np.zeros(self._rest.size)
-        self._rows = np.array(
-            [self._rest, self._stiffness, self._damping, self._lower, self._upper], dtype=float
-        ).T.copy()
+        self._rows = records(PASSIVE_JOINT, self._rest.size)
+        for name in field_names(PASSIVE_JOINT):
+            self._rows[name] = getattr(self, f"_{name}")
 
     def reset(self, exo: Any) -> None:
         check_joint_count("rest", self._rest, len(exo.joint_names))

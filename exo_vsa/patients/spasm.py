@@ -22,8 +22,8 @@ from typing import Any
 import numpy as np
 
 from exo_vsa.exceptions import ParameterError
-from exo_vsa.validation import scalar
 from exo_vsa.patients.model import PatientModel
+from exo_vsa.validation import scalar
 
 
 @dataclass(frozen=True)

@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 
 from exo_vsa.exceptions import ParameterError
-from exo_vsa.validation import check_joint_count, per_joint
 from exo_vsa.patients.model import PatientModel
+from exo_vsa.validation import check_joint_count, per_joint
 
 
 @dataclass(frozen=True)

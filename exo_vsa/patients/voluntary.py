@@ -18,9 +18,10 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from exo_vsa.validation import check_joint_count, check_state, per_joint, scalar
-from exo_vsa.patients.kernels import voluntary_torque
+from exo_vsa._numba import records
+from exo_vsa.patients.kernels import VOLUNTARY_JOINT, voluntary_torque
 from exo_vsa.patients.model import PatientModel
+from exo_vsa.validation import check_joint_count, check_state, per_joint, scalar
 
 #: ``intent(t) -> (q_desired [rad], v_desired [rad/s])``, both (n,), read-only.
 Intent = Callable[[float], tuple[np.ndarray, np.ndarray]]
@@ -97,7 +98,9 @@ class VoluntaryEffort(PatientModel):
         n = self._kp.size
         self._out = np.zeros(n)
         self._zeros = np.zeros(n)
-        self._rows = np.array([self._kp, self._kd, self._strength], dtype=float).T.copy()
+        self._rows = records(VOLUNTARY_JOINT, n)
+        self._rows["stiffness"], self._rows["damping"] = self._kp, self._kd
+        self._rows["strength"] = self._strength
         self._hold_q = np.zeros(n)
         self._hold_v = np.zeros(n)
         self._arm: tuple[Any, Any] | None = None

@@ -1,4 +1,4 @@
-"""The simulator's compiled per-tick bank: every joint's sensors, cascade PI and actuator in
+"""The simulator's compiled per-tick work: every joint's sensors, cascade PI and actuator in
 one loop, the implicit spring solve and the actuator update (numba, no fast-math).
 
 :class:`~exo_vsa.sim.simulator.Simulator` calls three kernels per tick around Pinocchio:
@@ -8,52 +8,71 @@ one loop, the implicit spring solve and the actuator update (numba, no fast-math
 simulator and the single-actuator classes run the same code. The equations are the simulator
 module's docstring.
 
-Per-joint work array ``joint`` (n, ``JOINT_COLUMNS``), SI units: ``J_*`` columns. Settings
-vector ``sim`` (``SIM_*``). Log row ``row``: the simulator's ``_JOINT_COLUMNS`` blocks of n.
+Data (records, fields by name; SI units): the bank's ``actuators`` / ``controllers`` /
+``plants`` (:mod:`exo_vsa.actuator.records`), the per-joint :data:`JOINT` records, the run's
+:data:`SETTINGS` record, the model's :func:`links_dtype` workspace and this tick's log row
+(:mod:`exo_vsa.sim.recorder`).
 """
 
 from __future__ import annotations
 
 import math
 
-from exo_vsa._numba import njit
+import numpy as np
+
+from exo_vsa._numba import njit, record_dtype
 from exo_vsa.actuator import kernels as kn
+from exo_vsa.actuator import laws
 
-# per-joint constants
-J_RESOLUTION = 0  # motor encoder resolution [rad/pulse]
-J_LOWER = 1  # range-of-motion stops [rad]
-J_UPPER = 2
-# per-joint inputs (held between allocator solves)
-J_STIFFNESS = 3  # allocated stiffness [N·m/rad]
-J_TORQUE_LIMIT = 4  # feed-forward bound [N·m]
-# per-tick intermediates
-J_E_POS = 5  # internal-gear acceleration without the spring [rad/s^2]
-J_E_PIVOT = 6  # pivot acceleration without the spring [rad/s^2]
-J_DAMPING = 7  # h k + c of the linearised spring [N·m·s/rad]
-J_RHS = 8  # right-hand side of the spring solve [N·m]
-J_SPRING = 9  # implicit spring torque s+ [N·m]
-J_TORQUE = 10  # explicit spring torque at t (on the link) [N·m]
-JOINT_COLUMNS = 11
+_F = "f8"
 
-SIM_OUTPUT_RESOLUTION = 0  # output encoder [rad/pulse]
-SIM_ACTUATED = 1  # 1: actuators on
-SIM_LIMITS = 2  # 1: range-of-motion stops on
-SIM_LIMIT_STIFFNESS = 3  # [N·m/rad]
-SIM_LIMIT_DAMPING = 4  # [N·m·s/rad]
-SIM_MAX_SPEED = 5  # divergence bound [rad/s]
-SIM_CONSTANTS = 6
-
-# log row blocks (each n wide), the simulator's _JOINT_COLUMNS order
-R_Q_EQ, R_TORQUE_FF, R_STIFFNESS, R_PIVOT, R_DEFLECTION, R_SPRING = 0, 1, 2, 3, 4, 5
-R_PATIENT, R_LIMIT, R_CURRENT_1, R_CURRENT_2, R_SPEED_1, R_SPEED_2 = 6, 7, 8, 9, 10, 11
-R_HARD_STOP, R_LIMIT_CONTACT, R_ENVELOPE_CUT, R_REJECTED, R_EXTERNAL, R_TORQUE_CUT = (
-    12,
-    13,
-    14,
-    15,
-    16,
-    17,
+#: Per actuated joint: indices, sensors, stops, the held allocation and this tick's terms.
+JOINT = record_dtype(
+    [
+        ("q_index", "i8"),  # index into q
+        ("v_index", "i8"),  # index into v
+        ("encoder_resolution", _F),  # motor encoders [rad/pulse] (0: ideal)
+        ("lower", _F),  # range-of-motion stops [rad]
+        ("upper", _F),
+        ("stiffness", _F),  # allocated stiffness, held between solves [N·m/rad]
+        ("torque_limit", _F),  # feed-forward bound, held between solves [N·m]
+        ("e_pos", _F),  # internal-gear acceleration without the spring [rad/s^2]
+        ("e_pivot", _F),  # pivot acceleration without the spring [rad/s^2]
+        ("damping", _F),  # h k + c of the linearised spring [N·m·s/rad]
+        ("rhs", _F),  # right-hand side of the spring solve [N·m]
+        ("spring", _F),  # implicit spring torque s+ [N·m]
+        ("torque", _F),  # explicit spring torque at t (on the link) [N·m]
+    ]
 )
+
+#: The run's constants (:class:`~exo_vsa.sim.simulator.SimSettings`).
+SETTINGS = record_dtype(
+    [
+        ("dt", _F),  # tick [s]
+        ("output_resolution", _F),  # output encoder [rad/pulse]
+        ("actuated", "i8"),  # 1: actuators on
+        ("limits", "i8"),  # 1: range-of-motion stops on
+        ("limit_stiffness", _F),  # [N·m/rad]
+        ("limit_damping", _F),  # [N·m·s/rad]
+        ("max_speed", _F),  # divergence bound [rad/s]
+    ]
+)
+
+
+def links_dtype(nv: int, n: int) -> np.dtype:
+    """The links' workspace: state ``q, v`` [rad, rad/s] (advanced in place), the midpoint,
+    the joint torques other than the springs ``tau`` [N·m] and the spring solve's (n, n)
+    matrix."""
+    return record_dtype(
+        [
+            ("q", _F, (nv,)),
+            ("v", _F, (nv,)),
+            ("q_mid", _F, (nv,)),
+            ("v_mid", _F, (nv,)),
+            ("tau", _F, (nv,)),
+            ("matrix", _F, (n, n)),
+        ]
+    )
 
 
 @njit(cache=True)
@@ -65,159 +84,176 @@ def _quantise(angle: float, resolution: float) -> float:
 
 
 @njit(cache=True)
-def control(  # noqa: ANN201
-    ctrl_c,  # noqa: ANN001
-    ctrl_s,  # noqa: ANN001
-    plant_c,  # noqa: ANN001
-    plant_s,  # noqa: ANN001
-    joint,  # noqa: ANN001
-    q,  # noqa: ANN001
-    v,  # noqa: ANN001
-    q_eq,  # noqa: ANN001
-    torque_ff,  # noqa: ANN001
-    patient,  # noqa: ANN001
-    index,  # noqa: ANN001
-    sim,  # noqa: ANN001
-    h: float,
-    row,  # noqa: ANN001
-    tau,  # noqa: ANN001
-):
-    """Sensors, feed-forward bound, cascade PIs, actuator derivatives, range-of-motion stops.
+def control(bank, joints, links, q_eq, torque_ff, patient, settings, rows, tick: int) -> None:  # noqa: ANN001
+    """Sense, bound the feed-forward, run every cascade PI and actuator derivative, and the
+    range-of-motion stops; writes ``links.tau`` (patient + stops) and the commands, currents,
+    speeds and flags of ``row``.
 
     Args:
-        ctrl_c, ctrl_s: Controller constants and states (n rows, ``kernels.C_*``/``S_*``);
-            the states are updated.
-        plant_c, plant_s: Plant constants and states (n rows, ``P_*``; state
-            ``[theta_pos, theta_pivot, rate_pos, rate_pivot]``).
-        joint: Per-joint work array (``J_*``); writes the intermediates.
-        q, v: Configuration [rad] and velocity [rad/s] of the model.
+        bank: ``(actuators, controllers, plants)`` records (n each); the controllers update.
+        joints: :data:`JOINT` records (n); this tick's terms are written.
+        links: The :func:`links_dtype` workspace (one record; reads ``q, v``, writes ``tau``).
         q_eq, torque_ff: The task's equilibria [rad] and feed-forward torques [N·m] (n).
         patient: Patient joint torques [N·m] (n).
-        index: (n, 2) q and v index of each actuated joint.
-        sim: Settings (``SIM_*``).
-        h: Tick [s].
-        row: This tick's log row (written: commands, currents, speeds, flags, stops).
-        tau: Joint torques other than the springs [N·m] (nv, written: patient + stops).
+        settings: The :data:`SETTINGS` record (a one-record array).
+        rows: The log buffer (:mod:`exo_vsa.sim.recorder`); row ``tick`` is written.
+        tick: This tick's index.
+
+    Arrays of records, not records, cross the boundary: numba types a record argument anew on
+    every call (7 us for a log row), an array in 0.3 us.
     """
-    n = joint.shape[0]
-    tau[:] = 0.0
-    out_res = sim[SIM_OUTPUT_RESOLUTION]
-    actuated = sim[SIM_ACTUATED] != 0.0
-    limits = sim[SIM_LIMITS] != 0.0
-    for i in range(n):
-        iq, iv = index[i, 0], index[i, 1]
-        qi, vi = q[iq], v[iv]
+    links, settings, row = links[0], settings[0], rows[tick]
+    links.tau[:] = 0.0
+    for i in range(joints.shape[0]):
+        j = joints[i]
+        qi, vi = links.q[j.q_index], links.v[j.v_index]
         # the allocator's envelope decision holds between solves: the feed-forward is bounded
         # by the torque the allocated stiffness can hold (envelope_use), flagged if cut
-        bound, ff = joint[i, J_TORQUE_LIMIT], torque_ff[i]
-        row[R_TORQUE_CUT * n + i] = 0.0
-        if ff > bound or ff < -bound:
-            ff = bound if ff > 0.0 else -bound
-            row[R_TORQUE_CUT * n + i] = 1.0
-        row[R_Q_EQ * n + i] = q_eq[i]
-        row[R_TORQUE_FF * n + i] = ff
-        row[R_STIFFNESS * n + i] = joint[i, J_STIFFNESS]
-        row[R_PATIENT * n + i] = patient[i]
-        if not actuated:
-            for block in (R_CURRENT_1, R_CURRENT_2, R_SPEED_1, R_SPEED_2, R_HARD_STOP):
-                row[block * n + i] = 0.0
-            row[R_ENVELOPE_CUT * n + i] = 0.0
-            row[R_REJECTED * n + i] = 0.0
+        ff, cut = _clamp(torque_ff[i], j.torque_limit)
+        row.torque_cut[i] = 1.0 if cut else 0.0
+        row.q_eq[i] = q_eq[i]
+        row.torque_ff[i] = ff
+        row.stiffness[i] = j.stiffness
+        row.patient_torque[i] = patient[i]
+        if settings.actuated != 0:
+            _actuate(bank, j, i, qi, vi, q_eq[i], ff, settings, row)
         else:
-            pc, state = plant_c[i], plant_s[i]
-            theta_pos, angle, rate_pos, rate_pivot = state[0], state[1], state[2], state[3]
-            rho, n1, n2 = pc[kn.P_RHO], pc[kn.P_N1], pc[kn.P_N2]
-            res = joint[i, J_RESOLUTION]
-            current_1, current_2, flags = kn.cascade_tick(
-                ctrl_c[i],
-                ctrl_s[i],
-                joint[i, J_STIFFNESS],
-                ff,
-                q_eq[i],
-                True,
-                _quantise(n1 * (theta_pos + rho * angle), res),
-                _quantise(n2 * (theta_pos - angle), res),
-                _quantise(qi, out_res),
-                vi,
-            )
-            acc_pos, acc_pivot, torque_link, contact, k_spring, c_spring = kn.plant_derivative(
-                pc, theta_pos, angle, rate_pos, rate_pivot, current_1, current_2, qi, vi
-            )
-            joint[i, J_TORQUE] = torque_link
-            joint[i, J_E_POS] = acc_pos + pc[kn.P_INV_PP] * torque_link
-            joint[i, J_E_PIVOT] = acc_pivot + pc[kn.P_INV_PV] * torque_link
-            damping = h * k_spring + c_spring
-            joint[i, J_DAMPING] = damping
-            joint[i, J_RHS] = torque_link + (c_spring - damping) * (vi - rate_pos)
-            row[R_CURRENT_1 * n + i] = current_1
-            row[R_CURRENT_2 * n + i] = current_2
-            row[R_SPEED_1 * n + i] = n1 * (rate_pos + rho * rate_pivot)
-            row[R_SPEED_2 * n + i] = n2 * (rate_pos - rate_pivot)
-            row[R_HARD_STOP * n + i] = 1.0 if contact else 0.0
-            row[R_ENVELOPE_CUT * n + i] = 1.0 if flags & kn.FLAG_ENVELOPE_CUT else 0.0
-            row[R_REJECTED * n + i] = 1.0 if flags & kn.FLAG_REJECTED else 0.0
-        # range-of-motion stops (explicit, stiff damped contact on the link)
-        stop = 0.0
-        if limits and qi < joint[i, J_LOWER]:
-            stop = sim[SIM_LIMIT_STIFFNESS] * (joint[i, J_LOWER] - qi)
-            stop -= sim[SIM_LIMIT_DAMPING] * (vi if vi < 0.0 else 0.0)
-        elif limits and qi > joint[i, J_UPPER]:
-            stop = sim[SIM_LIMIT_STIFFNESS] * (joint[i, J_UPPER] - qi)
-            stop -= sim[SIM_LIMIT_DAMPING] * (vi if vi > 0.0 else 0.0)
-        row[R_LIMIT * n + i] = stop
-        row[R_LIMIT_CONTACT * n + i] = 1.0 if stop != 0.0 else 0.0
-        row[R_EXTERNAL * n + i] = 0.0
-        tau[iv] = patient[i] + stop
+            _idle(row, i)
+        stop = _stop_torque(j, qi, vi, settings)
+        row.limit_torque[i] = stop
+        row.limit_contact[i] = 1.0 if stop != 0.0 else 0.0
+        row.external_torque[i] = 0.0
+        links.tau[j.v_index] = patient[i] + stop
 
 
 @njit(cache=True)
-def spring_solve(  # noqa: ANN201
-    minv,  # noqa: ANN001
-    acc,  # noqa: ANN001
-    plant_c,  # noqa: ANN001
-    joint,  # noqa: ANN001
-    index,  # noqa: ANN001
-    h: float,
-    tau,  # noqa: ANN001
-    matrix,  # noqa: ANN001
-    q,  # noqa: ANN001
-    v,  # noqa: ANN001
-    q_mid,  # noqa: ANN001
-    v_mid,  # noqa: ANN001
-):
-    """The implicit spring torques ``s+`` (simulator module docstring) and the links' first
-    acceleration.
+def _actuate(bank, j, i, qi, vi, q_eq, ff, settings, row) -> None:  # noqa: ANN001
+    """Joint ``i``: encoders, the cascade PI in impedance mode, the actuator derivative, and
+    the linearised spring terms of the implicit solve (simulator module docstring)."""
+    a, s, plant = bank[0][i], bank[1][i], bank[2][i]
+    res = j.encoder_resolution
+    phi_1 = _quantise(a.ratio_ring * (plant.theta_pos + a.rho * plant.theta_pivot), res)
+    phi_2 = _quantise(a.ratio_sun * (plant.theta_pos - plant.theta_pivot), res)
+    q_meas = _quantise(qi, settings.output_resolution)
+    current_1, current_2, flags = kn.cascade_tick(
+        a, s, j.stiffness, ff, q_eq, True, phi_1, phi_2, q_meas, vi
+    )
+    acc_pos, acc_pivot, torque_link, contact, k_spring, c_spring = kn.plant_derivative(
+        a,
+        plant.theta_pos,
+        plant.theta_pivot,
+        plant.rate_pos,
+        plant.rate_pivot,
+        current_1,
+        current_2,
+        qi,
+        vi,
+    )
+    j.torque = torque_link
+    j.e_pos = acc_pos + a.inv_pp * torque_link
+    j.e_pivot = acc_pivot + a.inv_pv * torque_link
+    damping = settings.dt * k_spring + c_spring
+    j.damping = damping
+    j.rhs = torque_link + (c_spring - damping) * (vi - plant.rate_pos)
+    row.current_1[i] = current_1
+    row.current_2[i] = current_2
+    row.motor_speed_1[i] = a.ratio_ring * (plant.rate_pos + a.rho * plant.rate_pivot)
+    row.motor_speed_2[i] = a.ratio_sun * (plant.rate_pos - plant.rate_pivot)
+    row.hard_stop[i] = 1.0 if contact else 0.0
+    row.envelope_cut[i] = 1.0 if flags & kn.FLAG_ENVELOPE_CUT else 0.0
+    row.rejected[i] = 1.0 if flags & kn.FLAG_REJECTED else 0.0
+
+
+@njit(cache=True)
+def _idle(row, i) -> None:  # noqa: ANN001
+    """The log entries of a joint without actuators (passive physics)."""
+    row.current_1[i] = 0.0
+    row.current_2[i] = 0.0
+    row.motor_speed_1[i] = 0.0
+    row.motor_speed_2[i] = 0.0
+    row.hard_stop[i] = 0.0
+    row.envelope_cut[i] = 0.0
+    row.rejected[i] = 0.0
+
+
+@njit(cache=True)
+def _stop_torque(j, qi: float, vi: float, settings) -> float:  # noqa: ANN001
+    """Range-of-motion stop torque [N·m] on the link: a stiff damped contact beyond the URDF
+    limits (explicit), 0 inside them or with the stops off."""
+    if settings.limits == 0:
+        return 0.0
+    if qi < j.lower:
+        return settings.limit_stiffness * (j.lower - qi) - settings.limit_damping * min(vi, 0.0)
+    if qi > j.upper:
+        return settings.limit_stiffness * (j.upper - qi) - settings.limit_damping * max(vi, 0.0)
+    return 0.0
+
+
+@njit(cache=True)
+def _clamp(value: float, bound: float):  # noqa: ANN202
+    """``(value brought inside [-bound, bound], whether it was outside)``."""
+    if value > bound:
+        return bound, True
+    if value < -bound:
+        return -bound, True
+    return value, False
+
+
+@njit(cache=True)
+def spring_solve(minv, acc, actuators, joints, links, settings) -> int:  # noqa: ANN001
+    """The implicit spring torques ``s+`` (simulator module docstring), the links' first
+    acceleration and the midpoint state.
 
     Solves ``((h D)^-1 + A + M^-1_aa) s = (h D)^-1 rhs`` (symmetric positive definite: D > 0 is
     the springs' damping) by Cholesky, then adds ``M^-1[:, a] s`` to ``acc`` and ``s`` to
-    ``tau``.
+    ``links.tau``, and writes ``links.q_mid, links.v_mid``.
 
     Args:
         minv: The model's inverse mass matrix (nv, nv) [1/(kg·m^2)] (Pinocchio).
-        acc: ``aba`` under ``tau`` (nv) [rad/s^2]; updated in place to include the springs.
-        plant_c: Plant constants (n rows).
-        joint: Per-joint work array (``J_*``): reads the intermediates, writes ``J_SPRING``.
-        index: (n, 2) q and v index of each actuated joint.
-        h: Tick [s].
-        tau: Joint torques other than the springs (nv); the springs are added.
-        matrix: (n, n) scratch.
-        q, v, q_mid, v_mid: As :func:`midpoint` (called with the updated ``acc``).
+        acc: ``aba`` under ``links.tau`` (nv) [rad/s^2]; updated to include the springs.
+        actuators: The bank's actuator records (n).
+        joints: :data:`JOINT` records (n): reads this tick's terms, writes ``spring``.
+        links: The :func:`links_dtype` workspace (one record).
+        settings: The :data:`SETTINGS` record (a one-record array).
 
     Returns:
         -1, or the joint whose row made the system not positive definite (a NaN, or a spring
         without any damping: ``h k + c = 0``).
     """
-    n = joint.shape[0]
+    links, settings = links[0], settings[0]
+    n, h, matrix = joints.shape[0], settings.dt, links.matrix
     for i in range(n):
-        vi = index[i, 1]
-        for j in range(n):
-            matrix[i, j] = minv[vi, index[j, 1]]
-        hd = h * joint[i, J_DAMPING]
+        j = joints[i]
+        for col in range(n):
+            matrix[i, col] = minv[j.v_index, joints[col].v_index]
+        hd = h * j.damping
         if not hd > 0.0:
             return i  # no damping at all (DynamicsParams with zero damping) or NaN
-        joint[i, J_SPRING] = (joint[i, J_RHS] - hd * (acc[vi] - joint[i, J_E_POS])) / hd
-        matrix[i, i] += 1.0 / hd + plant_c[i, kn.P_INV_PP]
-    # Cholesky factorisation in place (lower triangle) and the two triangular solves
+        j.spring = (j.rhs - hd * (acc[j.v_index] - j.e_pos)) / hd
+        matrix[i, i] += 1.0 / hd + actuators[i].inv_pp
+    failed = _cholesky_solve(matrix, joints)
+    if failed >= 0:
+        return failed
+    for i in range(n):
+        vi, spring_i = joints[i].v_index, joints[i].spring
+        links.tau[vi] += spring_i
+        for r in range(acc.shape[0]):
+            acc[r] += minv[r, vi] * spring_i
+    midpoint(links, acc, h)
+    return -1
+
+
+@njit(cache=True)
+def half_step(links, acc, settings) -> None:  # noqa: ANN001
+    """:func:`midpoint` of the workspace (one-record arrays), without actuators."""
+    midpoint(links[0], acc, settings[0].dt)
+
+
+@njit(cache=True)
+def _cholesky_solve(matrix, joints) -> int:  # noqa: ANN001
+    """Solve ``matrix s = joints.spring`` in place (Cholesky of the lower triangle); -1, or
+    the row whose pivot is not positive."""
+    n = joints.shape[0]
     for j in range(n):
         pivot = matrix[j, j]
         for k in range(j):
@@ -232,102 +268,73 @@ def spring_solve(  # noqa: ANN201
                 value -= matrix[i, k] * matrix[j, k]
             matrix[i, j] = value / pivot
     for i in range(n):
-        value = joint[i, J_SPRING]
+        value = joints[i].spring
         for k in range(i):
-            value -= matrix[i, k] * joint[k, J_SPRING]
-        joint[i, J_SPRING] = value / matrix[i, i]
+            value -= matrix[i, k] * joints[k].spring
+        joints[i].spring = value / matrix[i, i]
     for i in range(n - 1, -1, -1):
-        value = joint[i, J_SPRING]
+        value = joints[i].spring
         for k in range(i + 1, n):
-            value -= matrix[k, i] * joint[k, J_SPRING]
-        joint[i, J_SPRING] = value / matrix[i, i]
-    nv = acc.shape[0]
-    for i in range(n):
-        vi, spring_i = index[i, 1], joint[i, J_SPRING]
-        tau[vi] += spring_i
-        for r in range(nv):
-            acc[r] += minv[r, vi] * spring_i
-    midpoint(q, v, acc, h, q_mid, v_mid)
+            value -= matrix[k, i] * joints[k].spring
+        joints[i].spring = value / matrix[i, i]
     return -1
 
 
 @njit(cache=True)
-def midpoint(q, v, acc, h: float, q_mid, v_mid) -> None:  # noqa: ANN001
+def midpoint(links, acc, h: float) -> None:  # noqa: ANN001
     """The explicit midpoint's half step: ``v_mid = v + h/2 acc``, ``q_mid = q + h/2 v``
-    [rad/s, rad] (nq = nv: ``q + h v`` integrates the configuration)."""
+    [rad/s, rad] (nq = nv: ``q + h v`` integrates the configuration) of a ``links`` record."""
     half = 0.5 * h
-    for r in range(v.shape[0]):
-        v_mid[r] = v[r] + half * acc[r]
-        q_mid[r] = q[r] + half * v[r]
+    for r in range(links.v.shape[0]):
+        links.v_mid[r] = links.v[r] + half * acc[r]
+        links.q_mid[r] = links.q[r] + half * links.v[r]
 
 
 @njit(cache=True)
-def advance(  # noqa: ANN201
-    plant_c,  # noqa: ANN001
-    plant_s,  # noqa: ANN001
-    joint,  # noqa: ANN001
-    index,  # noqa: ANN001
-    h: float,
-    sim,  # noqa: ANN001
-    t: float,
-    q,  # noqa: ANN001
-    v,  # noqa: ANN001
-    v_mid,  # noqa: ANN001
-    acc,  # noqa: ANN001
-    q_new,  # noqa: ANN001
-    v_new,  # noqa: ANN001
-    row,  # noqa: ANN001
-    state_row,  # noqa: ANN001
-):
-    """Close the tick: the links' midpoint step, the actuators' semi-implicit Euler step under
-    the implicit spring torque, the log (pivots, deflections, springs, ``t, q, v, acc`` at t)
-    and the divergence check.
+def advance(bank, joints, links, acc, settings, t: float, rows, tick: int) -> int:  # noqa: ANN001
+    """Close the tick: log the state at t, advance the actuators (semi-implicit Euler under
+    the implicit spring torque) and the links (midpoint: ``q += h v_mid``, ``v += h acc``) in
+    place, and check for divergence.
 
     Args:
-        plant_c, plant_s: Plant constants and states (n rows); the states are advanced.
-        joint: Per-joint work array (``J_*``).
-        index: (n, 2) q and v index of each actuated joint.
-        h: Tick [s].
-        sim: Settings (``SIM_*``).
-        t: Time at the start of the tick [s].
-        q, v: Configuration [rad] and velocity [rad/s] at t.
-        v_mid: Midpoint velocity [rad/s].
+        bank: ``(actuators, controllers, plants)`` records (n each); the plants advance.
+        joints: :data:`JOINT` records (n).
+        links: The :func:`links_dtype` workspace (one record); ``q, v`` advance to t + h.
         acc: Midpoint acceleration [rad/s^2] (``aba`` at the midpoint).
-        q_new, v_new: Written: the state at t + h.
-        row: This tick's log row.
-        state_row: Written: ``t, q, v, acc``.
+        settings: The :data:`SETTINGS` record (a one-record array).
+        t: Time at the start of the tick [s].
+        rows: The log buffer; row ``tick`` gets pivots, deflections, springs, ``t, q, v, a``.
+        tick: This tick's index.
 
     Returns:
-        -1, or the first diverged rate: ``i < n`` the actuator of joint ``i``, ``n + j`` the
-        model's velocity ``j`` (beyond ``SIM_MAX_SPEED``, or NaN).
+        -1, or the first diverged rate: ``i < n`` the actuator of joint ``i``, ``n + r`` the
+        model's velocity ``r`` (beyond ``max_speed``, or NaN).
     """
-    n, nv = joint.shape[0], v.shape[0]
-    limit_speed = sim[SIM_MAX_SPEED]
-    actuated = sim[SIM_ACTUATED] != 0.0
+    actuators, _, plants = bank
+    links, settings, row = links[0], settings[0], rows[tick]
+    n, h, limit = joints.shape[0], settings.dt, settings.max_speed
     for i in range(n):
-        pc, state = plant_c[i], plant_s[i]
-        spring_i = joint[i, J_SPRING] if actuated else 0.0
+        a, plant, j = actuators[i], plants[i], joints[i]
+        spring_i = j.spring if settings.actuated != 0 else 0.0
         # logged at time t, like q, v and the commands (before the actuator update)
-        row[R_PIVOT * n + i] = kn.lever_of(pc[kn.P_R0], state[1])
-        row[R_DEFLECTION * n + i] = q[index[i, 0]] - state[0]
-        row[R_SPRING * n + i] = spring_i
-        if actuated:
-            rate_pos = state[2] + h * (joint[i, J_E_POS] - pc[kn.P_INV_PP] * spring_i)
-            rate_pivot = state[3] + h * (joint[i, J_E_PIVOT] - pc[kn.P_INV_PV] * spring_i)
-            if not (abs(rate_pos) < limit_speed and abs(rate_pivot) < limit_speed):
+        row.pivot[i] = laws.pivot_of_angle(a, plant.theta_pivot)
+        row.deflection[i] = links.q[j.q_index] - plant.theta_pos
+        row.spring_torque[i] = spring_i
+        if settings.actuated != 0:
+            rate_pos = plant.rate_pos + h * (j.e_pos - a.inv_pp * spring_i)
+            rate_pivot = plant.rate_pivot + h * (j.e_pivot - a.inv_pv * spring_i)
+            if not (abs(rate_pos) < limit and abs(rate_pivot) < limit):
                 return i
-            state[0] += h * rate_pos
-            state[1] += h * rate_pivot
-            state[2] = rate_pos
-            state[3] = rate_pivot
-    state_row[0] = t
-    for r in range(nv):
-        v_new[r] = v[r] + h * acc[r]
-        q_new[r] = q[r] + h * v_mid[r]
-        state_row[1 + r] = q[r]
-        state_row[1 + nv + r] = v[r]
-        state_row[1 + 2 * nv + r] = acc[r]
-    for r in range(nv):
-        if not abs(v_new[r]) < limit_speed:
-            return n + r
-    return -1
+            plant.theta_pos += h * rate_pos
+            plant.theta_pivot += h * rate_pivot
+            plant.rate_pos = rate_pos
+            plant.rate_pivot = rate_pivot
+    row.t = t
+    diverged = -1
+    for r in range(links.v.shape[0]):
+        row.q[r], row.v[r], row.a[r] = links.q[r], links.v[r], acc[r]
+        links.v[r] += h * acc[r]
+        links.q[r] += h * links.v_mid[r]
+        if diverged < 0 and not abs(links.v[r]) < limit:
+            diverged = n + r
+    return diverged

@@ -23,39 +23,24 @@ Common metrics (``metrics.json``; SI unless the key names a unit):
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
 
+from exo_vsa.actuator import kernels
 from exo_vsa.sim.log import SimLog
 
+if TYPE_CHECKING:
+    from exo_vsa.robot import ExoModel
+    from exo_vsa.sim.simulator import Simulator
 
-def finish_log(sim: Any, wall_time: float | None, error: str | None) -> SimLog:
-    """Build the :class:`SimLog` of ``sim`` (a :class:`Simulator`) and its metrics."""
-    from exo_vsa.sim.simulator import _JOINT_COLUMNS
 
-    ticks, n, nv = sim.tick, sim.n, sim.model.nv
-    rows = sim._rows[:ticks]
-    arrays: dict[str, np.ndarray] = {}
-    for c, name in enumerate(_JOINT_COLUMNS):
-        arrays[name] = rows[:, c * n : (c + 1) * n].copy()
-    state = sim._state[:ticks]
-    arrays["t"] = state[:, 0].copy()
-    arrays["q"] = state[:, 1 : 1 + nv].copy()
-    arrays["v"] = state[:, 1 + nv : 1 + 2 * nv].copy()
-    arrays["a"] = state[:, 1 + 2 * nv :].copy()
-    arrays["current"] = np.concatenate([arrays.pop("current_1"), arrays.pop("current_2")], 1)
-    arrays["motor_speed"] = np.concatenate(
-        [arrays.pop("motor_speed_1"), arrays.pop("motor_speed_2")], 1
-    )
-    arrays["q_ref"] = sim._refs[:ticks, :n].copy()
-    arrays["hand_ref"] = sim._refs[:ticks, n:].copy()
-    arrays["allocator_status"] = sim._alloc[:ticks, 0].copy()
-    arrays["allocator_time"] = sim._alloc[:ticks, 1].copy()
-    arrays["tick_time"] = sim._alloc[:ticks, 2].copy()
-    arrays["cartesian_stiffness"] = _forward_fill(sim._cartesian[:ticks])
+def finish_log(sim: Simulator, wall_time: float | None, error: str | None) -> SimLog:
+    """Build the :class:`SimLog` of a run so far (the simulator's recorder, public state) and
+    its metrics."""
     exo = sim.exo
+    arrays = sim.recorder.arrays(sim.tick)
     arrays["hand_position"] = hand_positions(exo, arrays["q"])
     arrays["interaction_torque"] = interaction_torques(
         exo,
@@ -81,17 +66,7 @@ def finish_log(sim: Any, wall_time: float | None, error: str | None) -> SimLog:
     return log
 
 
-def _forward_fill(samples: np.ndarray) -> np.ndarray:
-    """Hold each allocator solve's value until the next one (NaN before the first)."""
-    solved = np.isfinite(samples).all(axis=(1, 2))
-    index = np.where(solved, np.arange(len(samples)), 0)
-    np.maximum.accumulate(index, out=index)
-    filled = samples[index].copy()
-    filled[: np.argmax(solved) if solved.any() else len(samples)] = np.nan
-    return filled
-
-
-def hand_positions(exo: Any, q: np.ndarray) -> np.ndarray:
+def hand_positions(exo: ExoModel, q: np.ndarray) -> np.ndarray:
     """Hand frame positions [m] (N, 3) for configurations (N, nq), with Pinocchio."""
     model, data = exo.model, exo.model.createData()
     out = np.empty((len(q), 3))
@@ -102,7 +77,7 @@ def hand_positions(exo: Any, q: np.ndarray) -> np.ndarray:
 
 
 def interaction_torques(
-    exo: Any, q: np.ndarray, v: np.ndarray, a: np.ndarray, applied: np.ndarray
+    exo: ExoModel, q: np.ndarray, v: np.ndarray, a: np.ndarray, applied: np.ndarray
 ) -> np.ndarray:
     """Torque the exoskeleton applies to the arm [N·m] (N, n): arm-alone inverse dynamics
     (Pinocchio ``rnea`` of ``exo.arm_model``) minus the other torques acting on the arm
@@ -123,7 +98,7 @@ def _rms(x: np.ndarray) -> float | None:
     return float(np.sqrt(np.mean(x**2))) if x.size else None
 
 
-def common_metrics(log: SimLog, sim: Any, wall_time: float | None) -> dict[str, Any]:
+def common_metrics(log: SimLog, sim: Simulator, wall_time: float | None) -> dict[str, Any]:
     """The metrics every task reports (module docstring)."""
     exo, dt = sim.exo, log.dt
     duration = len(log) * dt
@@ -133,11 +108,7 @@ def common_metrics(log: SimLog, sim: Any, wall_time: float | None) -> dict[str, 
     tracking_hand = _rms(hand_error) if np.isfinite(hand_error).any() else None
     interaction = log.interaction_torque
     finite = interaction[np.isfinite(interaction)]
-    bounds = np.empty_like(log.pivot)
-    structure = sim.dynamics.structural_stiffness
-    for i, params in enumerate(exo.actuator_params):
-        pivot = np.clip(log.pivot[:, i], 0.0, params.stroke)
-        bounds[:, i] = stop_deflection(params, structure, pivot)
+    bounds = stop_deflections(sim.bank.actuators, log.pivot)
     with np.errstate(divide="ignore", invalid="ignore"):
         fraction = np.where(bounds > 0, np.abs(log.deflection) / bounds, 0.0)
     v_act = log.v[:, list(exo.v_indices)]
@@ -182,14 +153,14 @@ def common_metrics(log: SimLog, sim: Any, wall_time: float | None) -> dict[str, 
     }
 
 
-def stop_deflection(params: Any, structure: float, pivot: np.ndarray) -> np.ndarray:
-    """Deflection [rad] where the hard stop engages at each pivot [m]: the VSM's
-    ``max_deflection`` grown by the structure in series, ``(1 + delta / k_struct)`` (as
-    :class:`~exo_vsa.actuator.DSOVSA` models it); inf at the rigid end."""
-    from exo_vsa.actuator import vsm
-
-    bound = np.asarray(vsm.max_deflection(params, pivot), dtype=float)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        delta = np.asarray(vsm.stiffness(params, pivot), dtype=float)
-        grown = bound * (1.0 + delta / structure)
-    return np.where(pivot >= params.stroke, np.inf, grown)
+def stop_deflections(actuators: Any, pivot: np.ndarray) -> np.ndarray:
+    """Deflection [rad] where the hard stop engages (N, n) at pivots (N, n) [m]:
+    :func:`exo_vsa.actuator.kernels.contact_deflection` of each joint's actuator record (the
+    spring's travel grown by the structure in series; inf at the rigid end)."""
+    out = np.empty(pivot.shape)
+    for i in range(pivot.shape[1]):
+        record = actuators[i]
+        stroke = float(record["stroke"])
+        for k, value in enumerate(pivot[:, i].tolist()):
+            out[k, i] = kernels.contact_deflection(record, min(max(value, 0.0), stroke))
+    return out

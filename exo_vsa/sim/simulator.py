@@ -1,15 +1,19 @@
 """The closed-loop multi-joint simulator: exo + arm, DSO-VSAs, allocator, cascade PIs.
 
-One tick (period ``dt``, default 1 ms):
+One tick (period ``dt``, default 1 ms), :meth:`Simulator.step`:
 
-1. Sensors: each actuator's two motor encoders and the output encoder, quantised.
-2. Task: at the allocator rate (default 100 Hz) :meth:`Task.target` -> allocator -> each
-   joint's stiffness; every tick :meth:`Task.command` -> ``(q_eq, tau_ff)``.
-3. Each joint's :class:`~exo_vsa.actuator.CascadePI` renders the allocated stiffness through
-   the equilibrium (reference section 4) -> motor currents.
-4. Dynamics: the actuators' state derivatives (:meth:`DSOVSA.derivative`) together with
-   Pinocchio's forward dynamics (``aba``) of exo + arm under spring torques, patient torques,
-   range-of-motion stops and external forces -> integration.
+1. Allocate (at the allocator rate, default 100 Hz): :meth:`Task.target` -> allocator -> each
+   joint's stiffness and feed-forward bound, held until the next solve.
+2. Task: every tick :meth:`Task.command` -> ``(q_eq, tau_ff)``, the references, and the
+   patient's joint torques.
+3. Sense and control (compiled, :func:`exo_vsa.sim.kernel.control`): each actuator's two motor
+   encoders and the output encoder, quantised; each joint's cascade PI renders the allocated
+   stiffness through the equilibrium (reference section 4) -> motor currents; the actuators'
+   state derivatives; the range-of-motion stops. Then the task's external wrench, ``J^T F``.
+4. Spring solve: Pinocchio's forward dynamics (``aba``) of exo + arm under the other torques
+   and the implicit spring torques (:func:`~exo_vsa.sim.kernel.spring_solve`, below).
+5. Integrate and record: the links' explicit midpoint (a second ``aba``), the actuators'
+   semi-implicit Euler step, this tick's log row (:mod:`exo_vsa.sim.recorder`).
 
 Integration (linearly implicit in the springs). The spring between link ``q_i`` and internal
 gear ``theta_i`` reaches 39,000 N·m/rad near the rigid end (1e5 in rigid mode), against link
@@ -45,19 +49,27 @@ import math
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
 
-from exo_vsa.actuator import DSOVSA, CascadeGains, CascadePI, DynamicsParams, dtm, vsm
+from exo_vsa._numba import records
+from exo_vsa.actuator import CascadeGains, DynamicsParams, dtm, laws
 from exo_vsa.allocation import Allocation, AllocatorSettings, ImpedanceAllocator
 from exo_vsa.exceptions import ExoVsaError, ParameterError, SimulationError
 from exo_vsa.patients import PatientModel
 from exo_vsa.sim import kernel
+from exo_vsa.sim.bank import ActuatorBank
 from exo_vsa.sim.log import SimLog
+from exo_vsa.sim.metrics import finish_log
+from exo_vsa.sim.recorder import Recorder
 from exo_vsa.tasks import Task
+from exo_vsa.validation import check_finite_fields
+
+if TYPE_CHECKING:
+    from exo_vsa.robot import ExoModel
 
 
 @dataclass(frozen=True)
@@ -106,62 +118,73 @@ class SimSettings:
     progress: bool | None = None
 
     def __post_init__(self) -> None:
-        for name in ("dt", "allocator_rate", "initial_pivot", "max_speed"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ParameterError(name, value, "a finite value > 0")
-        for name in ("output_encoder_resolution", "limit_stiffness", "limit_damping"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ParameterError(name, value, "a finite value >= 0")
+        positive = ("dt", "allocator_rate", "initial_pivot", "max_speed")
+        others = ("output_encoder_resolution", "limit_stiffness", "limit_damping")
+        check_finite_fields(self, 0.0, positive + others, positive=positive)
+        if self.motor_encoder_resolution is not None:
+            check_finite_fields(self, 0.0, ("motor_encoder_resolution",))
         if self.allocator_rate * self.dt > 1.0 + 1e-12:
             raise ParameterError(
                 "allocator_rate", self.allocator_rate, f"<= 1/dt = {1.0 / self.dt} Hz"
             )
 
 
-#: Log columns per actuated joint, in buffer order.
-_JOINT_COLUMNS = (
-    "q_eq",
-    "torque_ff",
-    "stiffness",
-    "pivot",
-    "deflection",
-    "spring_torque",
-    "patient_torque",
-    "limit_torque",
-    "current_1",
-    "current_2",
-    "motor_speed_1",
-    "motor_speed_2",
-    "hard_stop",
-    "limit_contact",
-    "envelope_cut",
-    "rejected",
-    "external_torque",
-    "torque_cut",
-)
+STAGES = ("allocator", "task", "control", "dynamics")
+
+
+class StageTimer:
+    """Wall time per stage of the tick [s], accumulated over the run (bookkeeping only).
+
+    Attributes:
+        totals: Seconds spent in each of :data:`STAGES`.
+        tick: Wall time of the last tick [s].
+    """
+
+    __slots__ = ("_last", "_start", "tick", "totals")
+
+    def __init__(self) -> None:
+        self.totals = [0.0] * len(STAGES)
+        self._start = self._last = self.tick = 0.0
+
+    def start(self) -> None:
+        """Mark the start of a tick."""
+        self._start = self._last = time.perf_counter()
+
+    def lap(self, stage: int) -> None:
+        """Charge the time since the last mark to ``stage``."""
+        now = time.perf_counter()
+        self.totals[stage] += now - self._last
+        self._last = now
+        self.tick = now - self._start
 
 
 class Simulator:
     """Step-by-step closed-loop simulation of an exoskeleton with DSO-VSAs.
 
     Args:
-        exo: The ``ExoModel`` (any fixed-base serial arm from :func:`load_exoskeleton`).
+        exo: The exoskeleton model (any fixed-base serial arm from :func:`load_exoskeleton`).
         task: The task (therapy mode).
         patient: The patient model; default: ``task.patient()``.
         settings: Simulator parameters.
-        allocator_settings: Allocator parameters (its period follows ``allocator_rate``).
+        allocator_settings: Allocator parameters (its period follows ``allocator_rate``, its
+            initial pivot ``initial_pivot``).
         dynamics: Actuator dynamics parameters (motors, inertias, contacts), for every joint.
         duration: Planned duration [s] (sizes the log; :meth:`step` may go beyond it, the log
             grows).
         on_tick: Optional callback ``f(t, q, extras)`` after every tick (a viewer subscribes
             here; it should return quickly).
+
+    Attributes:
+        bank: The actuators and their controllers (:class:`~exo_vsa.sim.bank.ActuatorBank`).
+        joints: Per-joint records (:data:`exo_vsa.sim.kernel.JOINT`).
+        links: The links' workspace record (``q, v`` advance in place).
+        recorder: The log buffer (:class:`~exo_vsa.sim.recorder.Recorder`).
+        timer: Wall time per stage (:class:`StageTimer`).
     """
 
     def __init__(
         self,
-        exo: Any,
+        exo: ExoModel,
         task: Task,
         patient: PatientModel | None = None,
         settings: SimSettings | None = None,
@@ -183,12 +206,13 @@ class Simulator:
                 "a chain with nq == nv (revolute or "
                 "prismatic joints, no free-flyer, spherical or continuous joints)",
             )
+        for p in exo.actuator_params:
+            if not s.initial_pivot < p.stroke:
+                raise ParameterError(
+                    "initial_pivot", s.initial_pivot, f"< the stroke {p.stroke} m (the rigid end)"
+                )
         self.model, self.data = model, model.createData()
-        self.n = len(exo.joint_names)
-        self.v_idx = list(exo.v_indices)
-        self.q_idx = list(exo.q_indices)
-        self.dt = s.dt
-        self.duration = duration
+        self.n, self.dt, self.duration = len(exo.joint_names), s.dt, duration
         q0 = np.array(task.setup(exo, duration, s.dt), dtype=float)
         if q0.shape != (model.nq,) or not np.isfinite(q0).all():
             raise ParameterError("initial q", q0, f"({model.nq},) finite angles [rad]")
@@ -197,60 +221,57 @@ class Simulator:
         period = 1.0 / s.allocator_rate
         base = allocator_settings or AllocatorSettings()
         self.allocator = ImpedanceAllocator(
-            exo,
-            AllocatorSettings(
-                **{**base.__dict__, "period": period, "initial_pivot": s.initial_pivot}
-            ),
+            exo, replace(base, period=period, initial_pivot=s.initial_pivot)
         )
         self.allocate_every = max(1, round(period / s.dt))
         self.dynamics = dynamics or DynamicsParams()
-        self._actuators = [DSOVSA(p, self.dynamics) for p in exo.actuator_params]
-        self.controllers = [
-            CascadePI(p, self.dynamics, _gains_for(s.dt)) for p in exo.actuator_params
-        ]
-        self.lower = [float(x) for x in exo.lower]
-        self.upper = [float(x) for x in exo.upper]
-        self.q = q0
-        self.v = np.zeros(model.nv)
-        self.t = 0.0
-        self.tick = 0
+        self.bank = ActuatorBank(exo.actuator_params, self.dynamics, CascadeGains(rate=1 / s.dt))
+        self.joints = self._joint_records()
+        self._settings = _settings_record(s)
+        self.links = links = records(kernel.links_dtype(model.nv, self.n))
+        self._q, self._v, self._tau, self._q_mid, self._v_mid = (
+            links[name][0] for name in ("q", "v", "tau", "q_mid", "v_mid")
+        )
+        self._q[:] = q0
+        self._v_index = np.array(exo.v_indices, dtype=int)
+        self.t, self.tick = 0.0, 0
         self.allocation: Allocation | None = None
-        self._init_actuators()
-        self._bank()
-        self._buffers(max(1, math.ceil(duration / s.dt)))
-        self.failures = 0
-        self.rejected_targets = 0
+        self.recorder = Recorder(self.n, model.nv, math.ceil(duration / s.dt))
+        self.failures = self.rejected_targets = 0
+        self.timer = StageTimer()
         self._dof_names = _dof_names(model)
-        #: Accumulated wall time per stage [s]: allocator, task, control, dynamics, log.
-        self.stage_time = [0.0] * 5
+        self._start_in_equilibrium()
+
+    # ------------------------------------------------------------------------------ state
+    @property
+    def q(self) -> np.ndarray:
+        """Configuration [rad] (a copy)."""
+        return self._q.copy()
 
     @property
-    def actuators(self) -> list[DSOVSA]:
-        """The actuators, their ``state`` a snapshot of the last tick's (the compiled bank
-        holds the state while running: assigning ``state`` here does not reach it)."""
-        for act, state in zip(self._actuators, self._plant_s.tolist(), strict=True):
-            act.state = state
-        return self._actuators
+    def v(self) -> np.ndarray:
+        """Velocity [rad/s] (a copy)."""
+        return self._v.copy()
 
     @property
     def stiffness(self) -> list[float]:
         """Stiffness each joint renders until the next solve [N·m/rad] (before the first: the
         stiffness at ``initial_pivot``). Assignable (one value >= 0 per joint)."""
-        return self._joint[:, kernel.J_STIFFNESS].tolist()  # type: ignore[no-any-return]
+        return self.joints["stiffness"].tolist()  # type: ignore[no-any-return]
 
     @stiffness.setter
     def stiffness(self, values: Any) -> None:
-        self._joint[:, kernel.J_STIFFNESS] = self._per_joint("stiffness", values, "N·m/rad")
+        self.joints["stiffness"] = self._per_joint("stiffness", values, "N·m/rad")
 
     @property
     def torque_limit(self) -> list[float]:
         """Torque each joint may be commanded until the next solve [N·m] (before the first:
         the nominal torque). Assignable (one value >= 0 per joint)."""
-        return self._joint[:, kernel.J_TORQUE_LIMIT].tolist()  # type: ignore[no-any-return]
+        return self.joints["torque_limit"].tolist()  # type: ignore[no-any-return]
 
     @torque_limit.setter
     def torque_limit(self, values: Any) -> None:
-        self._joint[:, kernel.J_TORQUE_LIMIT] = self._per_joint("torque_limit", values, "N·m")
+        self.joints["torque_limit"] = self._per_joint("torque_limit", values, "N·m")
 
     def _per_joint(self, name: str, values: Any, unit: str) -> np.ndarray:
         array = np.asarray(values, dtype=float)
@@ -259,236 +280,181 @@ class Simulator:
         return array
 
     # ------------------------------------------------------------------------------ setup
-    def _init_actuators(self) -> None:
-        """Pivots at ``initial_pivot``; internal gears pre-deflected to hold the task's
-        feed-forward torque at t = 0 (the run starts in static equilibrium)."""
-        _, torque = self.task.command(0.0, self.q, self.v)
-        for i, act in enumerate(self._actuators):
-            p = act.params
-            theta_pivot = float(vsm.angle_from_pivot(p, self.settings.initial_pivot))
-            q_i = float(self.q[self.q_idx[i]])
-            act.state = [q_i, theta_pivot, 0.0, 0.0]
-            if self.settings.actuators:
-                # torque on link = -k (q - theta_pos) = tau_ff  ->  theta_pos = q + tau_ff / k
-                act.state[0] = q_i + float(torque[i]) / act.stiffness(act.state)
-            self.controllers[i].reset()
-            if self.settings.actuators:
-                # motors already holding the load: ring carries alpha, sun (1 - alpha) of it
-                ring, sun = dtm.torque_split(p, float(torque[i]))
-                m1, m2 = act.dynamics.motor_1, act.dynamics.motor_2
-                self.controllers[i].preload(
-                    ring / p.ratio_ring / m1.torque_constant, sun / p.ratio_sun / m2.torque_constant
-                )
-
-    def _bank(self) -> None:
-        """The compiled bank's arrays (:mod:`exo_vsa.sim.kernel`): the controllers' states
-        become rows of one array (each controller keeps a view of its row)."""
-        s, n, nv = self.settings, self.n, self.model.nv
-        self._ctrl_c = np.array([c._c for c in self.controllers])
-        self._ctrl_s = np.array([c._s for c in self.controllers])
-        for i, controller in enumerate(self.controllers):
-            controller._s = self._ctrl_s[i]
-        self._plant_c = np.array([act._p for act in self._actuators])
-        self._plant_s = np.array([act.state for act in self._actuators], dtype=float)
-        joint = np.zeros((n, kernel.JOINT_COLUMNS))
-        for i, p in enumerate(self.exo.actuator_params):
+    def _joint_records(self) -> Any:
+        """Per-joint indices, encoder resolution, stops, and the allocation before the first
+        solve (the stiffness at ``initial_pivot``, the nominal torque)."""
+        s, exo = self.settings, self.exo
+        joints = records(kernel.JOINT, self.n)
+        for i, p in enumerate(exo.actuator_params):
+            j = joints[i]
+            j["q_index"], j["v_index"] = exo.q_indices[i], exo.v_indices[i]
             resolution = s.motor_encoder_resolution
-            joint[i, kernel.J_RESOLUTION] = (
-                p.encoder_resolution if resolution is None else resolution
-            )
-        joint[:, kernel.J_LOWER] = self.lower
-        joint[:, kernel.J_UPPER] = self.upper
-        params = self.exo.actuator_params
-        joint[:, kernel.J_STIFFNESS] = [vsm.stiffness(p, s.initial_pivot) for p in params]
-        joint[:, kernel.J_TORQUE_LIMIT] = [p.nominal_torque for p in params]
-        self._joint = joint
-        self._index = np.array([self.exo.q_indices, self.exo.v_indices], dtype=np.int64).T.copy()
-        sim = np.zeros(kernel.SIM_CONSTANTS)
-        sim[kernel.SIM_OUTPUT_RESOLUTION] = s.output_encoder_resolution
-        sim[kernel.SIM_ACTUATED] = float(s.actuators)
-        sim[kernel.SIM_LIMITS] = float(s.limits)
-        sim[kernel.SIM_LIMIT_STIFFNESS] = s.limit_stiffness
-        sim[kernel.SIM_LIMIT_DAMPING] = s.limit_damping
-        sim[kernel.SIM_MAX_SPEED] = s.max_speed
-        self._sim_c = sim
-        self._shape = (n,)
-        self._tau = np.zeros(nv)
-        self._matrix = np.zeros((n, n))
-        self._q_mid, self._v_mid = np.zeros(nv), np.zeros(nv)
+            j["encoder_resolution"] = p.encoder_resolution if resolution is None else resolution
+            j["lower"], j["upper"] = float(exo.lower[i]), float(exo.upper[i])
+            j["stiffness"] = laws.stiffness(self.bank.actuators[i], s.initial_pivot)
+            j["torque_limit"] = p.nominal_torque
+        return joints
 
-    def _buffers(self, ticks: int) -> None:
-        n, nv = self.n, self.model.nv
-        self._rows = np.empty((ticks, len(_JOINT_COLUMNS) * n))
-        self._state = np.empty((ticks, 3 * nv + 1))  # t, q, v, a
-        self._refs = np.full((ticks, n + 3), np.nan)
-        self._alloc = np.full((ticks, 3), np.nan)  # status, time, tick wall time
-        self._cartesian = np.full((ticks, 3, 3), np.nan)
-
-    def _grow(self) -> None:
-        for name in ("_rows", "_state", "_refs", "_alloc"):
-            old = getattr(self, name)
-            new = np.full((2 * len(old),) + old.shape[1:], np.nan)
-            new[: len(old)] = old
-            setattr(self, name, new)
-        old = self._cartesian
-        self._cartesian = np.full((2 * len(old), 3, 3), np.nan)
-        self._cartesian[: len(old)] = old
+    def _start_in_equilibrium(self) -> None:
+        """Pivots at ``initial_pivot``; internal gears pre-deflected to hold the task's
+        feed-forward torque at t = 0, motors already carrying it (ring alpha, sun 1 - alpha)."""
+        _, torque = self.task.command(0.0, self._q, self._v)
+        actuated = self.settings.actuators
+        for i, p in enumerate(self.exo.actuator_params):
+            a = self.bank.actuators[i]
+            theta_pivot = laws.angle_of_pivot(a, self.settings.initial_pivot)
+            theta_pos = float(self._q[self.exo.q_indices[i]])
+            if actuated:
+                # torque on link = -k (q - theta_pos) = tau_ff  ->  theta_pos = q + tau_ff / k
+                stiffness = laws.series_stiffness(a, laws.pivot_of_angle(a, theta_pivot))
+                theta_pos += float(torque[i]) / stiffness
+                ring, sun = dtm.torque_split(p, float(torque[i]))
+                m1, m2 = self.dynamics.motor_1, self.dynamics.motor_2
+                self.bank.preload(
+                    i,
+                    ring / p.ratio_ring / m1.torque_constant,
+                    sun / p.ratio_sun / m2.torque_constant,
+                )
+            self.bank.set_plant_state(i, [theta_pos, theta_pivot, 0.0, 0.0])
 
     # ------------------------------------------------------------------------------ one tick
     def step(self) -> None:
-        """Advance the simulation by one tick.
+        """Advance by one tick: allocate (at its rate), task, sense and control, spring solve,
+        integrate, record (the module docstring's tick).
 
         Raises:
             SimulationError: On a NaN or a divergence (naming the joint and the time); the
                 log up to the previous tick is kept (:meth:`log`).
         """
-        clock = time.perf_counter
-        start = clock()
-        n, h = self.n, self.dt
-        q, v, t, k = self.q, self.v, self.t, self.tick
-        if k >= len(self._rows):
-            self._grow()
-        alloc_row = self._alloc[k]
-        # -- allocator (at its rate)
+        timer, recorder = self.timer, self.recorder
+        timer.start()
+        k, t = self.tick, self.t
+        recorder.reserve(k)
         if k % self.allocate_every == 0:
-            self._allocate(t, q, v, k, alloc_row)
-        else:
-            alloc_row[0] = -1.0
-        t_alloc = clock()
-        # -- task torque path (every tick)
-        q_eq, torque_ff = self.task.command(t, q, v)
-        q_ref, hand_ref = self.task.reference(t)
-        refs = self._refs[k]
-        if q_ref is not None:
-            refs[:n] = q_ref
-        if hand_ref is not None:
-            refs[n:] = hand_ref
-        patient = self.patient.torque(t, q, v)
-        t_task = clock()
-        # -- sensors, feed-forward bound, controllers, actuator derivatives, stops (compiled)
-        model, data, joint, index, tau = self.model, self.data, self._joint, self._index, self._tau
-        q_eq = np.asarray(q_eq, dtype=float)
-        torque_ff = np.asarray(torque_ff, dtype=float)
-        patient = np.asarray(patient, dtype=float)
-        shape = self._shape
-        if q_eq.shape != shape or torque_ff.shape != shape or patient.shape != shape:
-            # the compiled loop does not bounds-check: refuse before it runs
-            for name, value in (("q_eq", q_eq), ("tau_ff", torque_ff), ("patient", patient)):
-                if value.shape != shape:
-                    raise ParameterError(name, value.shape, f"shape {shape}, one per joint")
-        row = self._rows[k]
+            self._allocate(t, k)
+        timer.lap(0)
+        q_eq, torque_ff, patient = self._commands(t, k)
+        timer.lap(1)
         kernel.control(
-            self._ctrl_c,
-            self._ctrl_s,
-            self._plant_c,
-            self._plant_s,
-            joint,
-            q,
-            v,
+            self.bank.arrays,
+            self.joints,
+            self.links,
             q_eq,
             torque_ff,
             patient,
-            index,
-            self._sim_c,
-            h,
-            row,
-            tau,
+            self._settings,
+            recorder.rows,
+            k,
         )
-        wrench = self.task.external_wrench(t, q, v)
-        if wrench is not None:
-            jac = pin.computeFrameJacobian(
-                model, data, q, self.exo.hand_frame_id, pin.LOCAL_WORLD_ALIGNED
-            )
-            external = jac.T @ wrench
-            tau += external
-            row[kernel.R_EXTERNAL * n : (kernel.R_EXTERNAL + 1) * n] = external[index[:, 1]]
-        t_control = clock()
-        # -- links: explicit part, the implicit spring solve, explicit midpoint (docstring)
-        acc = pin.aba(model, data, q, v, tau)
-        q_mid, v_mid = self._q_mid, self._v_mid
-        actuated = self.settings.actuators
-        if actuated:
-            minv = pin.computeMinverse(model, data, q)
+        self._external_wrench(t, k)
+        timer.lap(2)
+        self._integrate(t, k)
+        timer.lap(3)
+        recorder.columns["tick_time"][k] = timer.tick
+        self.tick, self.t = k + 1, (k + 1) * self.dt
+        if self.on_tick is not None:
+            self._notify(self.on_tick)
+
+    def _allocate(self, t: float, k: int) -> None:
+        """One allocator solve; an invalid task target is held and recorded, never raised."""
+        try:
+            target = self.task.target(t, self._q, self._v)
+            allocation = self.allocator.solve(self._q, target)
+        except ExoVsaError:
+            self.rejected_targets += 1
+            self.recorder.columns["allocator_status"][k] = 0.0
+            return
+        self.allocation = allocation
+        self.joints["stiffness"] = allocation.stiffness
+        self.joints["torque_limit"] = self.allocator.torque_limit(allocation)
+        self.failures += int(allocation.fallback)
+        columns = self.recorder.columns
+        columns["allocator_status"][k] = 0.0 if allocation.fallback else 1.0
+        columns["allocator_time"][k] = allocation.solve_time
+        columns["cartesian_stiffness"][k] = allocation.cartesian_stiffness
+
+    def _commands(self, t: float, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The task's ``(q_eq, tau_ff)``, its references (recorded) and the patient's torques,
+        checked before the compiled loop reads them (it does not bounds-check)."""
+        q, v = self._q, self._v
+        q_eq, torque_ff = self.task.command(t, q, v)
+        q_ref, hand_ref = self.task.reference(t)
+        if q_ref is not None:
+            self.recorder.columns["q_ref"][k] = q_ref
+        if hand_ref is not None:
+            self.recorder.columns["hand_ref"][k] = hand_ref
+        patient = self.patient.torque(t, q, v)
+        inputs = (
+            np.asarray(q_eq, dtype=float),
+            np.asarray(torque_ff, dtype=float),
+            np.asarray(patient, dtype=float),
+        )
+        shape = (self.n,)
+        for name, value in zip(("q_eq", "tau_ff", "patient"), inputs, strict=True):
+            if value.shape != shape:
+                raise ParameterError(name, value.shape, f"shape {shape}, one per joint")
+        return inputs
+
+    def _external_wrench(self, t: float, k: int) -> None:
+        """The task's wrench at the hand as joint torques ``J^T F`` (added to the others)."""
+        wrench = self.task.external_wrench(t, self._q, self._v)
+        if wrench is None:
+            return
+        jac = pin.computeFrameJacobian(
+            self.model, self.data, self._q, self.exo.hand_frame_id, pin.LOCAL_WORLD_ALIGNED
+        )
+        external = jac.T @ wrench
+        self._tau += external
+        self.recorder.columns["external_torque"][k] = external[self._v_index]
+
+    def _integrate(self, t: float, k: int) -> None:
+        """The implicit spring solve, the explicit midpoint of the links and the actuators'
+        update (module docstring); checks for NaN and divergence."""
+        model, data, h = self.model, self.data, self.dt
+        acc = pin.aba(model, data, self._q, self._v, self._tau)
+        if self.settings.actuators:
+            minv = pin.computeMinverse(model, data, self._q)
             failed = kernel.spring_solve(
-                minv, acc, self._plant_c, joint, index, h, tau, self._matrix, q, v, q_mid, v_mid
+                minv, acc, self.bank.actuators, self.joints, self.links, self._settings
             )
             if failed >= 0:
-                joint_name = self.exo.joint_names[failed]
+                name = self.exo.joint_names[failed]
                 raise SimulationError(
-                    f"joint {joint_name!r}: the implicit spring solve is not positive definite "
+                    f"joint {name!r}: the implicit spring solve is not positive definite "
                     f"at t = {t:.4f} s (a NaN, or a spring without any damping)",
-                    joint=joint_name,
+                    joint=name,
                     time=t,
                 )
         else:
-            kernel.midpoint(q, v, acc, h, q_mid, v_mid)
-        acc = pin.aba(model, data, q_mid, v_mid, tau)
-        q_new, v_new = np.empty(model.nq), np.empty(model.nv)
+            kernel.half_step(self.links, acc, self._settings)
+        acc = pin.aba(model, data, self._q_mid, self._v_mid, self._tau)
         diverged = kernel.advance(
-            self._plant_c,
-            self._plant_s,
-            joint,
-            index,
-            h,
-            self._sim_c,
-            t,
-            q,
-            v,
-            v_mid,
-            acc,
-            q_new,
-            v_new,
-            row,
-            self._state[k],
+            self.bank.arrays, self.joints, self.links, acc, self._settings, t, self.recorder.rows, k
         )
         if diverged >= 0:
-            if diverged < n:
-                self._diverged(self.exo.joint_names[diverged], t + h, "actuator")
-            j = diverged - n
-            self._diverged(self._dof_names[j], t + h, f"rate {float(v_new[j])!r} rad/s")
-        t_dynamics = clock()
-        self.q, self.v = q_new, v_new
-        self.t = (k + 1) * h
-        self.tick = k + 1
-        end = clock()
-        alloc_row[2] = end - start
-        stages = self.stage_time
-        stages[0] += t_alloc - start
-        stages[1] += t_task - t_alloc
-        stages[2] += t_control - t_task
-        stages[3] += t_dynamics - t_control
-        stages[4] += end - t_dynamics
-        if self.on_tick is not None:
-            springs = joint[:, kernel.J_SPRING].tolist() if actuated else [0.0] * n
-            extras: dict[str, Any] = {"stiffness": self.stiffness, "spring_torque": springs}
-            if self.allocation is not None:
-                extras["cartesian_stiffness"] = self.allocation.cartesian_stiffness
-            self.on_tick(self.t, self.q, extras)
+            self._diverged(diverged, t + h)
 
-    def _allocate(self, t: float, q: np.ndarray, v: np.ndarray, k: int, row: np.ndarray) -> None:
-        """One allocator solve; an invalid task target is held and recorded, never raised."""
-        try:
-            target = self.task.target(t, q, v)
-            allocation = self.allocator.solve(q, target)
-        except ExoVsaError:
-            self.rejected_targets += 1
-            row[0] = 0.0
-            return
-        self.allocation = allocation
-        self._joint[:, kernel.J_STIFFNESS] = allocation.stiffness
-        self._joint[:, kernel.J_TORQUE_LIMIT] = self.allocator.torque_limit(allocation)
-        row[0] = 0.0 if allocation.fallback else 1.0
-        row[1] = allocation.solve_time
-        self.failures += int(allocation.fallback)
-        self._cartesian[k] = allocation.cartesian_stiffness
-
-    def _diverged(self, joint: str, t: float, what: str) -> None:
+    def _diverged(self, index: int, t: float) -> None:
+        if index < self.n:
+            name, what = self.exo.joint_names[index], "actuator"
+        else:
+            name = self._dof_names[index - self.n]
+            what = f"rate {float(self._v[index - self.n])!r} rad/s"
         raise SimulationError(
-            f"joint {joint!r} diverged at t = {t:.4f} s ({what}; limit "
+            f"joint {name!r} diverged at t = {t:.4f} s ({what}; limit "
             f"{self.settings.max_speed} rad/s)",
-            joint=joint,
+            joint=name,
             time=t,
         )
+
+    def _notify(self, callback: Callable[[float, np.ndarray, dict[str, Any]], object]) -> None:
+        """Hand the viewer the state (it should return quickly)."""
+        actuated = self.settings.actuators
+        springs = self.joints["spring"].tolist() if actuated else [0.0] * self.n
+        extras: dict[str, Any] = {"stiffness": self.stiffness, "spring_torque": springs}
+        if self.allocation is not None:
+            extras["cartesian_stiffness"] = self.allocation.cartesian_stiffness
+        callback(self.t, self.q, extras)
 
     # ------------------------------------------------------------------------------ running
     def run(self, duration: float | None = None) -> SimLog:
@@ -502,9 +468,9 @@ class Simulator:
         if show is None:
             show = sys.stderr.isatty()
         bar = _progress(ticks, show, self.task.name)
-        wall = time.perf_counter()
         pace = self.settings.realtime
-        started, t0 = wall, self.t
+        wall = started = time.perf_counter()
+        t0 = self.t
         try:
             for j in range(ticks):
                 self.step()
@@ -524,12 +490,20 @@ class Simulator:
 
     def log(self, wall_time: float | None = None, error: str | None = None) -> SimLog:
         """The log of every tick so far, with derived arrays and metrics."""
-        from exo_vsa.sim.metrics import finish_log
-
         return finish_log(self, wall_time, error)
 
 
-STAGES = ("allocator", "task", "control", "dynamics", "log")
+def _settings_record(s: SimSettings) -> Any:
+    """The :data:`exo_vsa.sim.kernel.SETTINGS` record of the simulator's parameters (in a
+    one-record array, the form the kernels take)."""
+    array = records(kernel.SETTINGS)
+    record = array[0]
+    record["dt"] = s.dt
+    record["output_resolution"] = s.output_encoder_resolution
+    record["actuated"], record["limits"] = int(s.actuators), int(s.limits)
+    record["limit_stiffness"], record["limit_damping"] = s.limit_stiffness, s.limit_damping
+    record["max_speed"] = s.max_speed
+    return array
 
 
 def _dof_names(model: Any) -> list[str]:
@@ -542,11 +516,6 @@ def _dof_names(model: Any) -> list[str]:
     return names
 
 
-def _gains_for(dt: float) -> CascadeGains:
-    """Default cascade PI gains at the simulator's control rate 1/dt [Hz]."""
-    return CascadeGains(rate=1.0 / dt)
-
-
 def _progress(total: int, show: bool, name: str) -> Any:
     if not show or total < 1000:
         return None
@@ -556,7 +525,7 @@ def _progress(total: int, show: bool, name: str) -> Any:
 
 
 def simulate(
-    exo: Any,
+    exo: ExoModel,
     task: Task,
     duration: float | None = None,
     patient: PatientModel | None = None,
@@ -590,4 +559,4 @@ def simulate(
     return log
 
 
-__all__ = ["STAGES", "SimSettings", "Simulator", "simulate"]
+__all__ = ["STAGES", "SimSettings", "Simulator", "StageTimer", "simulate"]

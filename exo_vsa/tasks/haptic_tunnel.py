@@ -11,10 +11,10 @@ import pinocchio as pin
 from exo_vsa.allocation import ImpedanceTarget
 from exo_vsa.exceptions import ParameterError
 from exo_vsa.patients import CompositePatient, PatientModel, RelaxedArm, VoluntaryEffort
-from exo_vsa.validation import scalar
 from exo_vsa.tasks.ik import hand_path_ik
 from exo_vsa.tasks.reference_task import ReferenceTask, TargetCache
 from exo_vsa.tasks.trajectory import waypoint_reference
+from exo_vsa.validation import scalar
 
 
 def tunnel_stiffness(tangent: np.ndarray, across: float, along: float) -> np.ndarray:

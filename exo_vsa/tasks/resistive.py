@@ -10,8 +10,8 @@ import numpy as np
 from exo_vsa.actuator import vsm
 from exo_vsa.allocation import ImpedanceTarget
 from exo_vsa.patients import CompositePatient, PatientModel, RelaxedArm, VoluntaryEffort
-from exo_vsa.validation import check_joint_count, per_joint, scalar
 from exo_vsa.tasks.reference_task import ReferenceTask, TargetCache
+from exo_vsa.validation import check_joint_count, per_joint, scalar
 
 
 @dataclass(frozen=True)

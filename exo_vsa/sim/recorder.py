@@ -1,0 +1,139 @@
+"""The simulator's log buffer: one record per tick, its growth, and the arrays of a
+:class:`~exo_vsa.sim.log.SimLog`.
+
+:data:`COLUMNS` declares every logged quantity once (name, shape, unit, meaning); the row dtype
+is built from it, the compiled kernels write the fields by name (:mod:`exo_vsa.sim.kernel`) and
+:meth:`Recorder.arrays` turns the buffer into the log's named arrays. Shapes: ``"tick"`` one
+value, ``"dof"`` one per velocity index (nv), ``"joint"`` one per actuated joint (n),
+``"hand"`` (3,), ``"matrix"`` (3, 3). Columns whose default is NaN start as NaN (a reference or
+a solve may be absent on a tick).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from exo_vsa._numba import record_dtype, records
+
+
+@dataclass(frozen=True)
+class Column:
+    """One logged quantity.
+
+    Attributes:
+        name: Field name (and the log's array name unless merged, see :meth:`Recorder.arrays`).
+        shape: ``"tick"``, ``"dof"``, ``"joint"``, ``"hand"`` or ``"matrix"``.
+        unit: SI unit (``"-"`` for flags and counts).
+        doc: What it is.
+        fill: Initial value (NaN where a tick may not write it).
+    """
+
+    name: str
+    shape: str
+    unit: str
+    doc: str
+    fill: float = 0.0
+
+
+COLUMNS: tuple[Column, ...] = (
+    Column("t", "tick", "s", "time at the start of the tick"),
+    Column("q", "dof", "rad", "configuration at t"),
+    Column("v", "dof", "rad/s", "velocity at t"),
+    Column("a", "dof", "rad/s^2", "midpoint acceleration of the tick"),
+    Column("q_eq", "joint", "rad", "equilibrium the task commanded"),
+    Column("torque_ff", "joint", "N·m", "feed-forward torque after the allocated bound"),
+    Column("stiffness", "joint", "N·m/rad", "allocated stiffness"),
+    Column("pivot", "joint", "m", "pivot position (actuator state)"),
+    Column("deflection", "joint", "rad", "q - theta_pos"),
+    Column("spring_torque", "joint", "N·m", "actuator torque on the link (implicit)"),
+    Column("patient_torque", "joint", "N·m", "the patient's own joint torque"),
+    Column("limit_torque", "joint", "N·m", "range-of-motion stop torque"),
+    Column("current_1", "joint", "A", "M1 current command"),
+    Column("current_2", "joint", "A", "M2 current command"),
+    Column("motor_speed_1", "joint", "rad/s", "M1 rotor rate"),
+    Column("motor_speed_2", "joint", "rad/s", "M2 rotor rate"),
+    Column("hard_stop", "joint", "-", "deflection hard stop engaged (0/1)"),
+    Column("limit_contact", "joint", "-", "range-of-motion stop touched (0/1)"),
+    Column("envelope_cut", "joint", "-", "the cascade PI brought a set point inside (0/1)"),
+    Column("rejected", "joint", "-", "the cascade PI held its last command (0/1)"),
+    Column("external_torque", "joint", "N·m", "J^T F of the task's external wrench"),
+    Column("torque_cut", "joint", "-", "feed-forward limited to the allocated envelope (0/1)"),
+    Column("q_ref", "joint", "rad", "the task's joint reference", math.nan),
+    Column("hand_ref", "hand", "m", "the task's hand reference", math.nan),
+    Column("allocator_status", "tick", "-", "1 solved, 0 safe command, -1 no solve", -1.0),
+    Column("allocator_time", "tick", "s", "wall time of the solve", math.nan),
+    Column("tick_time", "tick", "s", "wall time of the tick", math.nan),
+    Column("cartesian_stiffness", "matrix", "N/m", "achieved at this solve", math.nan),
+)
+
+#: Columns the log stores merged: ``current`` (N, 2n) is the M1 columns, then the M2 columns.
+MERGED = {"current": ("current_1", "current_2"), "motor_speed": ("motor_speed_1", "motor_speed_2")}
+
+
+def row_dtype(n: int, nv: int) -> np.dtype:
+    """The per-tick record of :data:`COLUMNS` for ``n`` actuated joints and ``nv`` dofs."""
+    shapes = {"tick": (), "dof": (nv,), "joint": (n,), "hand": (3,), "matrix": (3, 3)}
+    return record_dtype([(c.name, "f8", shapes[c.shape]) for c in COLUMNS])
+
+
+class Recorder:
+    """Owns the log buffer of a run: grows it by doubling, hands out this tick's row.
+
+    Args:
+        n: Actuated joints.
+        nv: Velocity dimension.
+        ticks: Planned ticks (the buffer grows beyond).
+
+    Attributes:
+        rows: The buffer (one record per tick; the compiled kernels write row ``k``).
+        columns: Name -> the buffer's column (a view, renewed when the buffer grows), for the
+            few values written from Python (references, allocator results, tick times).
+    """
+
+    def __init__(self, n: int, nv: int, ticks: int) -> None:
+        self.dtype = row_dtype(n, nv)
+        self._adopt(self._blank(max(1, ticks)))
+
+    def _adopt(self, rows: np.ndarray) -> None:
+        self.rows = rows
+        self.columns = {column.name: rows[column.name] for column in COLUMNS}
+
+    def _blank(self, count: int) -> np.ndarray:
+        rows = records(self.dtype, count)
+        for column in COLUMNS:
+            if column.fill != 0.0:
+                rows[column.name] = column.fill
+        return rows
+
+    def reserve(self, tick: int) -> None:
+        """Make room for row ``tick`` (the buffer doubles when it is full)."""
+        if tick >= len(self.rows):
+            grown = self._blank(2 * len(self.rows))
+            grown[: len(self.rows)] = self.rows
+            self._adopt(grown)
+
+    def arrays(self, ticks: int) -> dict[str, np.ndarray]:
+        """Copies of the first ``ticks`` rows as named arrays (first axis: time), with the
+        merged columns of :data:`MERGED` and the Cartesian stiffness held between solves."""
+        rows = self.rows[:ticks]
+        out = {column.name: np.array(rows[column.name]) for column in COLUMNS}
+        for merged, parts in MERGED.items():
+            out[merged] = np.concatenate([out.pop(part) for part in parts], axis=1)
+        out["cartesian_stiffness"] = _forward_fill(out["cartesian_stiffness"])
+        return out
+
+
+def _forward_fill(samples: np.ndarray) -> np.ndarray:
+    """Hold each allocator solve's value until the next one (NaN before the first)."""
+    solved = np.isfinite(samples).all(axis=(1, 2))
+    index = np.where(solved, np.arange(len(samples)), 0)
+    np.maximum.accumulate(index, out=index)
+    filled = samples[index].copy()
+    filled[: np.argmax(solved) if solved.any() else len(samples)] = np.nan
+    return filled
+
+
+__all__ = ["COLUMNS", "MERGED", "Column", "Recorder", "row_dtype"]
