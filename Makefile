@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT ?= out
 
-.PHONY: demo test lint typecheck pytest browser bench clean
+.PHONY: demo test lint typecheck pytest pytest-nojit browser bench clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -37,7 +37,14 @@ browser:
 pytest: $(STAMP) browser
 	MPLBACKEND=Agg $(BIN)/pytest -q
 
-test: lint typecheck pytest
+# The kernels once more as plain Python (NUMBA_DISABLE_JIT=1): the physics does not depend on
+# the compiler. The actuator, bank and allocator tests; simulations marked slow are left out.
+NOJIT_TESTS := tests/test_bank.py tests/test_vsm.py tests/test_controller.py \
+	tests/test_dynamics.py tests/test_coupled.py tests/test_dtm.py tests/test_allocator.py
+pytest-nojit: $(STAMP)
+	NUMBA_DISABLE_JIT=1 MPLBACKEND=Agg $(BIN)/pytest -q -m "not slow" $(NOJIT_TESTS)
+
+test: lint typecheck pytest pytest-nojit
 
 # The benchmarks; mujoco (optional, not a dependency) adds the MuJoCo peer to bench/tick.py.
 bench: $(STAMP)

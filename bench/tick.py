@@ -65,7 +65,7 @@ def run(task_id: str, duration: float, allocator_rate: float | None) -> dict:
     log = sim.run(duration)
     wall = time.perf_counter() - wall
     ticks = log.tick_time
-    total = sum(sim.stage_time)
+    total = sum(sim.timer.totals)
     return {
         "task": task.name,
         "allocator_rate_hz": settings.allocator_rate,
@@ -76,7 +76,7 @@ def run(task_id: str, duration: float, allocator_rate: float | None) -> dict:
         # including the log's post-processing (interaction torques, hand positions, metrics)
         "real_time_factor_with_log": duration / wall,
         "mean_us": float(np.mean(ticks) * 1e6),
-        "stage_share": {name: t / total for name, t in zip(STAGES, sim.stage_time, strict=True)},
+        "stage_share": {name: t / total for name, t in zip(STAGES, sim.timer.totals, strict=True)},
     }
 
 
@@ -118,33 +118,27 @@ def mujoco_peer(duration: float) -> dict | None:
     gravity_error = float(np.abs(data.qfrc_bias - exo.gravity(q_test)).max())
     # the peer loop: sensors, PIs, actuators (the simulator's kernels), MuJoCo for the links
     n, h = sim.n, sim.dt
-    joint = sim._joint
-    joint[:, kernel.J_STIFFNESS] = 500.0  # [N·m/rad]
+    joints, links, bank = sim.joints, sim.links, sim.bank.arrays
+    joints["stiffness"] = 500.0  # [N·m/rad]
+    q_links, v_links, v_mid, tau = (links[name][0] for name in ("q", "v", "v_mid", "tau"))
     data.qpos[:] = sim.q
     data.qvel[:] = 0.0
     mujoco.mj_forward(model, data)
-    zeros, tau, row = np.zeros(n), np.zeros(model.nv), np.empty(sim._rows.shape[1])
-    q_new, v_new, state_row = np.empty(model.nv), np.empty(model.nv), np.empty(3 * model.nv + 1)
+    zeros, rows = np.zeros(n), sim.recorder.rows
     ticks, steps = [], []
     clock = time.perf_counter
     for k in range(round(duration / h)):
         start = clock()
         t = k * h
-        q, v = data.qpos, data.qvel
-        q_eq, torque_ff = task.command(t, q, v)
-        kernel.control(
-            sim._ctrl_c, sim._ctrl_s, sim._plant_c, sim._plant_s, joint, q, v, q_eq,
-            torque_ff, zeros, sim._index, sim._sim_c, h, row, tau,
-        )  # fmt: skip
-        joint[:, kernel.J_SPRING] = joint[:, kernel.J_TORQUE]  # explicit springs
-        data.qfrc_applied[:] = tau + joint[:, kernel.J_TORQUE]
+        q_links[:], v_links[:], v_mid[:] = data.qpos, data.qvel, data.qvel
+        q_eq, torque_ff = task.command(t, q_links, v_links)
+        kernel.control(bank, joints, links, q_eq, torque_ff, zeros, sim.kernel_settings, rows, 0)
+        joints["spring"] = joints["torque"]  # explicit springs
+        data.qfrc_applied[:] = tau + joints["torque"]
         before = clock()
         mujoco.mj_step(model, data)
         steps.append(clock() - before)
-        kernel.advance(
-            sim._plant_c, sim._plant_s, joint, sim._index, h, sim._sim_c, t, q, v, v,
-            data.qacc, q_new, v_new, row, state_row,
-        )  # fmt: skip
+        kernel.advance(bank, joints, links, data.qacc, sim.kernel_settings, t, rows, 0)
         ticks.append(clock() - start)
     peer_error = float(np.abs(data.qpos - task.q0).max())
     # the Pinocchio simulator on the same hold (allocator at its default rate)

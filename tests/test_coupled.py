@@ -44,7 +44,7 @@ def test_load_back_drives_the_pivot():
         state_dot, _, _ = act.derivative(s, 0.0, 0.0, 0.15, 0.0)
         (_, b), (_, c) = act.mass_matrix
         force = b * state_dot[2] + c * state_dot[3]
-        assert (abs(force) > 1e-3) is loaded
+        assert bool(abs(force) > 1e-3) is loaded
         if loaded:
             # energy gradient by finite difference
             h = 1e-7

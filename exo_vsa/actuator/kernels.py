@@ -90,15 +90,9 @@ def cascade_tick(  # noqa: ANN201
     Returns:
         ``(current_1, current_2, flags)`` [A, A, ``FLAG_*`` bits].
     """
-    flags = 0
-    if stiffness >= 0.0 and math.isfinite(torque) and math.isfinite(equilibrium):
-        s.last_stiffness, s.last_torque = stiffness, torque
-        s.last_equilibrium = equilibrium
-        s.last_impedance = 1.0 if impedance else 0.0
-    else:
-        flags |= FLAG_REJECTED
-        stiffness, torque = s.last_stiffness, s.last_torque
-        equilibrium, impedance = s.last_equilibrium, s.last_impedance != 0.0
+    stiffness, torque, equilibrium, impedance, flags = _accept(
+        s, stiffness, torque, equilibrium, impedance
+    )
     # measurements -> generalised coordinates (DTM kinematics) and filtered motor rates
     theta_ring = phi_1 / a.ratio_ring
     theta_sun = phi_2 / a.ratio_sun
@@ -147,6 +141,25 @@ def cascade_tick(  # noqa: ANN201
         flags |= FLAG_CURRENT_SATURATED
     s.flags = flags
     return current_1, current_2, flags
+
+
+@njit(cache=True)
+def _accept(s, stiffness: float, torque: float, equilibrium: float, impedance: bool):  # noqa: ANN001, ANN202
+    """The command to render and the flags so far: a valid command is stored as the last one;
+    an invalid one (NaN, negative stiffness, non-finite torque or equilibrium) is replaced by
+    the last valid command and flagged ``FLAG_REJECTED``."""
+    if stiffness >= 0.0 and math.isfinite(torque) and math.isfinite(equilibrium):
+        s.last_stiffness, s.last_torque = stiffness, torque
+        s.last_equilibrium = equilibrium
+        s.last_impedance = 1.0 if impedance else 0.0
+        return stiffness, torque, equilibrium, impedance, 0
+    return (
+        s.last_stiffness,
+        s.last_torque,
+        s.last_equilibrium,
+        s.last_impedance != 0.0,
+        FLAG_REJECTED,
+    )
 
 
 @njit(cache=True)

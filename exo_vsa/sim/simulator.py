@@ -227,7 +227,7 @@ class Simulator:
         self.dynamics = dynamics or DynamicsParams()
         self.bank = ActuatorBank(exo.actuator_params, self.dynamics, CascadeGains(rate=1 / s.dt))
         self.joints = self._joint_records()
-        self._settings = _settings_record(s)
+        self.kernel_settings = _settings_record(s)
         self.links = links = records(kernel.links_dtype(model.nv, self.n))
         self._q, self._v, self._tau, self._q_mid, self._v_mid = (
             links[name][0] for name in ("q", "v", "tau", "q_mid", "v_mid")
@@ -342,7 +342,7 @@ class Simulator:
             q_eq,
             torque_ff,
             patient,
-            self._settings,
+            self.kernel_settings,
             recorder.rows,
             k,
         )
@@ -415,7 +415,7 @@ class Simulator:
         if self.settings.actuators:
             minv = pin.computeMinverse(model, data, self._q)
             failed = kernel.spring_solve(
-                minv, acc, self.bank.actuators, self.joints, self.links, self._settings
+                minv, acc, self.bank.actuators, self.joints, self.links, self.kernel_settings
             )
             if failed >= 0:
                 name = self.exo.joint_names[failed]
@@ -426,10 +426,17 @@ class Simulator:
                     time=t,
                 )
         else:
-            kernel.half_step(self.links, acc, self._settings)
+            kernel.half_step(self.links, acc, self.kernel_settings)
         acc = pin.aba(model, data, self._q_mid, self._v_mid, self._tau)
         diverged = kernel.advance(
-            self.bank.arrays, self.joints, self.links, acc, self._settings, t, self.recorder.rows, k
+            self.bank.arrays,
+            self.joints,
+            self.links,
+            acc,
+            self.kernel_settings,
+            t,
+            self.recorder.rows,
+            k,
         )
         if diverged >= 0:
             self._diverged(diverged, t + h)
