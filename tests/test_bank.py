@@ -25,6 +25,7 @@ def _one_joint(stiffness: float):  # noqa: ANN202
     joints["lower"], joints["upper"] = -10.0, 10.0
     settings = records(kernel.SETTINGS)
     settings["dt"], settings["actuated"], settings["max_speed"] = gains.rate**-1, 1, 1e9
+    settings["controlled"] = 1
     links = records(kernel.links_dtype(1, 1))
     return bank, joints, settings, links, Recorder(1, 1, 1)
 
@@ -45,7 +46,7 @@ def test_bank_equals_the_single_actuator_classes_bit_for_bit():
         links["q"][0, 0], links["v"][0, 0] = q, v
         kernel.control(
             bank.arrays, joints, links, np.array([q_eq]), np.array([torque_ff]), np.zeros(1),
-            settings, recorder.rows, 0,
+            settings, recorder.rows, 0, True,
         )  # fmt: skip
         phi_1, phi_2 = actuator.motor_angles(actuator.state)
         current_1, current_2, _ = controller.update_impedance(
@@ -59,7 +60,7 @@ def test_bank_equals_the_single_actuator_classes_bit_for_bit():
         for name in field_names(CONTROLLER_STATE):
             assert bank.controllers[0][name] == controller.state[name], name
         assert joints["torque"][0] == torque
-        assert joints["damping"][0] == h * k_total + c_total
+        assert joints["damping"][0] == 0.5 * h * k_total + c_total  # implicit midpoint
         # both plants advance by the same explicit step
         actuator.state = [x + h * dx for x, dx in zip(actuator.state, rates, strict=True)]
         bank.set_plant_state(0, actuator.state)

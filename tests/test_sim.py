@@ -352,3 +352,97 @@ def test_interaction_torque_discounts_the_external_wrench(exo):
     expected = gravity - jac.T @ wrench
     assert np.allclose(log.external_torque[-1], (jac.T @ wrench), atol=0.05)
     assert np.allclose(log.interaction_torque[-300:].mean(axis=0), expected, atol=0.05)
+
+
+class Preloaded(Task):
+    """Start every internal gear deflected by a fraction of its hard-stop deflection (through
+    a feed-forward at t = 0), then nothing: with unpowered motors the springs ring freely."""
+
+    name = "preloaded"
+
+    def __init__(self, torque):
+        self.torque = np.asarray(torque, float)
+
+    def target(self, t, q, v):
+        return ImpedanceTarget(joint_torque=np.zeros(len(self.torque)))
+
+    def command(self, t, q, v):
+        return np.asarray(self.exo.neutral(), float), self.torque
+
+
+def _lossless_ring(stiffness, dt, duration=1.0):
+    """Energy [J] over time of the exo's springs ringing without any dissipation (no gravity,
+    motors unpowered and frictionless, no spring or structural damping) at one joint
+    stiffness [N·m/rad], and the elbow's deflection."""
+    from dataclasses import replace
+
+    from exo_vsa.actuator import DynamicsParams, laws, m1_dt50, m2_ec60
+    from exo_vsa.actuator.kernels import contact_deflection
+    from exo_vsa.actuator.records import mass_matrix, pack_actuator
+
+    exo = load_exoskeleton()
+    exo.model.gravity = pin.Motion.Zero()
+    lossless = {"viscous_friction": 0.0, "coulomb_friction": 0.0}
+    dynamics = DynamicsParams(
+        motor_1=replace(m1_dt50(), **lossless),
+        motor_2=replace(m2_ec60(), **lossless),
+        deflection_damping=0.0,
+        damping_time=0.0,
+        pivot_friction=0.0,
+        pivot_viscous=0.0,
+    )
+    params = exo.actuator_params[0]
+    a = pack_actuator(params, dynamics)
+    law = laws.law_for_series(a, stiffness)
+    pivot = laws.pivot_for_stiffness(a, law)
+    preload = 0.3 * contact_deflection(a, pivot) * stiffness  # [N·m], 30 % of the stop
+    settings = SimSettings(
+        dt=dt, controlled=False, limits=False, initial_pivot=pivot, progress=False
+    )
+    sim = Simulator(exo, Preloaded(np.full(4, preload)), settings=settings, dynamics=dynamics)
+    log = sim.run(duration)
+    data = exo.model.createData()
+    links = np.array(
+        [pin.computeKineticEnergy(exo.model, data, q, v) for q, v in zip(log.q, log.v, strict=True)]
+    )
+    (m_pp, m_pv), (_, m_vv) = mass_matrix(params, dynamics)
+    n1, n2, rho = params.ratio_ring, params.ratio_sun, params.sun_radius / params.ring_radius
+    w1, w2 = log.motor_speed[:, :4] / n1, log.motor_speed[:, 4:] / n2  # ring, sun rates
+    rate_pivot = (w1 - w2) / (1.0 + rho)
+    rate_pos = w2 + rate_pivot
+    gears = 0.5 * (m_pp * rate_pos**2 + 2 * m_pv * rate_pos * rate_pivot + m_vv * rate_pivot**2)
+    k = np.vectorize(lambda lever: laws.series_stiffness(a, lever))(log.pivot)
+    springs = 0.5 * k * log.deflection**2
+    energy = links + gears.sum(axis=1) + springs.sum(axis=1)
+    return log.t, energy, log.deflection[:, 3]
+
+
+_NEEDS_BACK_DRIVE = pytest.mark.xfail(
+    reason="energy is conserved only with the pivot's back-drive -dE/dtheta_pivot (issue 13)",
+    strict=False,
+)
+
+
+@pytest.mark.parametrize(
+    "stiffness", [pytest.param(3.0, marks=_NEEDS_BACK_DRIVE), 165.0, 3000.0, 64000.0]
+)
+def test_spring_step_adds_no_numerical_damping(stiffness):
+    """With all dissipation removed, the springs' energy decay reads as a damping ratio below
+    10 % of the mechanism's own passive one (0.006) from 3 to 64,000 N·m/rad (implicit
+    midpoint: the linearly implicit Euler step read 0.015 at 165 N·m/rad)."""
+    t, energy, elbow = _lossless_ring(stiffness, 1e-3)
+    spectrum = np.abs(np.fft.rfft(elbow - elbow.mean()))
+    omega = 2 * math.pi * np.fft.rfftfreq(len(elbow), t[1] - t[0])[np.argmax(spectrum[1:]) + 1]
+    zeta = -math.log(energy[-1] / energy[0]) / (2.0 * omega * (t[-1] - t[0]))
+    assert abs(zeta) < 0.1 * 0.006, (omega, zeta)
+
+
+@_NEEDS_BACK_DRIVE
+def test_spring_step_energy_error_converges_as_h_squared():
+    """The lossless ring's energy error at 1 s falls about fourfold per halving of the step
+    (second order), with the control period held at 1 ms."""
+    errors = []
+    for dt in (1e-3, 5e-4, 2.5e-4):
+        _, energy, _ = _lossless_ring(3000.0, dt)
+        errors.append(abs(energy[-1] - energy[0]) / energy[0])
+    assert errors[0] / errors[1] > 3.0 and errors[1] / errors[2] > 3.0, errors

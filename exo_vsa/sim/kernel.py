@@ -36,11 +36,13 @@ JOINT = record_dtype(
         ("upper", _F),
         ("stiffness", _F),  # allocated stiffness, held between solves [N·m/rad]
         ("torque_limit", _F),  # feed-forward bound, held between solves [N·m]
+        ("current_1", _F),  # current commands, held between control ticks [A]
+        ("current_2", _F),
         ("e_pos", _F),  # internal-gear acceleration without the spring [rad/s^2]
         ("e_pivot", _F),  # pivot acceleration without the spring [rad/s^2]
-        ("damping", _F),  # h k + c of the linearised spring [N·m·s/rad]
+        ("damping", _F),  # h k / 2 + c of the linearised spring [N·m·s/rad]
         ("rhs", _F),  # right-hand side of the spring solve [N·m]
-        ("spring", _F),  # implicit spring torque s+ [N·m]
+        ("spring", _F),  # the spring torque over the step, at the midpoint [N·m]
         ("torque", _F),  # explicit spring torque at t (on the link) [N·m]
     ]
 )
@@ -48,10 +50,11 @@ JOINT = record_dtype(
 #: The run's constants (:class:`~exo_vsa.sim.simulator.SimSettings`).
 SETTINGS = record_dtype(
     [
-        ("dt", _F),  # tick [s]
+        ("dt", _F),  # integration step [s]
         ("output_resolution", _F),  # output encoder [rad/pulse]
         ("actuated", "i8"),  # 1: actuators on
         ("limits", "i8"),  # 1: range-of-motion stops on
+        ("controlled", "i8"),  # 1: the cascade PIs run (0: motors unpowered, passive tests)
         ("limit_stiffness", _F),  # [N·m/rad]
         ("limit_damping", _F),  # [N·m·s/rad]
         ("max_speed", _F),  # divergence bound [rad/s]
@@ -84,10 +87,13 @@ def _quantise(angle: float, resolution: float) -> float:
 
 
 @njit(cache=True)
-def control(bank, joints, links, q_eq, torque_ff, patient, settings, rows, tick: int) -> None:  # noqa: ANN001
-    """Sense, bound the feed-forward, run every cascade PI and actuator derivative, and the
-    range-of-motion stops; writes ``links.tau`` (patient + stops) and the commands, currents,
-    speeds and flags of ``row``.
+def control(
+    bank, joints, links, q_eq, torque_ff, patient, settings, rows, tick: int, sense: bool
+) -> None:  # noqa: ANN001, E501
+    """Sense, bound the feed-forward, run every cascade PI (on control ticks, ``sense``; the
+    currents are held in between, as the hardware's zero-order hold) and actuator derivative,
+    and the range-of-motion stops; writes ``links.tau`` (patient + stops) and the commands,
+    currents, speeds and flags of ``row``.
 
     Args:
         bank: ``(actuators, controllers, plants)`` records (n each); the controllers update.
@@ -98,6 +104,7 @@ def control(bank, joints, links, q_eq, torque_ff, patient, settings, rows, tick:
         settings: The :data:`SETTINGS` record (a one-record array).
         rows: The log buffer (:mod:`exo_vsa.sim.recorder`); row ``tick`` is written.
         tick: This tick's index.
+        sense: A control tick: read the encoders and run the cascade PIs.
 
     Arrays of records, not records, cross the boundary: numba types a record argument anew on
     every call (7 us for a log row), an array in 0.3 us.
@@ -116,7 +123,7 @@ def control(bank, joints, links, q_eq, torque_ff, patient, settings, rows, tick:
         row.stiffness[i] = j.stiffness
         row.patient_torque[i] = patient[i]
         if settings.actuated != 0:
-            _actuate(bank, j, i, qi, vi, q_eq[i], ff, settings, row)
+            _actuate(bank, j, i, qi, vi, q_eq[i], ff, settings, row, sense)
         else:
             _idle(row, i)
         stop = _stop_torque(j, qi, vi, settings)
@@ -127,17 +134,20 @@ def control(bank, joints, links, q_eq, torque_ff, patient, settings, rows, tick:
 
 
 @njit(cache=True)
-def _actuate(bank, j, i, qi, vi, q_eq, ff, settings, row) -> None:  # noqa: ANN001
-    """Joint ``i``: encoders, the cascade PI in impedance mode, the actuator derivative, and
-    the linearised spring terms of the implicit solve (simulator module docstring)."""
+def _actuate(bank, j, i, qi, vi, q_eq, ff, settings, row, sense) -> None:  # noqa: ANN001
+    """Joint ``i``: encoders and the cascade PI in impedance mode (on control ticks), the
+    actuator derivative, and the linearised spring terms of the implicit solve (simulator
+    module docstring)."""
     a, s, plant = bank[0][i], bank[1][i], bank[2][i]
-    res = j.encoder_resolution
-    phi_1 = _quantise(a.ratio_ring * (plant.theta_pos + a.rho * plant.theta_pivot), res)
-    phi_2 = _quantise(a.ratio_sun * (plant.theta_pos - plant.theta_pivot), res)
-    q_meas = _quantise(qi, settings.output_resolution)
-    current_1, current_2, flags = kn.cascade_tick(
-        a, s, j.stiffness, ff, q_eq, True, phi_1, phi_2, q_meas, vi
-    )
+    if sense and settings.controlled != 0:
+        res = j.encoder_resolution
+        phi_1 = _quantise(a.ratio_ring * (plant.theta_pos + a.rho * plant.theta_pivot), res)
+        phi_2 = _quantise(a.ratio_sun * (plant.theta_pos - plant.theta_pivot), res)
+        q_meas = _quantise(qi, settings.output_resolution)
+        j.current_1, j.current_2, _ = kn.cascade_tick(
+            a, s, j.stiffness, ff, q_eq, True, phi_1, phi_2, q_meas, vi
+        )
+    current_1, current_2, flags = j.current_1, j.current_2, s.flags
     acc_pos, acc_pivot, torque_link, contact, k_spring, c_spring = kn.plant_derivative(
         a,
         plant.theta_pos,
@@ -152,7 +162,9 @@ def _actuate(bank, j, i, qi, vi, q_eq, ff, settings, row) -> None:  # noqa: ANN0
     j.torque = torque_link
     j.e_pos = acc_pos + a.inv_pp * torque_link
     j.e_pivot = acc_pivot + a.inv_pv * torque_link
-    damping = settings.dt * k_spring + c_spring
+    # implicit midpoint: the spring acts over the step at w_mid = (w + w+) / 2, so
+    # s = -k d - (h k / 2 + c) w_mid (simulator module docstring)
+    damping = 0.5 * settings.dt * k_spring + c_spring
     j.damping = damping
     j.rhs = torque_link + (c_spring - damping) * (vi - plant.rate_pos)
     row.current_1[i] = current_1
@@ -201,12 +213,13 @@ def _clamp(value: float, bound: float):  # noqa: ANN202
 
 @njit(cache=True)
 def spring_solve(minv, acc, actuators, joints, links, settings) -> int:  # noqa: ANN001
-    """The implicit spring torques ``s+`` (simulator module docstring), the links' first
-    acceleration and the midpoint state.
+    """The spring torques over the step ``s`` (implicit midpoint, simulator module docstring)
+    from the links' acceleration at the start, the links' first acceleration and the midpoint
+    state.
 
-    Solves ``((h D)^-1 + A + M^-1_aa) s = (h D)^-1 rhs`` (symmetric positive definite: D > 0 is
-    the springs' damping) by Cholesky, then adds ``M^-1[:, a] s`` to ``acc`` and ``s`` to
-    ``links.tau``, and writes ``links.q_mid, links.v_mid``.
+    Solves ``((h D / 2)^-1 + A + M^-1_aa) s = (h D / 2)^-1 r`` (symmetric positive definite:
+    D > 0) by Cholesky, then adds ``M^-1[:, a] s`` to ``acc`` and ``s`` to ``links.tau``, and
+    writes ``links.q_mid, links.v_mid``.
 
     Args:
         minv: The model's inverse mass matrix (nv, nv) [1/(kg·m^2)] (Pinocchio).
@@ -218,17 +231,70 @@ def spring_solve(minv, acc, actuators, joints, links, settings) -> int:  # noqa:
 
     Returns:
         -1, or the joint whose row made the system not positive definite (a NaN, or a spring
-        without any damping: ``h k + c = 0``).
+        without stiffness and damping: ``h k / 2 + c = 0``).
     """
-    links, settings = links[0], settings[0]
-    n, h, matrix = joints.shape[0], settings.dt, links.matrix
+    link, h = links[0], settings[0].dt
+    failed = _solve_springs(minv, acc, actuators, joints, link, h)
+    if failed < 0:
+        midpoint(link, acc, h)
+    return failed
+
+
+@njit(cache=True)
+def spring_correct(minv, acc, bank, joints, links, settings) -> int:  # noqa: ANN001
+    """Solve the springs again from the step's midpoint.
+
+    ``acc`` is ``aba`` at the links' midpoint under the other torques and the first solve's
+    ``s``. Removing ``M^-1 s`` leaves the midpoint's acceleration without the springs; the
+    actuators' other forces (motors, friction, the pivot's back-drive) are evaluated at their
+    midpoint state too; from both the spring torque is solved once more and added back (``acc``
+    updated in place). The first solve used the start's accelerations: the O(h^2) difference
+    per step would make the step first-order accurate in energy. With the correction every
+    force but the spring's linearisation is taken at the midpoint, and energy converges as
+    h^2 (``tests/test_sim.py``).
+
+    Returns:
+        -1, or the failing joint as :func:`spring_solve`.
+    """
+    actuators, _, plants = bank
+    link, h = links[0], settings[0].dt
+    half = 0.5 * h
+    for i in range(joints.shape[0]):
+        a, plant, j = actuators[i], plants[i], joints[i]
+        vi, spring_i = j.v_index, j.spring
+        link.tau[vi] -= spring_i
+        for r in range(acc.shape[0]):
+            acc[r] -= minv[r, vi] * spring_i
+        rate_pos = plant.rate_pos + half * (j.e_pos - a.inv_pp * spring_i)
+        rate_pivot = plant.rate_pivot + half * (j.e_pivot - a.inv_pv * spring_i)
+        acc_pos, acc_pivot, torque_link, _, _, _ = kn.plant_derivative(
+            a,
+            plant.theta_pos + half * plant.rate_pos,
+            plant.theta_pivot + half * plant.rate_pivot,
+            rate_pos,
+            rate_pivot,
+            j.current_1,
+            j.current_2,
+            link.q_mid[j.q_index],
+            link.v_mid[vi],
+        )
+        j.e_pos = acc_pos + a.inv_pp * torque_link
+        j.e_pivot = acc_pivot + a.inv_pv * torque_link
+    return _solve_springs(minv, acc, actuators, joints, link, h)
+
+
+@njit(cache=True)
+def _solve_springs(minv, acc, actuators, joints, link, h: float) -> int:  # noqa: ANN001
+    """The implicit midpoint spring solve (:func:`spring_solve`) on one links record: writes
+    ``joints.spring``, adds ``M^-1[:, a] s`` to ``acc`` and ``s`` to ``link.tau``."""
+    n, matrix = joints.shape[0], link.matrix
     for i in range(n):
         j = joints[i]
         for col in range(n):
             matrix[i, col] = minv[j.v_index, joints[col].v_index]
-        hd = h * j.damping
+        hd = 0.5 * h * j.damping
         if not hd > 0.0:
-            return i  # no damping at all (DynamicsParams with zero damping) or NaN
+            return i  # neither stiffness nor damping (a spring at pivot 0 without damping), NaN
         j.spring = (j.rhs - hd * (acc[j.v_index] - j.e_pos)) / hd
         matrix[i, i] += 1.0 / hd + actuators[i].inv_pp
     failed = _cholesky_solve(matrix, joints)
@@ -236,17 +302,10 @@ def spring_solve(minv, acc, actuators, joints, links, settings) -> int:  # noqa:
         return failed
     for i in range(n):
         vi, spring_i = joints[i].v_index, joints[i].spring
-        links.tau[vi] += spring_i
+        link.tau[vi] += spring_i
         for r in range(acc.shape[0]):
             acc[r] += minv[r, vi] * spring_i
-    midpoint(links, acc, h)
     return -1
-
-
-@njit(cache=True)
-def half_step(links, acc, settings) -> None:  # noqa: ANN001
-    """:func:`midpoint` of the workspace (one-record arrays), without actuators."""
-    midpoint(links[0], acc, settings[0].dt)
 
 
 @njit(cache=True)
@@ -291,10 +350,17 @@ def midpoint(links, acc, h: float) -> None:  # noqa: ANN001
 
 
 @njit(cache=True)
+def half_step(links, acc, settings) -> None:  # noqa: ANN001
+    """:func:`midpoint` of the workspace (one-record arrays), without actuators."""
+    midpoint(links[0], acc, settings[0].dt)
+
+
+@njit(cache=True)
 def advance(bank, joints, links, acc, settings, t: float, rows, tick: int) -> int:  # noqa: ANN001
-    """Close the tick: log the state at t, advance the actuators (semi-implicit Euler under
-    the implicit spring torque) and the links (midpoint: ``q += h v_mid``, ``v += h acc``) in
-    place, and check for divergence.
+    """Close the tick: log the state at t, advance the actuators (rates under the spring torque
+    of the step, positions by the trapezoidal rule, consistent with the spring's implicit
+    midpoint) and the links (midpoint: ``q += h v_mid``, ``v += h acc``) in place, and check
+    for divergence.
 
     Args:
         bank: ``(actuators, controllers, plants)`` records (n each); the plants advance.
@@ -325,8 +391,8 @@ def advance(bank, joints, links, acc, settings, t: float, rows, tick: int) -> in
             rate_pivot = plant.rate_pivot + h * (j.e_pivot - a.inv_pv * spring_i)
             if not (abs(rate_pos) < limit and abs(rate_pivot) < limit):
                 return i
-            plant.theta_pos += h * rate_pos
-            plant.theta_pivot += h * rate_pivot
+            plant.theta_pos += 0.5 * h * (plant.rate_pos + rate_pos)
+            plant.theta_pivot += 0.5 * h * (plant.rate_pivot + rate_pivot)
             plant.rate_pos = rate_pos
             plant.rate_pivot = rate_pivot
     row.t = t

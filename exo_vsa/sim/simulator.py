@@ -15,26 +15,32 @@ One tick (period ``dt``, default 1 ms), :meth:`Simulator.step`:
 5. Integrate and record: the links' explicit midpoint (a second ``aba``), the actuators'
    semi-implicit Euler step, this tick's log row (:mod:`exo_vsa.sim.recorder`).
 
-Integration (linearly implicit in the springs). The spring between link ``q_i`` and internal
+Integration (implicit midpoint in the springs). The spring between link ``q_i`` and internal
 gear ``theta_i`` reaches 39,000 N·m/rad near the rigid end (1e5 in rigid mode), against link
 inertias of ~0.15-0.6 kg·m^2 and an internal-gear inertia of ~0.7 kg·m^2: beyond what an
 explicit 1 ms step can carry. The simulator treats each spring torque implicitly, linearised with
-:meth:`DSOVSA.spring_gradient` (stiffness k, damping c, hard-stop contact included), as one
-step of semi-implicit Euler of links and actuators together:
+:meth:`DSOVSA.spring_gradient` (stiffness k, damping c, hard-stop contact included), by the
+implicit midpoint rule: the torque acting over the step is the spring's at the step's midpoint,
 
-    s+ = s0 - (h k + c) w+ + c w,    w = v_i - thetadot_i (relative rate),
+    s = -k d - (h k / 2 + c) w_mid,    w_mid = (w + w+) / 2,    w = v_i - thetadot_i,
 
-with the link accelerations ``M^-1 (tau_other + s+)`` (Pinocchio ``aba`` and
-``computeMinverse``) and the actuators' ``e - a_pp s+``. Eliminating the rates leaves one
-n x n linear system per tick, ``(I + h D (M^-1 + A)) s+ = s0 + c w - D (w + h b)``. It is stable
-at any stiffness (the rigid mode included) and first-order accurate in the spring; like any
-implicit Euler step it adds numerical damping, about ``omega h / 2`` of critical (measured on
-the default exo: 0.015 at 165 N·m/rad where the model's own is 0.006, 0.046 at 3000 N·m/rad
-against 0.007), so spring oscillations decay faster here than on hardware. The links
-are then advanced by the explicit midpoint rule (second order, one more ``aba``) under the
-other torques and the spring torque held at ``s+``; the actuators by semi-implicit Euler with
-the same ``s+``. With the actuators removed this is plain explicit midpoint: energy and
-trajectory converge as h^2 (``tests/test_sim.py``).
+(``-k d`` the elastic torque at the start; ``d`` the deflection), with the link accelerations
+``M^-1 (tau_other + s)`` (Pinocchio ``aba`` and ``computeMinverse``) and the actuators'
+``e - a_pp s``. Eliminating the rates leaves one n x n symmetric positive definite system per
+tick, ``((h D / 2)^-1 + M^-1_aa + A) s = (h D / 2)^-1 r`` with ``D = h k / 2 + c``. For the
+linear spring this is the trapezoidal rule: second order, stable at any stiffness (the rigid mode
+included) and without numerical damping (the linearly implicit Euler step it replaces damped a
+165 N·m/rad spring by 15.7 % of its energy a second and a 3000 N·m/rad one by 94 %,
+``tests/test_sim.py`` measures the new figures). The links are then advanced by the explicit
+midpoint rule (second order, one more ``aba``) under the other torques and the spring torque
+``s``; the actuators' rates under the same ``s`` and their positions by the trapezoidal rule,
+so the deflection moves with ``w_mid``. With the actuators removed this is plain explicit
+midpoint: energy and trajectory converge as h^2.
+
+Control and integration rates. ``SimSettings.control_period`` (1 ms, the hardware's 1 kHz) is
+the cascade PIs' and the task commands' period; ``SimSettings.dt`` the integration step, an
+integer fraction of it: the currents are held between control ticks (zero-order hold), so a
+time-step study does not change the controller.
 
 Range-of-motion stops: the URDF's joint limits are the exoskeleton's mechanical stops, stiff
 damped contacts on the link (explicit; ``SimSettings.limit_stiffness``), logged when touched.
@@ -77,7 +83,9 @@ class SimSettings:
     """Simulator parameters (SI).
 
     Attributes:
-        dt: Control and integration period [s]. Default 1 ms (the cascade PI's 1 kHz).
+        dt: Integration step [s]. Default 1 ms; an integer fraction of ``control_period``.
+        control_period: Period of the cascade PIs and the task commands [s]. Default 1 ms
+            (the hardware's 1 kHz, reference section 4).
         allocator_rate: Allocator solves per second [Hz]. Default 100 Hz: the pivot moves at
             most 73 mm/s, 0.73 mm per 10 ms, so the stiffness cannot change much faster; the
             torque path still runs every tick (``tests/test_sim.py`` compares with 1 kHz).
@@ -94,6 +102,8 @@ class SimSettings:
         limit_damping: Its damping [N·m·s/rad] (only while in contact). Default 5: about 0.2
             of critical damping on a 0.15 kg·m^2 link (a bumper's restitution, chosen).
         actuators: False removes the actuators (zero torque on the links): passive physics.
+        controlled: False leaves the motors unpowered (zero currents; the actuators are
+            passive springs and inertias): energy tests of the integrator.
         limits: False removes the range-of-motion stops (passive-physics tests).
         realtime: Pace the run to wall-clock time (sleeping between ticks when ahead), e.g.
             to watch it in a live viewer: the viewer's drawing thread gets the interpreter
@@ -105,6 +115,7 @@ class SimSettings:
     """
 
     dt: float = 1e-3
+    control_period: float = 1e-3
     allocator_rate: float = 100.0
     initial_pivot: float = 0.045
     output_encoder_resolution: float = 2.0 * math.pi / 2**14
@@ -112,20 +123,28 @@ class SimSettings:
     limit_stiffness: float = 1000.0
     limit_damping: float = 5.0
     actuators: bool = True
+    controlled: bool = True
     limits: bool = True
     realtime: bool = False
     max_speed: float = 200.0
     progress: bool | None = None
 
     def __post_init__(self) -> None:
-        positive = ("dt", "allocator_rate", "initial_pivot", "max_speed")
+        positive = ("dt", "control_period", "allocator_rate", "initial_pivot", "max_speed")
         others = ("output_encoder_resolution", "limit_stiffness", "limit_damping")
         check_finite_fields(self, 0.0, positive + others, positive=positive)
         if self.motor_encoder_resolution is not None:
             check_finite_fields(self, 0.0, ("motor_encoder_resolution",))
-        if self.allocator_rate * self.dt > 1.0 + 1e-12:
+        ratio = self.control_period / self.dt
+        if not (ratio >= 1.0 - 1e-9 and abs(ratio - round(ratio)) < 1e-6):
             raise ParameterError(
-                "allocator_rate", self.allocator_rate, f"<= 1/dt = {1.0 / self.dt} Hz"
+                "control_period", self.control_period, f"an integer multiple of dt = {self.dt} s"
+            )
+        if self.allocator_rate * self.control_period > 1.0 + 1e-12:
+            raise ParameterError(
+                "allocator_rate",
+                self.allocator_rate,
+                f"<= 1/control_period = {1.0 / self.control_period} Hz",
             )
 
 
@@ -224,8 +243,10 @@ class Simulator:
             exo, replace(base, period=period, initial_pivot=s.initial_pivot)
         )
         self.allocate_every = max(1, round(period / s.dt))
+        self.control_every = round(s.control_period / s.dt)
         self.dynamics = dynamics or DynamicsParams()
-        self.bank = ActuatorBank(exo.actuator_params, self.dynamics, CascadeGains(rate=1 / s.dt))
+        gains = CascadeGains(rate=1.0 / s.control_period)
+        self.bank = ActuatorBank(exo.actuator_params, self.dynamics, gains)
         self.joints = self._joint_records()
         self.kernel_settings = _settings_record(s)
         self.links = links = records(kernel.links_dtype(model.nv, self.n))
@@ -239,6 +260,7 @@ class Simulator:
         self.recorder = Recorder(self.n, model.nv, math.ceil(duration / s.dt))
         self.failures = self.rejected_targets = 0
         self.timer = StageTimer()
+        self._held: tuple[Any, Any] | None = None
         self._dof_names = _dof_names(model)
         self._start_in_equilibrium()
 
@@ -333,7 +355,8 @@ class Simulator:
         if k % self.allocate_every == 0:
             self._allocate(t, k)
         timer.lap(0)
-        q_eq, torque_ff, patient = self._commands(t, k)
+        sense = k % self.control_every == 0
+        q_eq, torque_ff, patient = self._commands(t, k, sense)
         timer.lap(1)
         kernel.control(
             self.bank.arrays,
@@ -345,6 +368,7 @@ class Simulator:
             self.kernel_settings,
             recorder.rows,
             k,
+            sense,
         )
         self._external_wrench(t, k)
         timer.lap(2)
@@ -373,11 +397,14 @@ class Simulator:
         columns["allocator_time"][k] = allocation.solve_time
         columns["cartesian_stiffness"][k] = allocation.cartesian_stiffness
 
-    def _commands(self, t: float, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The task's ``(q_eq, tau_ff)``, its references (recorded) and the patient's torques,
-        checked before the compiled loop reads them (it does not bounds-check)."""
+    def _commands(self, t: float, k: int, sense: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The task's ``(q_eq, tau_ff)`` (on control ticks; held in between), its references
+        (recorded) and the patient's torques, checked before the compiled loop reads them (it
+        does not bounds-check)."""
         q, v = self._q, self._v
-        q_eq, torque_ff = self.task.command(t, q, v)
+        if sense or self._held is None:
+            self._held = self.task.command(t, q, v)
+        q_eq, torque_ff = self._held
         q_ref, hand_ref = self.task.reference(t)
         if q_ref is not None:
             self.recorder.columns["q_ref"][k] = q_ref
@@ -411,23 +438,17 @@ class Simulator:
         """The implicit spring solve, the explicit midpoint of the links and the actuators'
         update (module docstring); checks for NaN and divergence."""
         model, data, h = self.model, self.data, self.dt
+        springs = (self.bank.actuators, self.joints, self.links, self.kernel_settings)
         acc = pin.aba(model, data, self._q, self._v, self._tau)
         if self.settings.actuators:
             minv = pin.computeMinverse(model, data, self._q)
-            failed = kernel.spring_solve(
-                minv, acc, self.bank.actuators, self.joints, self.links, self.kernel_settings
-            )
-            if failed >= 0:
-                name = self.exo.joint_names[failed]
-                raise SimulationError(
-                    f"joint {name!r}: the implicit spring solve is not positive definite "
-                    f"at t = {t:.4f} s (a NaN, or a spring without any damping)",
-                    joint=name,
-                    time=t,
-                )
+            self._check_springs(kernel.spring_solve(minv, acc, *springs), t)
+            acc = pin.aba(model, data, self._q_mid, self._v_mid, self._tau)
+            corrected = kernel.spring_correct(minv, acc, self.bank.arrays, *springs[1:])
+            self._check_springs(corrected, t)
         else:
             kernel.half_step(self.links, acc, self.kernel_settings)
-        acc = pin.aba(model, data, self._q_mid, self._v_mid, self._tau)
+            acc = pin.aba(model, data, self._q_mid, self._v_mid, self._tau)
         diverged = kernel.advance(
             self.bank.arrays,
             self.joints,
@@ -440,6 +461,16 @@ class Simulator:
         )
         if diverged >= 0:
             self._diverged(diverged, t + h)
+
+    def _check_springs(self, failed: int, t: float) -> None:
+        if failed >= 0:
+            name = self.exo.joint_names[failed]
+            raise SimulationError(
+                f"joint {name!r}: the implicit spring solve is not positive definite "
+                f"at t = {t:.4f} s (a NaN, or a spring without stiffness or damping)",
+                joint=name,
+                time=t,
+            )
 
     def _diverged(self, index: int, t: float) -> None:
         if index < self.n:
@@ -508,6 +539,7 @@ def _settings_record(s: SimSettings) -> Any:
     record["dt"] = s.dt
     record["output_resolution"] = s.output_encoder_resolution
     record["actuated"], record["limits"] = int(s.actuators), int(s.limits)
+    record["controlled"] = int(s.controlled)
     record["limit_stiffness"], record["limit_damping"] = s.limit_stiffness, s.limit_damping
     record["max_speed"] = s.max_speed
     return array
