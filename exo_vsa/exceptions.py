@@ -74,3 +74,34 @@ class ViewerError(ExoVsaError, RuntimeError):
     def __init__(self, reason: str) -> None:
         self.reason = reason
         super().__init__(f"meshcat viewer: {reason}")
+
+
+class LogError(ExoVsaError, ValueError):
+    """A saved log (``log.npz`` / ``metrics.json``) is refused: damaged, hostile or inconsistent.
+
+    Attributes:
+        path: The file read.
+        key: The array, metadata or zip member the problem is about (``""`` for the file).
+        expected: What a valid log holds there.
+    """
+
+    def __init__(self, path: Any, key: str, expected: str) -> None:
+        self.path = str(path)
+        self.key = key
+        self.expected = expected
+        where = f"{self.path}[{key!r}]" if key else self.path
+        super().__init__(f"{where}: expected {expected}")
+
+
+class OutputError(ExoVsaError, OSError):
+    """An output folder cannot be written (checked before a run starts).
+
+    Attributes:
+        path: The folder.
+        reason: Why it cannot be written.
+    """
+
+    def __init__(self, path: Any, reason: str) -> None:
+        self.path = str(path)
+        self.reason = reason
+        super().__init__(f"output folder {self.path}: {reason}")

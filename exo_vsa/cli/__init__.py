@@ -11,6 +11,7 @@ from collections.abc import Sequence
 
 from exo_vsa import __version__
 from exo_vsa.cli import datasheet_cmd, demo_cmd, fit_cmd, reproduce_cmd, view_cmd
+from exo_vsa.cli._guarded import EXIT_SIGINT, EXIT_SIGTERM, Terminated, sigterm_raises
 from exo_vsa.exceptions import ExoVsaError
 
 #: Subcommand modules; each exposes ``register(subparsers)`` and sets ``func`` on its parser.
@@ -28,13 +29,24 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``exo-vsa`` console script; returns the process exit code."""
+    """Entry point of the ``exo-vsa`` console script; returns the process exit code.
+
+    Exit codes: 0 done, 2 refused input or failed run (the message names it), 130 Ctrl-C, 143
+    SIGTERM.
+    """
     args = build_parser().parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        with sigterm_raises():
+            return int(args.func(args) or 0)
     except ExoVsaError as error:
         print(f"exo-vsa: error: {error}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("exo-vsa: interrupted (Ctrl-C)", file=sys.stderr)
+        return EXIT_SIGINT
+    except Terminated:
+        print("exo-vsa: terminated (SIGTERM)", file=sys.stderr)
+        return EXIT_SIGTERM
 
 
 if __name__ == "__main__":  # pragma: no cover

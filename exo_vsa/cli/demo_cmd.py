@@ -54,9 +54,11 @@ def run(args: argparse.Namespace) -> int:
         return 0 if args.list else 2
     if args.task not in TASKS:
         raise ParameterError("TASK", args.task, f"one of {sorted(TASKS)}")
+    from exo_vsa.cli._guarded import run_reporting
     from exo_vsa.report import plot_run
     from exo_vsa.robot import Patient, load_exoskeleton
-    from exo_vsa.sim import SimSettings, simulate
+    from exo_vsa.sim import SimSettings, Simulator
+    from exo_vsa.sim.log import ensure_writable
 
     defaults = Patient()
     patient = Patient(
@@ -70,8 +72,10 @@ def run(args: argparse.Namespace) -> int:
             raise ParameterError("--impairment", args.impairment, f"not used by {args.task}")
         kwargs["impairment"] = args.impairment
     task = cls(**kwargs)
+    out = ensure_writable(args.out or Path("out") / args.task)  # before any work is done
+    if args.html is not None:
+        ensure_writable(args.html.parent)
     exo = load_exoskeleton(patient=patient)
-    out = args.out or Path("out") / args.task
     viewer = None
     if args.live:
         from exo_vsa.viz import start_live_viewer
@@ -79,14 +83,10 @@ def run(args: argparse.Namespace) -> int:
         viewer = start_live_viewer(exo.urdf_xml, hand_frame=exo.hand_frame)
     settings = SimSettings(realtime=viewer is not None)
     try:
-        log = simulate(
-            exo,
-            task,
-            args.duration,
-            settings=settings,
-            out_dir=out,
-            on_tick=None if viewer is None else viewer.on_state,
-        )
+        duration = task.default_duration if args.duration is None else args.duration
+        on_tick = None if viewer is None else viewer.on_state
+        sim = Simulator(exo, task, settings=settings, duration=duration, on_tick=on_tick)
+        log = run_reporting(sim, duration, out)  # a stopped run still saves its partial log
     finally:
         if viewer is not None:
             viewer.close()

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from lxml import etree
 
+from exo_vsa._signals import import_whole
 from exo_vsa.exceptions import URDFError
 from exo_vsa.robot.patient import Patient, Segment
 from exo_vsa.robot.urdf_guard import parse_xml
@@ -53,9 +54,9 @@ def _skin() -> yourdfpy.Material:
 
 def load_urdf_xml(xml: str) -> yourdfpy.URDF:
     """Build a yourdfpy model from URDF text that already passed the guard (no meshes loaded)."""
-    import yourdfpy
-
-    return yourdfpy.URDF.load(
+    # The first import of yourdfpy, whole: trimesh's import guards would swallow a Ctrl-C.
+    urdf_module = import_whole("yourdfpy")
+    return urdf_module.URDF.load(
         io.BytesIO(xml.encode("utf-8")),
         build_scene_graph=False,
         build_collision_scene_graph=False,
