@@ -56,10 +56,9 @@ def test_ctrl_c_during_the_yourdfpy_import_is_raised_after_it():
 def test_signal_inside_the_section_waits_then_interrupts():
     """SIGINT inside deferred_signals() lets the block finish, then raises KeyboardInterrupt."""
     finished = []
-    with pytest.raises(KeyboardInterrupt):
-        with deferred_signals() as received:
-            os.kill(os.getpid(), signal.SIGINT)
-            finished.append(True)
+    with pytest.raises(KeyboardInterrupt), deferred_signals() as received:
+        os.kill(os.getpid(), signal.SIGINT)
+        finished.append(True)
     assert finished == [True] and received == [signal.SIGINT]
 
 
