@@ -8,7 +8,7 @@ import pytest
 
 from exo_vsa.exceptions import URDFError
 from exo_vsa.robot import default_urdf_path, load_exoskeleton
-from exo_vsa.robot.urdf_guard import MAX_URDF_BYTES, MAX_XML_DEPTH, check_urdf
+from exo_vsa.robot.urdf_guard import MAX_JOINTS, MAX_URDF_BYTES, MAX_XML_DEPTH, check_urdf
 
 INERTIAL = (
     '<inertial><origin xyz="0 0 -0.1"/><mass value="{mass}"/>'
@@ -263,3 +263,134 @@ def test_toml_bad_value_refused(tmp_path: Path):
 def test_floating_joint_refused():
     """A floating joint (mobile base) is refused: the loader takes fixed-base arms."""
     refused(arm_urdf(joint_type="floating"), r"joint 'joint1': type 'floating' is not supported")
+
+
+LINK = '<link name="{name}">' + INERTIAL.format(mass=1, ixx=0.01, iyy=0.01, izz=0.001) + "</link>"
+
+
+def chain_urdf(joints: int) -> str:
+    """A serial chain of ``joints`` revolute joints (and ``joints + 1`` links)."""
+    links = "".join(LINK.format(name=f"l{i}") for i in range(joints + 1))
+    body = "".join(
+        f'<joint name="j{i}" type="revolute"><parent link="l{i}"/><child link="l{i + 1}"/>'
+        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+        for i in range(joints)
+    )
+    return f'<robot name="chain">{links}{body}</robot>'
+
+
+def test_joint_count_is_bounded():
+    """64 joints pass; 65 are refused before any parser builds a model (Pinocchio's memory)."""
+    assert len(check_urdf(chain_urdf(MAX_JOINTS)).joint_types) == MAX_JOINTS
+    refused(chain_urdf(MAX_JOINTS + 1), f"65 <joint> elements, above the {MAX_JOINTS} bound")
+
+
+def test_link_count_is_bounded():
+    """More than MAX_JOINTS + 1 links are refused, even without joints."""
+    links = "".join(LINK.format(name=f"l{i}") for i in range(MAX_JOINTS + 2))
+    refused(f'<robot name="r">{links}</robot>', "66 <link> elements, above the 65 bound")
+
+
+def test_geometry_count_is_bounded():
+    """Thousands of visuals in one link are refused before Pinocchio builds geometry objects."""
+    visual = '<visual><geometry><sphere radius="0.1"/></geometry></visual>'
+    refused(f'<robot name="r"><link name="a">{visual * 600}</link></robot>', "above the 512")
+
+
+def swap(old: str, new: str) -> str:
+    """The template arm with one piece of text replaced."""
+    text = arm_urdf()
+    assert old in text
+    return text.replace(old, new)
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ('<robot name="empty"/>', "no <link>: an empty robot"),
+        (
+            swap('<child link="link1"/>', '<child link="ghost"/>'),
+            "joint 'joint1': child link 'ghost'",
+        ),
+        (swap('<parent link="base"/>', '<parent link="nope"/>'), "parent link 'nope' is not"),
+        (swap('<link name="base"/>', '<link name="base"/><link name="base"/>'), "'base'.*twice"),
+        (swap('<link name="base"/>', '<link name="base"/><link name="island"/>'), "second root"),
+        (swap('<parent link="base"/>', '<parent link="link1"/>'), "to itself"),
+    ],
+)
+def test_structural_errors_are_refused_naming_the_element(text, match):
+    """Empty robot, unknown/duplicate links, two roots, self-loops: URDFError naming it."""
+    refused(text, match)
+
+
+def test_cycle_and_two_parents_are_refused():
+    """Joints that close a loop, or give a link two parents, are refused naming the link."""
+    two_parents = chain_urdf(2).replace(
+        "</robot>",
+        '<joint name="extra" type="fixed"><parent link="l0"/><child link="l2"/></joint></robot>',
+    )
+    refused(two_parents, "link 'l2': is the child of two joints")
+    loop = chain_urdf(2).replace(
+        "</robot>",
+        '<joint name="back" type="fixed"><parent link="l2"/><child link="l0"/></joint></robot>',
+    )
+    refused(loop, "cycle")
+    detached = chain_urdf(2).replace(
+        "</robot>",
+        LINK.format(name="a")
+        + LINK.format(name="b")
+        + '<joint name="ab" type="fixed"><parent link="a"/><child link="b"/></joint>'
+        + '<joint name="ba" type="fixed"><parent link="b"/><child link="a"/></joint></robot>',
+    )
+    refused(detached, "child of two joints|cycle|not reachable")
+
+
+def test_duplicate_joint_and_prismatic_without_limit_are_refused():
+    """A joint name used twice, and a prismatic joint without <limit>, are refused."""
+    twice = chain_urdf(2).replace('name="j1"', 'name="j0"')
+    refused(twice, "joint 'j0': is declared twice")
+    no_limit = arm_urdf(joint_type="prismatic")
+    no_limit = no_limit.replace('<limit lower="-1" upper="1" effort="10" velocity="2"/>', "")
+    refused(no_limit, "joint 'joint1': a prismatic joint needs a <limit>")
+
+
+@pytest.mark.parametrize(
+    ("shape", "match"),
+    [
+        ('<box size="0.1 0 0.1"/>', r"box size = \[0.1, 0.0, 0.1\] m must be > 0"),
+        ('<box size="0.1 nan 0.1"/>', "box size .* finite"),
+        ('<box size="0.1 0.1"/>', "box size .* 3 finite numbers"),
+        ('<cylinder radius="0" length="0.2"/>', "cylinder radius = 0.0 m must be > 0"),
+        ('<cylinder radius="0.05" length="inf"/>', "cylinder length = 'inf' must be finite"),
+        ('<cylinder radius="0.05"/>', "cylinder length is missing"),
+        ('<sphere radius="-0.1"/>', "sphere radius = -0.1 m must be > 0"),
+        ('<mesh filename="/m.stl" scale="1 0 1"/>', "mesh scale = .* must be > 0"),
+        ("<teapot/>", "<teapot> is not a shape"),
+        ("", "has no <geometry> shape"),
+    ],
+)
+def test_visual_geometry_must_be_finite_and_positive(shape, match):
+    """Non-finite or non-positive box, cylinder, sphere and mesh-scale values are refused."""
+    text = swap("</link>", f"<visual><geometry>{shape}</geometry></visual></link>")
+    error = refused(text, match, package_dirs=["/"])
+    assert error.element == "link 'link1' visual 0"
+
+
+def test_collision_geometry_is_checked_too():
+    """A zero-radius collision sphere is refused like a visual one."""
+    text = swap(
+        "</link>", '<collision><geometry><sphere radius="0"/></geometry></collision></link>'
+    )
+    assert refused(text, "sphere radius").element == "link 'link1' collision 0"
+
+
+def test_non_utf8_bytes_are_a_urdf_error(tmp_path: Path):
+    """Latin-1 bytes, or a declared non-UTF-8 encoding, are a URDFError naming the byte."""
+    latin = arm_urdf().replace('name="arm"', 'name="bra\xe7o"').encode("latin-1")
+    refused(latin, r"not UTF-8 text: byte \d+ \(0xe7\)")
+    declared = b'<?xml version="1.0" encoding="ISO-8859-1"?>' + arm_urdf().encode()
+    refused(declared, "declares a non-UTF-8 encoding")
+    path = tmp_path / "arm.urdf"
+    path.write_bytes(latin)
+    with pytest.raises(URDFError, match="arm.urdf: not UTF-8"):
+        load_exoskeleton(path)

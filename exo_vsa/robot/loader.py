@@ -26,7 +26,7 @@ from exo_vsa.exceptions import ParameterError, URDFError
 from exo_vsa.robot import fit
 from exo_vsa.robot.model import ExoModel
 from exo_vsa.robot.patient import Patient
-from exo_vsa.robot.urdf_guard import MAX_URDF_BYTES, CheckedURDF, check_urdf
+from exo_vsa.robot.urdf_guard import MAX_URDF_BYTES, CheckedURDF, check_urdf, decode_utf8
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -73,7 +73,7 @@ def read_actuator_overrides(path: Path, actuators: Sequence[str]) -> dict[str, d
     if not path.is_file():
         return {}
     try:
-        table = tomllib.loads(path.read_text(encoding="utf-8"))
+        table = tomllib.loads(decode_utf8(path.read_bytes(), path.name))
     except tomllib.TOMLDecodeError as error:
         raise URDFError(path.name, f"malformed TOML: {error}") from None
     valid = {f.name for f in fields(DSOVSAParams)}
@@ -187,7 +187,7 @@ def _prepare_file(
     del mtime_ns, size  # cache keys only: a changed file is read again
     if Path(path).stat().st_size > MAX_URDF_BYTES:
         raise URDFError(Path(path).name, f"file is above the {MAX_URDF_BYTES} byte bound")
-    text = Path(path).read_text(encoding="utf-8")
+    text = decode_utf8(Path(path).read_bytes(), Path(path).name)
     return _prepare(text, Path(path), patient, attach_arm, hand_frame, package_dirs)
 
 

@@ -2,9 +2,12 @@
 
 yourdfpy falls back to lxml's recover mode on any parse error, and Pinocchio's parser trusts
 the numbers it reads, so a broken or hostile file could become a truncated or non-physical
-model. :func:`check_urdf` parses the text once with a locked-down lxml parser (no DTD, no
-entities, no network, no recovery, size and depth bounds) and checks every link, joint and
-transmission; every refusal is a :class:`~exo_vsa.exceptions.URDFError` naming the element.
+model, and its memory grows steeply with the tree (300 joints take 2.7 GB, 5000 crash it).
+:func:`check_urdf` parses the text once with a locked-down lxml parser (UTF-8 only, no DTD, no
+entities, no network, no recovery, size and depth bounds), bounds the number of links, joints and
+geometries, checks that the links form one tree, and checks every link (inertia, geometry,
+meshes), joint and transmission; every refusal is a :class:`~exo_vsa.exceptions.URDFError` naming
+the element.
 """
 
 from __future__ import annotations
@@ -25,6 +28,17 @@ from exo_vsa.exceptions import URDFError
 MAX_URDF_BYTES = 2_000_000
 #: Deepest element nesting accepted (a URDF needs 5: robot/link/inertial/inertia).
 MAX_XML_DEPTH = 16
+#: Most joints accepted. Pinocchio's URDF parser and model grow steeply with the tree (300
+#: joints reached 2.7 GB, 5000 crashed it); our exoskeleton has 11 joints (4 actuated) and a UR5
+#: 10, so 64 leaves room for any arm (a two-arm torso, a hand with fingers) while keeping a
+#: hostile file far from those sizes.
+MAX_JOINTS = 64
+#: Most links accepted (a tree of :data:`MAX_JOINTS` joints has one more link).
+MAX_LINKS = MAX_JOINTS + 1
+#: Most ``<visual>`` plus ``<collision>`` elements accepted (each becomes a geometry object).
+MAX_GEOMETRIES = 512
+#: Joint types that need a ``<limit>`` (URDF specification: revolute and prismatic).
+LIMITED_TYPES = frozenset({"revolute", "prismatic"})
 #: Joint types of a fixed-base arm (``floating`` and ``planar`` would make a mobile base).
 JOINT_TYPES = frozenset({"revolute", "continuous", "prismatic", "fixed"})
 #: Relative tolerance of the inertia triangle inequality (principal moments).
@@ -92,6 +106,7 @@ def parse_xml(text: str | bytes, source: str = "urdf") -> etree._Element:
     data = text.encode("utf-8") if isinstance(text, str) else text
     if len(data) > MAX_URDF_BYTES:
         raise URDFError(source, f"file is {len(data)} bytes, above the {MAX_URDF_BYTES} bound")
+    decode_utf8(data, source)
     upper = data.upper()
     if b"<!DOCTYPE" in upper or b"<!ENTITY" in upper:
         raise URDFError(source, "DOCTYPE/ENTITY declarations are refused (XXE, entity expansion)")
@@ -105,6 +120,29 @@ def parse_xml(text: str | bytes, source: str = "urdf") -> etree._Element:
     if depth > MAX_XML_DEPTH:
         raise URDFError(source, f"element nesting depth {depth} above the {MAX_XML_DEPTH} bound")
     return root
+
+
+def decode_utf8(data: bytes, source: str = "urdf") -> str:
+    """Decode a URDF's bytes as UTF-8 (the only encoding accepted).
+
+    Raises:
+        URDFError: A byte sequence that is not UTF-8, naming its offset, or an XML declaration
+            naming another encoding.
+    """
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise URDFError(
+            source, f"not UTF-8 text: byte {error.start} (0x{data[error.start]:02x}) {error.reason}"
+        ) from None
+    head = text[:200].lstrip("\ufeff").lstrip()
+    if head.startswith("<?xml"):
+        declaration = head[: head.find("?>") + 2].lower().replace("'", '"')
+        if "encoding=" in declaration and not any(
+            f'encoding="{name}"' in declaration for name in ("utf-8", "utf8", "us-ascii", "ascii")
+        ):
+            raise URDFError(source, f"declares a non-UTF-8 encoding: {declaration}")
+    return text
 
 
 def _depth(root: etree._Element) -> int:
@@ -221,11 +259,102 @@ def _check_joint(joint: etree._Element) -> tuple[str, str]:
             raise URDFError(element, f"effort limit = {effort!r} must be > 0")
         if velocity <= 0.0:
             raise URDFError(element, f"velocity limit = {velocity!r} must be > 0")
-    elif kind == "revolute":
-        raise URDFError(
-            element, "a revolute joint needs a <limit> (lower, upper, effort, velocity)"
-        )
+    elif kind in LIMITED_TYPES:
+        raise URDFError(element, f"a {kind} joint needs a <limit> (lower, upper, effort, velocity)")
     return name, kind
+
+
+def _positive(element: str, node: etree._Element, attr: str, what: str) -> float:
+    value = _attr_float(element, node, attr, what)
+    if value <= 0.0:
+        raise URDFError(element, f"{what} = {value!r} m must be > 0")
+    return value
+
+
+def _check_geometry(link: str, link_node: etree._Element) -> None:
+    """Every visual and collision shape has finite, positive sizes (Pinocchio trusts them)."""
+    for tag in ("visual", "collision"):
+        for index, node in enumerate(link_node.findall(tag)):
+            element = f"link '{link}' {tag} {index}"
+            geometry = node.find("geometry")
+            if geometry is None or len(geometry) == 0:
+                raise URDFError(element, "has no <geometry> shape")
+            for shape in geometry:
+                kind = shape.tag
+                if kind == "box":
+                    size = _floats(element, shape.get("size"), 3, "box size")
+                    if np.any(size <= 0.0):
+                        raise URDFError(element, f"box size = {size.tolist()} m must be > 0")
+                elif kind in ("cylinder", "capsule"):
+                    _positive(element, shape, "radius", f"{kind} radius")
+                    _positive(element, shape, "length", f"{kind} length")
+                elif kind == "sphere":
+                    _positive(element, shape, "radius", "sphere radius")
+                elif kind == "mesh":
+                    scale = _floats(element, shape.get("scale", "1 1 1"), 3, "mesh scale")
+                    if np.any(scale <= 0.0):
+                        raise URDFError(element, f"mesh scale = {scale.tolist()} must be > 0")
+                else:
+                    raise URDFError(
+                        element, f"<{kind}> is not a shape (box, cylinder, sphere, capsule, mesh)"
+                    )
+
+
+def _check_counts(root: etree._Element, source: str) -> None:
+    """Bound the tree before anything else walks it (module docstring: Pinocchio's memory)."""
+    for tag, bound in (("joint", MAX_JOINTS), ("link", MAX_LINKS)):
+        count = len(root.findall(tag))
+        if count > bound:
+            raise URDFError(source, f"{count} <{tag}> elements, above the {bound} bound")
+    geometries = len(root.findall("link/visual")) + len(root.findall("link/collision"))
+    if geometries > MAX_GEOMETRIES:
+        raise URDFError(
+            source, f"{geometries} visual/collision elements, above the {MAX_GEOMETRIES} bound"
+        )
+
+
+def _check_tree(source: str, links: list[str], joints: list[etree._Element]) -> None:
+    """The links form one tree: unique names, known ends, one root, one parent each, no cycle."""
+    if not links:
+        raise URDFError(source, "the robot has no <link>: an empty robot")
+    known = set(links)
+    parent_of: dict[str, str] = {}
+    children: dict[str, list[str]] = {}
+    for joint in joints:
+        name = joint.get("name", "?")
+        parent = joint.find("parent").get("link", "")  # type: ignore[union-attr]
+        child = joint.find("child").get("link", "")  # type: ignore[union-attr]
+        for end, link in (("parent", parent), ("child", child)):
+            if link not in known:
+                raise URDFError(f"joint '{name}'", f"{end} link '{link}' is not a <link>")
+        if parent == child:
+            raise URDFError(f"joint '{name}'", f"joins link '{parent}' to itself (a cycle)")
+        if child in parent_of:
+            raise URDFError(
+                f"link '{child}'",
+                f"is the child of two joints ('{parent_of[child]}' and '{name}'): not a tree",
+            )
+        parent_of[child] = name
+        children.setdefault(parent, []).append(child)
+    roots = [link for link in links if link not in parent_of]
+    if not roots:
+        raise URDFError(source, "every link has a parent joint: the joints form a cycle")
+    if len(roots) > 1:
+        raise URDFError(
+            f"link '{roots[1]}'",
+            f"is a second root (roots: {roots}): the links must form one tree",
+        )
+    reached, stack = {roots[0]}, [roots[0]]
+    while stack:
+        for child in children.get(stack.pop(), []):
+            if child not in reached:
+                reached.add(child)
+                stack.append(child)
+    unreached = [link for link in links if link not in reached]
+    if unreached:
+        raise URDFError(
+            f"link '{unreached[0]}'", f"is not reachable from root '{roots[0]}': a joint cycle"
+        )
 
 
 def _within(path: Path, roots: Sequence[Path]) -> bool:
@@ -278,12 +407,16 @@ def check_urdf(
 ) -> CheckedURDF:
     """Parse and check a URDF; return it with its transmissions, or raise :class:`URDFError`.
 
-    Checks: hardened parse (:func:`parse_xml`); every ``<inertial>`` has a positive finite
-    mass and a positive-definite inertia obeying the triangle inequality (a mass of exactly 0
-    with an all-zero tensor declares a massless frame link and is accepted); every moving joint has
-    a finite non-zero axis, lower <= upper, effort > 0 and velocity > 0; every transmission
-    names an existing revolute joint; every mesh lies inside the allowed roots (the URDF's
-    package folder and ``package_dirs``; ``package://`` URIs may not climb out with ``..``).
+    Checks: hardened parse (:func:`parse_xml`, UTF-8 only); at most :data:`MAX_LINKS` links,
+    :data:`MAX_JOINTS` joints and :data:`MAX_GEOMETRIES` shapes; the links form one tree (unique
+    names, every joint's ends declared, one root, one parent per link, no cycle); every shape has
+    finite positive sizes (box, cylinder, sphere, mesh scale); every ``<inertial>`` has a
+    positive finite mass and a positive-definite inertia obeying the triangle inequality (a mass
+    of exactly 0 with an all-zero tensor declares a massless frame link and is accepted); every
+    moving joint has a finite non-zero axis, lower <= upper, effort > 0 and velocity > 0, and
+    revolute and prismatic joints have a ``<limit>``; every transmission names an existing
+    revolute joint; every mesh lies inside the allowed roots (the URDF's package folder and
+    ``package_dirs``; ``package://`` URIs may not climb out with ``..``).
 
     Args:
         text: The URDF document.
@@ -294,6 +427,7 @@ def check_urdf(
     root = parse_xml(text, source)
     if root.tag != "robot":
         raise URDFError(source, f"root element is <{root.tag}>, expected <robot>")
+    _check_counts(root, source)
     roots = [Path(p) for p in package_dirs]
     base_dir = None
     if urdf_path is not None:
@@ -304,16 +438,23 @@ def check_urdf(
         name = link.get("name")
         if not name:
             raise URDFError("link", "a link has no name")
+        if name in links:
+            raise URDFError(f"link '{name}'", "is declared twice")
         links.append(name)
         inertial = link.find("inertial")
         if inertial is not None:
             _check_inertial(name, inertial)
+        _check_geometry(name, link)
         for mesh in link.iter("mesh"):
             _check_mesh(mesh.get("filename", ""), name, base_dir, roots)
     joint_types: dict[str, str] = {}
-    for joint in root.findall("joint"):
+    joints = root.findall("joint")
+    for joint in joints:
         name, kind = _check_joint(joint)
+        if name in joint_types:
+            raise URDFError(f"joint '{name}'", "is declared twice")
         joint_types[name] = kind
+    _check_tree(source, links, joints)
     transmissions = []
     for node in root.findall("transmission"):
         name = node.get("name", "?")
@@ -331,5 +472,5 @@ def check_urdf(
             )
         actuator = actuator_node.get("name", "") if actuator_node is not None else ""
         transmissions.append(Transmission(name, joint, actuator or f"{joint}_vsa"))
-    text_str = text.decode("utf-8") if isinstance(text, bytes) else text
+    text_str = decode_utf8(text, source) if isinstance(text, bytes) else text
     return CheckedURDF(text_str, root, tuple(transmissions), joint_types, tuple(links))

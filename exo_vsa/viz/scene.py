@@ -28,6 +28,8 @@ import numpy as np
 import pinocchio as pin
 
 from exo_vsa.exceptions import ParameterError, URDFError
+from exo_vsa.robot.urdf_guard import MAX_URDF_BYTES, check_urdf, decode_utf8
+from exo_vsa.sim.log import read_npz
 from exo_vsa.viz import _meshcat, overlays
 
 OVERLAYS = "overlays"
@@ -65,14 +67,15 @@ def load_log(log: Mapping[str, Any] | str | Path) -> dict[str, np.ndarray]:
         log: A mapping of named arrays or the path of an ``.npz`` file in the SimLog layout.
 
     Raises:
+        LogError: The ``.npz`` file is damaged, oversized or holds a refused array
+            (:func:`exo_vsa.sim.log.read_npz`).
         ParameterError: A required key is missing or an array has the wrong shape.
     """
     if isinstance(log, (str, Path)):
         path = Path(log)
         if not path.is_file():
             raise ParameterError("log", str(path), "an existing .npz file")
-        with np.load(path, allow_pickle=False) as npz:
-            arrays = {key: npz[key] for key in npz.files}
+        arrays = read_npz(path)  # bounded: no pickle, no zip bomb, no lying .npy header
     else:
         arrays = {key: np.asarray(value) for key, value in log.items()}
     for key in _REQUIRED:
@@ -103,19 +106,26 @@ def load_log(log: Mapping[str, Any] | str | Path) -> dict[str, np.ndarray]:
     return arrays
 
 
-def urdf_text(urdf: str | Path) -> str:
-    """Return URDF XML from XML text or a file path.
+def urdf_source(urdf: str | Path) -> tuple[str, Path | None]:
+    """Return (URDF XML, its path or None) from XML text or a file path (size-bounded, UTF-8).
 
     Raises:
-        URDFError: The path does not exist.
+        URDFError: The path does not exist, is above the guard's size bound or is not UTF-8.
     """
     text = str(urdf)
     if text.lstrip().startswith("<"):
-        return text
+        return text, None
     path = Path(text)
     if not path.is_file():
         raise URDFError("file", f"{path} does not exist and is not URDF XML")
-    return path.read_text(encoding="utf-8")
+    if path.stat().st_size > MAX_URDF_BYTES:
+        raise URDFError(path.name, f"file is above the {MAX_URDF_BYTES} byte bound")
+    return decode_utf8(path.read_bytes(), path.name), path
+
+
+def urdf_text(urdf: str | Path) -> str:
+    """Return URDF XML from XML text or a file path (see :func:`urdf_source`)."""
+    return urdf_source(urdf)[0]
 
 
 def _as_str(value: Any) -> str:
@@ -173,9 +183,14 @@ class RobotScene:
             hand_frame: Frame whose origin is the hand (default: the last frame of the model).
 
         Raises:
-            URDFError: The URDF does not parse, or a joint or frame name is not in it.
+            URDFError: The URDF is refused by the guard (:func:`~exo_vsa.robot.urdf_guard.
+                check_urdf`: a log's ``urdf_xml`` naming a mesh outside the URDF's folder and
+                ``package_dirs`` included), does not parse, or lacks a joint or frame name.
         """
-        xml = urdf_text(urdf)
+        # Every URDF goes through the guard, a log's urdf_xml too: Pinocchio would read (and a
+        # replay embed) any mesh file it names.
+        xml, path = urdf_source(urdf)
+        xml = check_urdf(xml, path, package_dirs).xml
         try:
             self.model = pin.buildModelFromXML(xml)
             self.visual_model = pin.buildGeomFromUrdfString(
