@@ -4,8 +4,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from _viz_data import ARM_URDF, short_log
+
 from exo_vsa.exceptions import URDFError
 from exo_vsa.viz import LiveViewer, RobotScene, write_html_replay
 
