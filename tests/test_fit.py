@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -125,3 +126,61 @@ def test_fit_conserves_mass_and_reach(height, mass):
     assert total == pytest.approx(sum(i.mass for i in alone.model.inertias) + patient.arm_mass)
     reach = patient.upper_arm_length + patient.forearm_length + patient.hand_offset
     assert exo.hand_position(np.zeros(4))[2] == pytest.approx(-reach, abs=1e-12)
+
+
+BAR_INERTIAL = (
+    '      <mass value="0.45"/>\n'
+    '      <inertia ixx="0.00315735" ixy="0" ixz="0" iyy="0.00315735" iyz="0" izz="5.0625e-05"/>'
+)
+
+
+def spoiled_bar(mass: str, ixx: str, iyy: str, izz: str) -> str:
+    """The exoskeleton URDF with the upper-arm bar's mass and inertia replaced."""
+    text = default_urdf_path().read_text()
+    assert BAR_INERTIAL in text
+    return text.replace(
+        BAR_INERTIAL,
+        f'      <mass value="{mass}"/>\n'
+        f'      <inertia ixx="{ixx}" ixy="0" ixz="0" iyy="{iyy}" iyz="0" izz="{izz}"/>',
+        1,
+    )
+
+
+def test_fit_cli_refuses_a_massless_bar_and_writes_nothing(tmp_path: Path, capsys):
+    """A bar with mass 0 and a zero inertia: exit 2 naming the link, no URDF (no 'nan') written."""
+    source = tmp_path / "exo.urdf"
+    source.write_text(spoiled_bar("0", "0", "0", "0"))
+    out = tmp_path / "fitted.urdf"
+    assert main(["fit", "--urdf", str(source), "--out", str(out)]) == 2
+    assert "link 'upper_arm_link': mass = 0.0 kg must be finite and > 0" in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("mass", "ixx", "iyy", "izz", "match"),
+    [
+        ("0", "0", "0", "0", "mass = 0.0 kg"),
+        ("-1", "0.01", "0.01", "0.001", "mass = -1.0 kg"),
+        ("nan", "0.01", "0.01", "0.001", "mass = nan kg"),
+        ("0.45", "0.01", "0.01", "0", "positive definite"),
+        ("0.45", "0.01", "0.01", "-0.001", "positive definite"),
+        ("0.45", "nan", "0.01", "0.001", "must be finite"),
+    ],
+)
+def test_fit_refuses_bars_that_would_give_nan(mass, ixx, iyy, izz, match):
+    """fit_urdf (trusting its caller) refuses a bar without positive mass or definite inertia."""
+    with pytest.raises(URDFError, match=match) as info:
+        fit_urdf(spoiled_bar(mass, ixx, iyy, izz), Patient())
+    assert info.value.element == "link 'upper_arm_link'"
+
+
+def test_every_fitted_number_is_finite():
+    """check_finite accepts the fitted URDF and refuses one with a 'nan' attribute, naming it."""
+    from exo_vsa.robot.fit import check_finite
+
+    fitted = fit_urdf(default_urdf_path().read_text(), Patient())
+    assert check_finite(fitted) == fitted
+    spoiled = re.sub(r'ixx="[^"]*"', 'ixx="nan"', fitted, count=1)
+    with pytest.raises(URDFError, match="ixx = 'nan' is not finite") as info:
+        check_finite(spoiled)
+    assert info.value.element.startswith("link '") and info.value.element.endswith("<inertia>")

@@ -22,9 +22,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Fit, attach the arm, write the URDF and print the figures (mm and kg at this edge)."""
+    from exo_vsa.sim.log import ensure_writable
+
     patient = Patient(height=args.height, mass=args.mass)
-    exo = load_exoskeleton(args.urdf, patient=patient)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
+    ensure_writable(args.out.parent)  # before the fit, not after it
+    exo = load_exoskeleton(args.urdf, patient=patient)  # refuses a bar that would give NaN
     args.out.write_text(exo.urdf_xml, encoding="utf-8")
     total = sum(inertia.mass for inertia in exo.model.inertias)
     print(f"patient: height {patient.height:.3f} m, mass {patient.mass:.1f} kg")

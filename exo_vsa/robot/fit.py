@@ -118,10 +118,29 @@ def _set_z(joint: yourdfpy.Joint, z: float) -> None:
 
 
 def _resize_bar(link: yourdfpy.Link, length: float) -> None:
-    """Give a bar along -z a new length: same mass and radius, solid-rod inertia."""
+    """Give a bar along -z a new length: same mass and radius, solid-rod inertia.
+
+    Raises:
+        URDFError: The bar's mass is not finite and > 0, or its inertia is not finite and
+            positive definite (the radius is read from its axial moment, so either would give NaN).
+    """
+    element = f"link '{link.name}'"
     inertial = link.inertial
     mass = float(inertial.mass)
     inertia = np.array(inertial.inertia, dtype=float)
+    if not (math.isfinite(mass) and mass > 0.0):
+        raise URDFError(
+            element, f"mass = {mass!r} kg must be finite and > 0: the fit resizes this bar"
+        )
+    if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
+        raise URDFError(element, f"inertia = {inertia.tolist()} kg·m² must be finite")
+    moments = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
+    if moments[0] <= 0.0:
+        raise URDFError(
+            element,
+            f"inertia must be positive definite to resize the bar (principal moments "
+            f"{moments.tolist()} kg·m²)",
+        )
     radius_sq = 2.0 * inertia[2, 2] / mass  # I_axial = m r^2 / 2
     transverse = mass * (3.0 * radius_sq + length**2) / 12.0
     inertial.inertia = np.diag([transverse, transverse, inertia[2, 2]])
@@ -135,6 +154,44 @@ def _resize_bar(link: yourdfpy.Link, length: float) -> None:
             v_origin = np.eye(4) if visual.origin is None else np.array(visual.origin)
             v_origin[2, 3] = -length / 2.0
             visual.origin = v_origin
+
+
+#: URDF attributes that hold numbers (a fitted URDF must hold finite ones only).
+NUMERIC_ATTRIBUTES = frozenset(
+    {"xyz", "rpy", "value", "ixx", "ixy", "ixz", "iyy", "iyz", "izz", "size", "radius", "length"}
+    | {"scale", "lower", "upper", "effort", "velocity", "damping", "friction"}
+)
+
+
+def _where(node: etree._Element) -> str:
+    """``link 'name' <tag>``: the element and the link or joint that holds it."""
+    for owner in (node, *node.iterancestors()):
+        if owner.tag in ("link", "joint") and owner.get("name"):
+            inner = "" if owner is node else f" <{node.tag}>"
+            return f"{owner.tag} '{owner.get('name')}'{inner}"
+    return f"<{node.tag}>"
+
+
+def check_finite(xml: str, source: str = "fitted urdf") -> str:
+    """Return ``xml`` if every numeric attribute holds finite numbers, else raise.
+
+    The last check before a fitted URDF is used or written: ``nan`` never reaches a file (urdfdom
+    reports it on stderr and Pinocchio loads the model anyway).
+
+    Raises:
+        URDFError: Naming the element, the attribute and its value.
+    """
+    for node in parse_xml(xml, source).iter():
+        for attribute, raw in node.attrib.items():
+            if attribute not in NUMERIC_ATTRIBUTES:
+                continue
+            try:
+                finite = all(math.isfinite(float(part)) for part in raw.split())
+            except ValueError:
+                finite = False
+            if not finite:
+                raise URDFError(_where(node), f"{attribute} = {raw!r} is not finite")
+    return xml
 
 
 def has_cuffs(link_names: tuple[str, ...] | list[str]) -> bool:
@@ -174,7 +231,9 @@ def fit_urdf(xml: str, patient: Patient, attach_arm: bool = True) -> str:
         One standalone URDF (primitive visuals only) that any URDF simulator can load.
 
     Raises:
-        URDFError: The URDF lacks one of the parts the fit moves (module docstring).
+        URDFError: The URDF lacks one of the parts the fit moves (module docstring), a bar it
+            resizes has no positive mass or positive-definite inertia, or the result holds a
+            non-finite number.
     """
     urdf = load_urdf_xml(xml)
     upper_arm = patient.segment("upper_arm")
@@ -211,7 +270,7 @@ def fit_urdf(xml: str, patient: Patient, attach_arm: bool = True) -> str:
                     origin=_rpy(HUMAN_TO_EXO_RPY, (0.0, 0.0, z)),
                 )
             )
-    return _to_string(urdf, xml)
+    return check_finite(_to_string(urdf, xml))
 
 
 def arm_only_urdf(fitted_xml: str) -> str:
@@ -224,4 +283,4 @@ def arm_only_urdf(fitted_xml: str) -> str:
     for link in urdf.robot.links:
         if not link.name.startswith(PATIENT_PREFIX):
             link.inertial = None
-    return _to_string(urdf, fitted_xml)
+    return check_finite(_to_string(urdf, fitted_xml))
