@@ -72,3 +72,49 @@ def test_ctrl_c_stops_view_and_its_server(log_path):
             child.kill()
     gone, alive = psutil.wait_procs(servers, timeout=5)
     assert not alive, alive
+
+
+@pytest.mark.parametrize("port", ["0", "70000", "-1"])
+def test_view_refuses_ports_outside_1_to_65535(log_path, capsys, port):
+    """--port 0, 70000 or -1 exits 2 naming the port and the valid range (no URL printed)."""
+    assert main(["view", str(log_path), "--serve", "--port", port]) == 2
+    captured = capsys.readouterr()
+    assert f"port = {port} is invalid: expected an integer in [1, 65535]" in captured.err
+    assert "http://" not in captured.out
+
+
+def _spawn_view(log_path):
+    import signal
+    import subprocess
+    import sys
+
+    return subprocess.Popen(
+        [sys.executable, "-m", "exo_vsa.cli", "view", str(log_path), "--serve"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),  # as in a terminal
+    )
+
+
+@pytest.mark.parametrize("moment", ["starting", "serving"])
+def test_ctrl_c_in_the_first_seconds_stops_view(log_path, moment):
+    """Ctrl-C while view starts (importing) or right after the URL (not yet looping) stops it."""
+    import signal
+
+    child = _spawn_view(log_path)
+    servers = []
+    try:
+        if moment == "serving":
+            line = child.stdout.readline()
+            assert "open http://127.0.0.1:" in line, line
+            servers = psutil.Process(child.pid).children(recursive=True)
+            assert servers, "view started no server"
+        child.send_signal(signal.SIGINT)
+        child.communicate(timeout=30)
+    finally:
+        if child.poll() is None:
+            child.kill()
+    assert child.returncode in (0, 130, -signal.SIGINT)
+    gone, alive = psutil.wait_procs(servers, timeout=5)
+    assert not alive, alive

@@ -121,3 +121,23 @@ def test_explicit_host_is_honoured_and_rate_is_checked():
         addresses = {s.laddr.ip for s in _listening(live.server.process.pid)}
         assert addresses == {"127.0.0.2"}
         assert live.url.startswith("http://127.0.0.2:")
+
+
+@pytest.mark.parametrize("port", [0, 70000, -5, 1.5, True])
+def test_viewer_refuses_a_port_before_starting_a_server(port):
+    """A port outside [1, 65535] (or not an integer) is a ParameterError; no server is started."""
+    before = psutil.Process().children(recursive=True)
+    with pytest.raises(ParameterError, match="port"):
+        LiveViewer(ARM_URDF, port=port, quiet=True)
+    assert psutil.Process().children(recursive=True) == before
+
+
+def test_exposure_warning_names_the_web_and_zeromq_ports():
+    """A non-loopback host gets a warning naming both exposed URLs; loopback hosts get none."""
+    from exo_vsa.viz.viewer import exposure_warning
+
+    web, zmq = "http://0.0.0.0:7000/static/", "tcp://0.0.0.0:6000"
+    warning = exposure_warning("0.0.0.0", web, zmq)
+    assert "WARNING" in warning and web in warning and zmq in warning
+    for host in ("127.0.0.1", "127.0.0.2", "::1", "localhost"):
+        assert exposure_warning(host, web, zmq) == ""

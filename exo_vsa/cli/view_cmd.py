@@ -15,7 +15,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1)"
     )
-    parser.add_argument("--port", type=int, default=None, help="HTTP port (default: from 7000)")
+    parser.add_argument(
+        "--port", type=int, default=None, help="HTTP port in [1, 65535] (default: from 7000)"
+    )
     parser.add_argument("--open", action="store_true", help="open a browser if one exists")
     parser.add_argument(
         "--serve", action="store_true", help="serve even with no display or browser (SSH tunnel)"
@@ -27,8 +29,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Serve the log's model and loop its motion until Ctrl-C (or ``--loops``)."""
     from exo_vsa.viz.scene import load_log
-    from exo_vsa.viz.viewer import replay_loop, start_live_viewer
+    from exo_vsa.viz.viewer import check_port, replay_loop, start_live_viewer
 
+    check_port(args.port)  # before anything is loaded or served
     log = load_log(args.log)
     if "urdf_xml" not in log:
         from exo_vsa.exceptions import ParameterError

@@ -34,6 +34,49 @@ from exo_vsa.viz.scene import ELLIPSOID, JOINTS, RobotScene, load_log
 
 #: Default refresh rate of the live viewer [Hz].
 DEFAULT_RATE_HZ = 30.0
+#: TCP ports a user may ask for (0, "any free port", is refused: meshcat would print port 0 in a
+#: URL it does not serve; leaving the port out takes the first free one from 7000).
+PORT_RANGE = (1, 65535)
+
+
+def check_port(port: Any) -> int | None:
+    """Return ``port`` as an int (None stays None), or raise if it is not a TCP port.
+
+    Raises:
+        ParameterError: Not an integer in :data:`PORT_RANGE` (0 and 70000 included).
+    """
+    if port is None:
+        return None
+    low, high = PORT_RANGE
+    if isinstance(port, bool) or not isinstance(port, (int, np.integer)) or not low <= port <= high:
+        raise ParameterError(
+            "port",
+            port,
+            f"an integer in [{low}, {high}]",
+            "leave it out to take the first free port from 7000; 0 (any port) is not supported",
+        )
+    return int(port)
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` is a loopback address (``127.0.0.0/8``, ``::1``, ``localhost``)."""
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return host == "localhost"
+
+
+def exposure_warning(host: str, web_url: str, zmq_url: str) -> str:
+    """What a server bound to ``host`` exposes, as a warning ("" on a loopback address)."""
+    if is_loopback(host):
+        return ""
+    return (
+        f"exo_vsa viewer: WARNING: listening on {host!r}, not loopback: anyone who can reach this "
+        f"machine can open the viewer page {web_url} (HTTP and websocket, no authentication: "
+        f"the robot model and its motion) and send scene commands to the ZeroMQ port {zmq_url} "
+        "(no authentication: can draw into or clear the viewer). Use the default 127.0.0.1 "
+        "and an SSH tunnel to view from another machine."
+    )
 
 
 def display_available() -> tuple[bool, str]:
@@ -111,12 +154,13 @@ class LiveViewer:
                 (microseconds) instead of waiting for about 20 ZeroMQ round trips (milliseconds).
 
         Raises:
-            ParameterError: ``rate_hz`` out of range.
-            URDFError: The URDF does not load.
+            ParameterError: ``rate_hz`` out of range, ``port`` not in [1, 65535].
+            URDFError: The URDF is refused by the guard or does not load.
             ViewerError: The server did not start.
         """
         if not 0 < rate_hz <= 120:
             raise ParameterError("rate_hz", rate_hz, "(0, 120] [Hz]")
+        port = check_port(port)
         self.scene = RobotScene(urdf, package_dirs, joint_names, hand_frame)
         self.period_s = 1.0 / rate_hz
         self.overlays = overlays
@@ -145,12 +189,11 @@ class LiveViewer:
         if background:
             self._worker = threading.Thread(target=self._drain, name="exo_vsa-viewer", daemon=True)
             self._worker.start()
+        warning = exposure_warning(host, self.url, self.server.zmq_url)
+        if warning:  # printed even when quiet: it is about who else can connect
+            print(warning, file=sys.stderr, flush=True)
         if not quiet:
-            try:
-                loopback = ipaddress.ip_address(host).is_loopback
-            except ValueError:
-                loopback = host == "localhost"
-            where = "loopback only" if loopback else f"on {host}: reachable from other machines"
+            where = "loopback only" if not warning else f"on {host}: reachable from other machines"
             print(f"exo_vsa viewer: open {self.url} (listening {where})", flush=True)
 
     def frame(self, q_samples: np.ndarray, extra_points: np.ndarray | None = None) -> None:
