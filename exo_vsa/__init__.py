@@ -5,6 +5,8 @@ from exo_vsa.allocation import Allocation, ImpedanceAllocator, ImpedanceTarget
 from exo_vsa.exceptions import (
     CommandError,
     ExoVsaError,
+    LogError,
+    OutputError,
     ParameterError,
     SimulationError,
     URDFError,
@@ -27,6 +29,8 @@ __all__ = [
     "ExoVsaError",
     "ImpedanceAllocator",
     "ImpedanceTarget",
+    "LogError",
+    "OutputError",
     "ParameterError",
     "Patient",
     "PatientModel",

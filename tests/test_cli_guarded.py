@@ -76,3 +76,25 @@ def test_unwritable_html_folder_is_refused_before_running(tmp_path, capsys):
     code = main(["demo", "transparent", "--out", str(tmp_path), "--html", str(blocker / "r.html")])
     assert code == 2 and str(blocker) in capsys.readouterr().err
     assert not (tmp_path / "log.npz").exists()
+
+
+def test_simulation_error_mid_run_saves_the_partial_log_and_exits_2(tmp_path, capsys, monkeypatch):
+    """A SimulationError at tick 50: partial log saved incomplete, its path on stderr, exit 2."""
+    from exo_vsa.exceptions import SimulationError
+    from exo_vsa.sim import simulator
+
+    step = simulator.Simulator.step
+
+    def step_then_diverge(self):
+        if self.tick == 50:
+            raise SimulationError("joint 'elbow_flexion' diverged (injected)", "elbow_flexion")
+        step(self)
+
+    monkeypatch.setattr(simulator.Simulator, "step", step_then_diverge)
+    out = tmp_path / "run"
+    assert main(["demo", "transparent", "--duration", "1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert str(out / "log.npz") in err and "injected" in err
+    log = SimLog.load(out)
+    assert len(log) == 50 and not log.complete
+    assert log.metrics["incomplete_reason"].startswith("SimulationError: joint 'elbow_flexion'")

@@ -118,3 +118,27 @@ def test_ctrl_c_in_the_first_seconds_stops_view(log_path, moment):
     assert child.returncode in (0, 130, -signal.SIGINT)
     gone, alive = psutil.wait_procs(servers, timeout=5)
     assert not alive, alive
+
+
+def test_view_refuses_a_damaged_log_with_a_log_error(tmp_path, capsys):
+    """A truncated .npz is refused (exit 2) with the LogError naming the file, not BadZipFile."""
+    path = tmp_path / "run.npz"
+    np.savez(path, **short_log())
+    path.write_bytes(path.read_bytes()[:5000])
+    assert main(["view", str(path), "--serve"]) == 2
+    err = capsys.readouterr().err
+    assert str(path) in err and "a readable .npz archive" in err
+
+
+def test_view_refuses_a_log_whose_urdf_names_an_outside_mesh(tmp_path, capsys):
+    """A log whose urdf_xml names a mesh outside the allowed roots exits 2; nothing is served."""
+    log = dict(short_log())
+    xml = str(log["urdf_xml"].item())
+    end = xml.index("</link>")
+    mesh = '<visual><geometry><mesh filename="/etc/hostname"/></geometry></visual>'
+    log["urdf_xml"] = np.array(xml[:end] + mesh + xml[end:])
+    path = tmp_path / "run.npz"
+    np.savez(path, **log)
+    assert main(["view", str(path), "--serve"]) == 2
+    captured = capsys.readouterr()
+    assert "outside the allowed roots" in captured.err and "http://" not in captured.out

@@ -383,7 +383,7 @@ def _read_member(
             version = npy.read_magic(member)
             if version == (1, 0):
                 shape, fortran, dtype = npy.read_array_header_1_0(member)
-            elif version in ((2, 0), (3, 0)):
+            elif version == (2, 0):  # 3.0 only serves structured dtypes, refused anyway
                 shape, fortran, dtype = npy.read_array_header_2_0(member)
             else:
                 raise ValueError(f"npy format version {version}")
