@@ -46,16 +46,16 @@ file, the key and what was expected.
 from __future__ import annotations
 
 import contextlib
-import io
 import json
 import math
 import os
 import uuid
 import zipfile
 import zlib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 
@@ -212,10 +212,8 @@ class SimLog:
         )
         with deferred_signals():
             _remove_stale_temporaries(out)
-            buffer = io.BytesIO()
-            np.savez_compressed(buffer, **contents)
-            _replace_atomically(log_path, buffer.getbuffer(), save_id)
-            _replace_atomically(metrics_path, metrics_text.encode("utf-8"), save_id)
+            _replace_atomically(log_path, lambda f: np.savez_compressed(f, **contents), save_id)
+            _replace_atomically(metrics_path, lambda f: f.write(metrics_text.encode()), save_id)
         return log_path, metrics_path
 
     @classmethod
@@ -275,12 +273,15 @@ def ensure_writable(directory: str | Path) -> Path:
     return out
 
 
-def _replace_atomically(target: Path, data: Any, save_id: str) -> None:
-    """Write ``data`` to a temporary next to ``target``, fsync it, rename it over ``target``."""
+def _replace_atomically(target: Path, write: Callable[[BinaryIO], object], save_id: str) -> None:
+    """Write a temporary next to ``target`` with ``write``, fsync it, rename it over ``target``.
+
+    The data streams to the temporary file (a long log is never held twice in memory).
+    """
     temporary = target.with_name(f".{target.name}.{save_id}{_TMP_SUFFIX}")
     try:
         with open(temporary, "wb") as handle:
-            handle.write(data)
+            write(handle)
             handle.flush()
             os.fsync(handle.fileno())
         os.replace(temporary, target)
