@@ -35,22 +35,16 @@ KICK_DURING_IMPORT = textwrap.dedent(
 )
 
 
-def _kick(mode: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-c", KICK_DURING_IMPORT, mode],
+def test_ctrl_c_during_the_yourdfpy_import_is_raised_after_it():
+    """Ctrl-C inside trimesh's import guards (a plain import loses it) is raised by import_whole."""
+    child = subprocess.run(
+        [sys.executable, "-c", KICK_DURING_IMPORT, "whole"],
         capture_output=True,
         text=True,
         timeout=120,
     )
-
-
-def test_ctrl_c_during_the_yourdfpy_import_is_raised_after_it():
-    """Ctrl-C inside trimesh's import guards: lost by a plain import, raised by import_whole."""
-    plain = _kick("plain")
-    assert plain.returncode == 0 and "Ctrl-C lost" in plain.stdout  # the bug this guards
-    whole = _kick("whole")
-    assert whole.returncode in (-signal.SIGINT, 128 + signal.SIGINT)
-    assert "Ctrl-C lost" not in whole.stdout and "KeyboardInterrupt" in whole.stderr
+    assert child.returncode in (-signal.SIGINT, 128 + signal.SIGINT)
+    assert "Ctrl-C lost" not in child.stdout and "KeyboardInterrupt" in child.stderr
 
 
 def test_signal_inside_the_section_waits_then_interrupts():

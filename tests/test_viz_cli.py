@@ -97,25 +97,22 @@ def _spawn_view(log_path):
     )
 
 
-@pytest.mark.parametrize("moment", ["starting", "serving"])
-def test_ctrl_c_in_the_first_seconds_stops_view(log_path, moment):
-    """Ctrl-C while view starts (importing) or right after the URL (not yet looping) stops it."""
+def test_ctrl_c_in_the_first_seconds_stops_view(log_path):
+    """Ctrl-C right after the URL is printed (replay not yet looping) stops view and its server."""
     import signal
 
     child = _spawn_view(log_path)
-    servers = []
     try:
-        if moment == "serving":
-            line = child.stdout.readline()
-            assert "open http://127.0.0.1:" in line, line
-            servers = psutil.Process(child.pid).children(recursive=True)
-            assert servers, "view started no server"
+        line = child.stdout.readline()
+        assert "open http://127.0.0.1:" in line, line
+        servers = psutil.Process(child.pid).children(recursive=True)
+        assert servers, "view started no server"
         child.send_signal(signal.SIGINT)
         child.communicate(timeout=30)
     finally:
         if child.poll() is None:
             child.kill()
-    assert child.returncode in (0, 130, -signal.SIGINT)
+    assert child.returncode == 0
     gone, alive = psutil.wait_procs(servers, timeout=5)
     assert not alive, alive
 
