@@ -72,3 +72,70 @@ def test_ctrl_c_stops_view_and_its_server(log_path):
             child.kill()
     gone, alive = psutil.wait_procs(servers, timeout=5)
     assert not alive, alive
+
+
+@pytest.mark.parametrize("port", ["0", "70000", "-1"])
+def test_view_refuses_ports_outside_1_to_65535(log_path, capsys, port):
+    """--port 0, 70000 or -1 exits 2 naming the port and the valid range (no URL printed)."""
+    assert main(["view", str(log_path), "--serve", "--port", port]) == 2
+    captured = capsys.readouterr()
+    assert f"port = {port} is invalid: expected an integer in [1, 65535]" in captured.err
+    assert "http://" not in captured.out
+
+
+def _spawn_view(log_path):
+    import signal
+    import subprocess
+    import sys
+
+    return subprocess.Popen(
+        [sys.executable, "-m", "exo_vsa.cli", "view", str(log_path), "--serve"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),  # as in a terminal
+    )
+
+
+def test_ctrl_c_in_the_first_seconds_stops_view(log_path):
+    """Ctrl-C right after the URL is printed (replay not yet looping) stops view and its server."""
+    import signal
+
+    child = _spawn_view(log_path)
+    try:
+        line = child.stdout.readline()
+        assert "open http://127.0.0.1:" in line, line
+        servers = psutil.Process(child.pid).children(recursive=True)
+        assert servers, "view started no server"
+        child.send_signal(signal.SIGINT)
+        child.communicate(timeout=30)
+    finally:
+        if child.poll() is None:
+            child.kill()
+    assert child.returncode == 0
+    gone, alive = psutil.wait_procs(servers, timeout=5)
+    assert not alive, alive
+
+
+def test_view_refuses_a_damaged_log_with_a_log_error(tmp_path, capsys):
+    """A truncated .npz is refused (exit 2) with the LogError naming the file, not BadZipFile."""
+    path = tmp_path / "run.npz"
+    np.savez(path, **short_log())
+    path.write_bytes(path.read_bytes()[:5000])
+    assert main(["view", str(path), "--serve"]) == 2
+    err = capsys.readouterr().err
+    assert str(path) in err and "a readable .npz archive" in err
+
+
+def test_view_refuses_a_log_whose_urdf_names_an_outside_mesh(tmp_path, capsys):
+    """A log whose urdf_xml names a mesh outside the allowed roots exits 2; nothing is served."""
+    log = dict(short_log())
+    xml = str(log["urdf_xml"].item())
+    end = xml.index("</link>")
+    mesh = '<visual><geometry><mesh filename="/etc/hostname"/></geometry></visual>'
+    log["urdf_xml"] = np.array(xml[:end] + mesh + xml[end:])
+    path = tmp_path / "run.npz"
+    np.savez(path, **log)
+    assert main(["view", str(path), "--serve"]) == 2
+    captured = capsys.readouterr()
+    assert "outside the allowed roots" in captured.err and "http://" not in captured.out
