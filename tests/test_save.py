@@ -79,11 +79,6 @@ def test_unwritable_output_is_refused_before_the_first_tick(exo, tmp_path):
     assert sim.tick == 0
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="needs simulate() to call run_and_save (one line in exo_vsa/sim/simulator.py, "
-    "owned by the lead); remove this marker with that change",
-)
 def test_simulate_out_dir_saves_the_partial_log_on_simulation_error(exo, tmp_path):
     """simulate(out_dir=...) that diverges leaves its partial log, marked incomplete."""
     from exo_vsa.sim import simulate

@@ -71,6 +71,7 @@ from exo_vsa.sim.bank import ActuatorBank
 from exo_vsa.sim.log import SimLog
 from exo_vsa.sim.metrics import finish_log
 from exo_vsa.sim.recorder import Recorder
+from exo_vsa.sim.save import run_and_save
 from exo_vsa.tasks import Task
 from exo_vsa.validation import check_finite_fields
 
@@ -592,10 +593,7 @@ def simulate(
     sim = Simulator(
         exo, task, patient, settings, allocator_settings, duration=duration, on_tick=on_tick
     )
-    log = sim.run(duration)
-    if out_dir is not None:
-        log.save(out_dir)
-    return log
+    return run_and_save(sim, duration, out_dir)  # a diverged run saves its partial log too
 
 
 __all__ = ["STAGES", "SimSettings", "Simulator", "StageTimer", "simulate"]
