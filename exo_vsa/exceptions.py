@@ -74,3 +74,82 @@ class ViewerError(ExoVsaError, RuntimeError):
     def __init__(self, reason: str) -> None:
         self.reason = reason
         super().__init__(f"meshcat viewer: {reason}")
+
+
+class PatientTypeError(ExoVsaError, TypeError):
+    """Something that is not a :class:`~exo_vsa.patients.PatientModel` was given as the
+    patient (most often the body size, an ``Anthropometry``).
+
+    Attributes:
+        value: The object refused.
+    """
+
+    def __init__(self, value: Any) -> None:
+        self.value = value
+        kind = type(value).__name__
+        hint = ""
+        if kind in ("Anthropometry", "Patient"):
+            hint = (
+                f" ({kind} is the body size: pass it to load_exoskeleton(anthropometry=...); "
+                "for the behaviour use task.patient(), e.g. task.patient().with_spasticity())"
+            )
+        super().__init__(
+            f"patient = {value!r} is invalid: expected an exo_vsa.patients.PatientModel{hint}"
+        )
+
+
+class TaskArmError(ExoVsaError, ValueError):
+    """A task needs the shoulder/elbow exoskeleton (its joints and the patient's arm) and was
+    given another arm.
+
+    Attributes:
+        task: The task id.
+        joints: The arm's actuated joints.
+        reason: Why the task needs the exoskeleton.
+    """
+
+    def __init__(self, task: str, joints: tuple[str, ...], reason: str) -> None:
+        self.task = task
+        self.joints = joints
+        self.reason = reason
+        super().__init__(
+            f"task {task!r} needs the exoskeleton (joints shoulder_abduction, shoulder_flexion, "
+            f"shoulder_rotation, elbow_flexion with a patient's arm), got joints {list(joints)}: "
+            f"{reason}"
+        )
+
+
+class StudyError(ExoVsaError, ValueError):
+    """A study file is refused: an unknown key or a value outside its valid range.
+
+    Attributes:
+        path: The study file (or ``"<study>"`` for one built in memory).
+        key: Dotted key of the offending entry (``"task.params.move_time"``).
+        value: The value refused.
+        valid: What is accepted.
+    """
+
+    def __init__(self, path: str, key: str, value: Any, valid: str) -> None:
+        self.path = path
+        self.key = key
+        self.value = value
+        self.valid = valid
+        super().__init__(f"{path}: {key} = {value!r} is invalid: expected {valid}")
+
+
+class MissingExtraError(ExoVsaError, ImportError):
+    """An optional dependency is not installed.
+
+    Attributes:
+        package: The missing package (``"pandas"``).
+        extra: The ``exo_vsa`` extra that installs it (``"tables"``).
+        purpose: What needed it.
+    """
+
+    def __init__(self, package: str, extra: str, purpose: str) -> None:
+        self.package = package
+        self.extra = extra
+        self.purpose = purpose
+        super().__init__(
+            f"{purpose} needs {package}, which is not installed: pip install 'exo_vsa[{extra}]'"
+        )

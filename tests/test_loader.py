@@ -13,7 +13,7 @@ from lxml import etree
 
 from exo_vsa.actuator import DSOVSAParams
 from exo_vsa.exceptions import ParameterError, URDFError
-from exo_vsa.robot import Patient, default_urdf_path, load_exoskeleton
+from exo_vsa.robot import Anthropometry, default_urdf_path, load_exoskeleton
 from exo_vsa.robot.loader import EXO_JOINTS
 
 G = 9.81  # [m/s²] Pinocchio's default gravity
@@ -276,7 +276,7 @@ def test_ur5_without_transmissions_actuates_every_revolute(tmp_path: Path):
 def test_patient_for_cuffless_urdf_refused():
     """Asking to strap a patient into a URDF without cuffs is refused."""
     with pytest.raises(URDFError, match="patient: the URDF has no cuff links"):
-        load_exoskeleton(ur5_path(), patient=Patient())
+        load_exoskeleton(ur5_path(), patient=Anthropometry())
 
 
 def test_ur5_neutral_inside_limits_and_regular():

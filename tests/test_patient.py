@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 from exo_vsa.exceptions import ParameterError
-from exo_vsa.robot.patient import REFERENCE_HEIGHT, Patient, human_urdf_path, reference_segments
+from exo_vsa.robot.patient import (
+    REFERENCE_HEIGHT,
+    Anthropometry,
+    human_urdf_path,
+    reference_segments,
+)
 
 
 def test_reference_read_from_example_robot_data():
@@ -24,7 +29,7 @@ def test_reference_read_from_example_robot_data():
 def test_reference_body_is_identity():
     """A patient of the reference size gets the model's segments unchanged."""
     total, segments = reference_segments()
-    patient = Patient(height=REFERENCE_HEIGHT, mass=total)
+    patient = Anthropometry(height=REFERENCE_HEIGHT, mass=total)
     for name, ref in segments.items():
         seg = patient.segment(name)
         assert seg.mass == pytest.approx(ref.mass, rel=1e-12)
@@ -34,7 +39,7 @@ def test_reference_body_is_identity():
 
 def test_scaling_law():
     """Mass ∝ M, lengths and centres of mass ∝ H, inertia ∝ M H² (Winter's proportional law)."""
-    small, big = Patient(1.60, 60.0), Patient(1.92, 90.0)
+    small, big = Anthropometry(1.60, 60.0), Anthropometry(1.92, 90.0)
     for name in ("upper_arm", "forearm", "hand"):
         a, b = small.segment(name), big.segment(name)
         assert b.mass / a.mass == pytest.approx(90.0 / 60.0)
@@ -45,7 +50,7 @@ def test_scaling_law():
 
 def test_scaled_inertias_physical():
     """Every scaled segment inertia is positive definite and obeys the triangle inequality."""
-    for patient in (Patient(), Patient(1.2, 35.0), Patient(2.2, 200.0)):
+    for patient in (Anthropometry(), Anthropometry(1.2, 35.0), Anthropometry(2.2, 200.0)):
         for name in ("upper_arm", "forearm", "hand"):
             moments = np.linalg.eigvalsh(patient.segment(name).inertia)
             assert moments[0] > 0 and moments[0] + moments[1] >= moments[2]
@@ -53,7 +58,7 @@ def test_scaled_inertias_physical():
 
 def test_default_is_50th_percentile_adult():
     """The default patient: 1.75 m, 75 kg; arm about 4.7 % of body mass, 0.59 m to the wrist."""
-    patient = Patient()
+    patient = Anthropometry()
     assert (patient.height, patient.mass) == (1.75, 75.0)
     assert patient.arm_mass / patient.mass == pytest.approx(3.53 / 74.712, rel=1e-3)
     assert patient.upper_arm_length + patient.forearm_length == pytest.approx(0.589, abs=1e-3)
@@ -71,11 +76,11 @@ def test_default_is_50th_percentile_adult():
 def test_bad_patient_refused(field, kwargs, match):
     """An out-of-range or non-numeric height or mass is a ParameterError naming the field."""
     with pytest.raises(ParameterError, match=match) as info:
-        Patient(**kwargs)
+        Anthropometry(**kwargs)
     assert info.value.field == field
 
 
 def test_unknown_segment_refused():
     """Asking for a segment that does not exist lists the valid ones."""
     with pytest.raises(ParameterError, match="segment = 'thigh'"):
-        Patient().segment("thigh")
+        Anthropometry().segment("thigh")

@@ -1,7 +1,8 @@
 """The robot model: the exoskeleton URDF, the patient's arm, and the hardened loader.
 
 Modules: :mod:`~exo_vsa.robot.urdf_guard` (refuse bad URDFs before any parser),
-:mod:`~exo_vsa.robot.patient` (the patient's body and arm segments),
+:mod:`~exo_vsa.robot.patient` (:class:`Anthropometry`: the patient's body size and arm
+segments; ``Patient`` is its deprecated name),
 :mod:`~exo_vsa.robot.fit` (segment lengths and arm attachment, with yourdfpy),
 :mod:`~exo_vsa.robot.loader` (:func:`load_exoskeleton`) and :mod:`~exo_vsa.robot.model`
 (:class:`ExoModel`).
@@ -41,8 +42,15 @@ and abduction actuator, which do not move). Segment lengths follow the patient
 (:mod:`exo_vsa.robot.patient`); the shipped URDF has 0.289 m and 0.300 m.
 """
 
-from exo_vsa.robot.loader import default_urdf_path, load_exoskeleton
+from exo_vsa.robot.loader import EXO_JOINTS, default_urdf_path, load_exoskeleton
 from exo_vsa.robot.model import ExoModel
-from exo_vsa.robot.patient import Patient
+from exo_vsa.robot.patient import Anthropometry, Patient
 
-__all__ = ["ExoModel", "Patient", "default_urdf_path", "load_exoskeleton"]
+__all__ = [
+    "EXO_JOINTS",
+    "Anthropometry",
+    "ExoModel",
+    "Patient",
+    "default_urdf_path",
+    "load_exoskeleton",
+]

@@ -25,7 +25,7 @@ from exo_vsa.actuator import DSOVSAParams
 from exo_vsa.exceptions import ParameterError, URDFError
 from exo_vsa.robot import fit
 from exo_vsa.robot.model import ExoModel
-from exo_vsa.robot.patient import Patient
+from exo_vsa.robot.patient import Anthropometry
 from exo_vsa.robot.urdf_guard import MAX_URDF_BYTES, CheckedURDF, check_urdf
 
 if sys.version_info >= (3, 11):
@@ -105,7 +105,7 @@ class _Built:
     joint_names: tuple[str, ...]
     actuator_params: tuple[DSOVSAParams, ...]
     hand_frame: str
-    patient: Patient | None
+    patient: Anthropometry | None
 
 
 def _leaf_link(checked: CheckedURDF) -> str:
@@ -128,7 +128,7 @@ def _leaf_link(checked: CheckedURDF) -> str:
 def _prepare(
     text: str,
     urdf_path: Path | None,
-    patient: Patient | None,
+    patient: Anthropometry | None,
     attach_arm: bool,
     hand_frame: str | None,
     package_dirs: tuple[str, ...],
@@ -140,7 +140,7 @@ def _prepare(
             "patient",
             f"the URDF has no cuff links {fit.CUFF_LINKS}: a patient's arm cannot be attached",
         )
-    fitted_patient = (patient or Patient()) if cuffs else None
+    fitted_patient = (patient or Anthropometry()) if cuffs else None
     xml, arm_xml = checked.xml, None
     if any(link.startswith(fit.PATIENT_PREFIX) for link in checked.links):
         # Already fitted (e.g. written by ``exo-vsa fit``): load it unchanged.
@@ -148,7 +148,8 @@ def _prepare(
             raise URDFError("patient", "the URDF already carries a patient's arm")
         arm_xml, fitted_patient = fit.arm_only_urdf(xml), None
     elif cuffs:
-        xml = fit.fit_urdf(text, patient or Patient(), attach_arm=attach_arm)
+        # fit_urdf reads only the body size (its annotation still names the deprecated alias)
+        xml = fit.fit_urdf(text, patient or Anthropometry(), attach_arm=attach_arm)  # type: ignore[arg-type]
         if attach_arm:
             arm_xml = fit.arm_only_urdf(xml)
     if checked.transmissions:
@@ -179,7 +180,7 @@ def _prepare_file(
     path: str,
     mtime_ns: int,
     size: int,
-    patient: Patient | None,
+    patient: Anthropometry | None,
     attach_arm: bool,
     hand_frame: str | None,
     package_dirs: tuple[str, ...],
@@ -236,14 +237,33 @@ def _frozen(values: np.ndarray) -> np.ndarray:
     return array
 
 
+def _body_size(patient: Any, anthropometry: Any) -> Anthropometry | None:
+    """The one body size given as ``patient=`` or ``anthropometry=`` (refused if both, or if
+    it is not an :class:`Anthropometry`)."""
+    if patient is not None and anthropometry is not None:
+        raise ParameterError(
+            "anthropometry", anthropometry, "given once: patient= or anthropometry="
+        )
+    body = anthropometry if anthropometry is not None else patient
+    if body is not None and not isinstance(body, Anthropometry):
+        raise ParameterError(
+            "anthropometry",
+            body,
+            "an exo_vsa.robot.Anthropometry (the body size; a behaviour model goes to "
+            "simulate(patient=...))",
+        )
+    return body
+
+
 def load_exoskeleton(
     urdf_path: str | os.PathLike[str] | None = None,
-    patient: Patient | None = None,
+    patient: Anthropometry | None = None,
     hand_frame: str | None = None,
     *,
     attach_arm: bool = True,
     package_dirs: Sequence[str | os.PathLike[str]] = (),
     urdf_xml: str | None = None,
+    anthropometry: Anthropometry | None = None,
 ) -> ExoModel:
     """Load a fixed-base serial URDF (default: the exoskeleton) into an :class:`ExoModel`.
 
@@ -256,18 +276,23 @@ def load_exoskeleton(
 
     Args:
         urdf_path: URDF file; None for the packaged exoskeleton.
-        patient: The patient; None means the 50th-percentile default :class:`Patient` when the
-            URDF has cuffs. Passing one for a URDF without cuffs is an error.
+        patient: The patient's body size (:class:`Anthropometry`; the historical name of
+            ``anthropometry``, still accepted); None means the 50th-percentile default when
+            the URDF has cuffs. Passing one for a URDF without cuffs is an error.
         hand_frame: Frame of the hand; default ``"hand"`` if the URDF has that link, else the
             last link of the chain.
         attach_arm: Attach the patient's arm (False: the fitted exoskeleton alone).
         package_dirs: Extra folders meshes may be found in (mesh path check).
         urdf_xml: URDF text to load instead of a file (no sidecar, relative meshes refused).
+        anthropometry: The same as ``patient`` under its unambiguous name (give one of them).
 
     Raises:
+        ParameterError: ``patient`` and ``anthropometry`` both given, or either is not an
+            :class:`Anthropometry` (e.g. a behaviour model).
         URDFError: Any refused input (:mod:`exo_vsa.robot.urdf_guard`), a patient for a URDF
             without cuffs, an unknown hand frame, a bad sidecar.
     """
+    patient = _body_size(patient, anthropometry)
     dirs = tuple(str(Path(d)) for d in package_dirs)
     if urdf_xml is not None:
         source: Path | None = None

@@ -10,7 +10,7 @@ import pinocchio as pin
 
 from exo_vsa.actuator import DSOVSAParams
 from exo_vsa.exceptions import ParameterError
-from exo_vsa.robot.patient import Patient
+from exo_vsa.robot.patient import Anthropometry
 
 
 @dataclass(frozen=True, eq=False)
@@ -65,8 +65,21 @@ class ExoModel:
     arm_data: pin.Data | None
     urdf_path: Path | None
     urdf_xml: str = field(repr=False)
-    patient: Patient | None
+    patient: Anthropometry | None
     neutral_q: np.ndarray = field(repr=False)
+
+    @property
+    def anthropometry(self) -> Anthropometry | None:
+        """The body size the exoskeleton was fitted to (the ``patient`` field), or None."""
+        return self.patient
+
+    @property
+    def is_exoskeleton(self) -> bool:
+        """True for the shoulder/elbow exoskeleton with a patient's arm attached (its four
+        joints in order and an ``arm_model``): what the arm-specific tasks need."""
+        from exo_vsa.robot.loader import EXO_JOINTS
+
+        return self.joint_names == EXO_JOINTS and self.arm_model is not None
 
     @property
     def n_actuated(self) -> int:

@@ -26,12 +26,13 @@ from __future__ import annotations
 
 import functools
 import math
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from exo_vsa.exceptions import ParameterError, URDFError
+from exo_vsa.exceptions import ParameterError, PatientTypeError, URDFError
 from exo_vsa.robot.urdf_guard import parse_xml
 
 #: Stature of example-robot-data's human model [m] (derived above, module docstring).
@@ -110,8 +111,12 @@ def reference_segments() -> tuple[float, dict[str, Segment]]:
 
 
 @dataclass(frozen=True)
-class Patient:
+class Anthropometry:
     """The patient's body size; the arm segments follow by the scaling law (module docstring).
+
+    This is what :func:`~exo_vsa.robot.load_exoskeleton` fits the exoskeleton to
+    (``anthropometry=``). It is not a behaviour model: what the patient's muscles do is a
+    :class:`~exo_vsa.patients.PatientModel` (``simulate(..., patient=...)``).
 
     Attributes:
         height: Stature H [m], in :data:`HEIGHT_RANGE`. Default 1.75 m: a 50th-percentile
@@ -181,3 +186,31 @@ class Patient:
     def arm_mass(self) -> float:
         """Upper arm + forearm + hand [kg]."""
         return sum(self.segment(n).mass for n in _SEGMENT_LINKS)
+
+    # An Anthropometry passed where the simulator expects a PatientModel reaches these two
+    # hooks first: refuse it by name rather than with an AttributeError deep in the loop.
+    def reset(self, exo: object) -> None:
+        """Refuse to act as a behaviour model (raises :class:`PatientTypeError`)."""
+        raise PatientTypeError(self)
+
+    def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Refuse to act as a behaviour model (raises :class:`PatientTypeError`)."""
+        raise PatientTypeError(self)
+
+
+@dataclass(frozen=True)
+class Patient(Anthropometry):
+    """Deprecated name of :class:`Anthropometry` (the body size), kept for old scripts.
+
+    Constructing one warns (``DeprecationWarning``); it is an :class:`Anthropometry` in every
+    other respect.
+    """
+
+    def __post_init__(self) -> None:
+        warnings.warn(
+            "exo_vsa.robot.Patient is deprecated: the body size is now Anthropometry "
+            "(a behaviour model is an exo_vsa.patients.PatientModel)",
+            DeprecationWarning,
+            stacklevel=3,
+        )
+        super().__post_init__()

@@ -12,9 +12,9 @@ import pinocchio as pin
 
 from exo_vsa.allocation import ImpedanceTarget
 from exo_vsa.exceptions import ParameterError
-from exo_vsa.patients import CompositePatient, PatientModel, RelaxedArm, VoluntaryEffort
+from exo_vsa.patients import PatientModel
 from exo_vsa.patients._checks import scalar
-from exo_vsa.tasks.reference_task import ReferenceTask, TargetCache
+from exo_vsa.tasks.reference_task import ReferenceTask, TargetCache, supported_posture
 from exo_vsa.tasks.trajectory import waypoint_reference
 
 
@@ -120,7 +120,8 @@ class AssistReachingTask(ReferenceTask):
     exo's gravity plus ``arm_support`` of the arm's, at the reference (precomputed).
 
     Args:
-        impairment: The default patient's impairment [0, 1]. Default 0.5.
+        impairment: The default patient's impairment [0, 1]. Default 0.5. (On an arm without
+            a patient's arm, e.g. a UR5: no patient, and ``arm_support`` has no arm to carry.)
         params: The exercise; aan: the adaptation rule.
     """
 
@@ -139,9 +140,10 @@ class AssistReachingTask(ReferenceTask):
         self.aan_params = aan or AssistAsNeededParams()
 
     def setup(self, exo: Any, duration: float, dt: float) -> np.ndarray:
-        self._prepare(exo, duration, dt)
+        self.prepare(exo, duration, dt)
         p = self.params
-        q_start = exo.neutral()
+        # the exo's neutral; another arm's start where its actuators can hold its weight
+        q_start = exo.neutral() if exo.is_exoskeleton else supported_posture(exo)
         centre = exo.hand_position(q_start)
         points = [centre]
         for offset in p.offsets:
@@ -157,10 +159,10 @@ class AssistReachingTask(ReferenceTask):
         return self.joint_ref.position[0].copy()
 
     def patient(self) -> PatientModel:
-        return CompositePatient([RelaxedArm(), VoluntaryEffort(self.impairment, self.intent)])
+        return self.default_patient(self.impairment)
 
     def command(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        i = self._i(t)
+        i = self.index(t)
         return self.joint_ref.position[i], self.feedforward[i]
 
     def hand_error(self, t: float, q: np.ndarray) -> float:
@@ -168,14 +170,14 @@ class AssistReachingTask(ReferenceTask):
         pin.forwardKinematics(self.exo.model, self._data, q)
         hand = pin.updateFramePlacement(self.exo.model, self._data, self.exo.hand_frame_id)
         hand_ref: np.ndarray = self.hand_ref  # type: ignore[assignment]  # set in setup
-        return float(np.linalg.norm(hand.translation - hand_ref[self._i(t)]))
+        return float(np.linalg.norm(hand.translation - hand_ref[self.index(t)]))
 
     def target(self, t: float, q: np.ndarray, v: np.ndarray) -> ImpedanceTarget:
         elapsed = 0.0 if self._last_t is None else max(t - self._last_t, 0.0)
         self._last_t = t
         stiffness = self.aan.update(self.hand_error(t, q), elapsed)
         self.stiffness_history.append((t, stiffness))
-        torque = self.feedforward[self._i(t)]
+        torque = self.feedforward[self.index(t)]
         return self._cache.get(
             torque,
             stiffness,

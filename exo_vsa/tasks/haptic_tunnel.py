@@ -10,7 +10,7 @@ import pinocchio as pin
 
 from exo_vsa.allocation import ImpedanceTarget
 from exo_vsa.exceptions import ParameterError
-from exo_vsa.patients import CompositePatient, PatientModel, RelaxedArm, VoluntaryEffort
+from exo_vsa.patients import PatientModel
 from exo_vsa.patients._checks import scalar
 from exo_vsa.tasks.ik import hand_path_ik
 from exo_vsa.tasks.reference_task import ReferenceTask, TargetCache
@@ -87,13 +87,17 @@ class HapticTunnelTask(ReferenceTask):
     name: ClassVar[str] = "haptic-tunnel"
     summary: ClassVar[str] = "stiff across a straight hand path, compliant along it"
     default_duration: ClassVar[float] = 10.0
+    needs_exoskeleton: ClassVar[str | None] = (
+        "the tunnel runs tangential to the sphere about the shoulder at the origin, and its "
+        "patient strokes along it with a human arm"
+    )
 
     def __init__(self, impairment: float = 0.3, params: TunnelParams | None = None) -> None:
         self.impairment = scalar("impairment", impairment, 0.0, 1.0)
         self.params = params or TunnelParams()
 
     def setup(self, exo: Any, duration: float, dt: float) -> np.ndarray:
-        self._prepare(exo, duration, dt)
+        self.prepare(exo, duration, dt)
         p = self.params
         q_start = exo.neutral()
         centre = exo.hand_position(q_start)
@@ -121,7 +125,7 @@ class HapticTunnelTask(ReferenceTask):
         return self.joint_ref.position[0].copy()
 
     def patient(self) -> PatientModel:
-        return CompositePatient([RelaxedArm(), VoluntaryEffort(self.impairment, self.intent)])
+        return self.default_patient(self.impairment)
 
     def nearest(self, q: np.ndarray) -> int:
         """Index of the path sample nearest to the hand at ``q`` (Pinocchio FK)."""

@@ -10,7 +10,7 @@ import pinocchio as pin
 
 from exo_vsa.allocation import ImpedanceTarget
 from exo_vsa.exceptions import ParameterError
-from exo_vsa.patients import CompositePatient, PatientModel, RelaxedArm, VoluntaryEffort
+from exo_vsa.patients import PatientModel
 from exo_vsa.patients._checks import scalar
 from exo_vsa.tasks.reference_task import ReferenceTask, TargetCache, finite_rows
 
@@ -20,8 +20,10 @@ class PassiveROMParams:
     """Passive range-of-motion exercise.
 
     Attributes:
-        start: Start (and return) posture [rad]. Default (20, 20, 0, 30) deg.
-        end: Far posture [rad]. Default (20, 80, 0, 120) deg: shoulder flexion 20 -> 80 deg and
+        start: Start (and return) posture [rad], one angle per actuated joint. Default None:
+            (20, 20, 0, 30) deg on the exoskeleton; ``exo.neutral()`` on another arm.
+        end: Far posture [rad]. Default None: (20, 80, 0, 120) deg on the exoskeleton (on
+            another arm, :meth:`ReferenceTask.default_posture`): shoulder flexion 20 -> 80 deg and
             elbow 30 -> 120 deg, inside the functional range of daily activities (Namdari et
             al., J. Shoulder Elbow Surg. 21, 2012) and 10 deg short of the flexion gimbal
             singularity at 90 deg.
@@ -34,8 +36,8 @@ class PassiveROMParams:
             moves the joint 0.02 deg.
     """
 
-    start: tuple[float, ...] = (0.349066, 0.349066, 0.0, 0.523599)
-    end: tuple[float, ...] = (0.349066, 1.396263, 0.0, 2.094395)
+    start: tuple[float, ...] | None = None
+    end: tuple[float, ...] | None = None
     move_time: float = 3.0
     hold_time: float = 0.5
     joint_stiffness: float | tuple[float, ...] = 3000.0
@@ -61,13 +63,17 @@ class PassiveROMTask(ReferenceTask):
     Args:
         impairment: None (default): the patient is the relaxed arm only. A value in [0, 1]:
             the relaxed arm plus a voluntary effort along the same reference with that
-            impairment.
+            impairment. (On an arm without a patient's arm, e.g. a UR5: no patient.)
         params: The exercise (defaults above).
     """
 
     name: ClassVar[str] = "passive-rom"
     summary: ClassVar[str] = "exo moves the relaxed arm through a min-jerk joint trajectory, stiff"
     default_duration: ClassVar[float] = 8.0
+    EXO_POSTURES: ClassVar[dict[str, tuple[float, ...]]] = {
+        "start": (0.349066, 0.349066, 0.0, 0.523599),
+        "end": (0.349066, 1.396263, 0.0, 2.094395),
+    }
 
     def __init__(
         self, impairment: float | None = None, params: PassiveROMParams | None = None
@@ -76,7 +82,7 @@ class PassiveROMTask(ReferenceTask):
         self.params = params or PassiveROMParams()
 
     def setup(self, exo: Any, duration: float, dt: float) -> np.ndarray:
-        self._prepare(exo, duration, dt)
+        self.prepare(exo, duration, dt)
         p = self.params
         self.stroke_reference(p, duration, dt)
         model, data = exo.model, exo.model.createData()
@@ -98,17 +104,15 @@ class PassiveROMTask(ReferenceTask):
         return ref.position[0].copy()
 
     def patient(self) -> PatientModel:
-        if self.impairment is None:
-            return RelaxedArm()
-        # a patient who also takes part in the motion, with the given impairment
-        return CompositePatient([RelaxedArm(), VoluntaryEffort(self.impairment, self.intent)])
+        # impairment given: a patient who also takes part in the motion
+        return self.default_patient(self.impairment)
 
     def command(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        i = self._i(t)
+        i = self.index(t)
         return self.joint_ref.position[i], self.feedforward[i]
 
     def target(self, t: float, q: np.ndarray, v: np.ndarray) -> ImpedanceTarget:
-        torque = self.feedforward[self._i(t)]
+        torque = self.feedforward[self.index(t)]
         return self._cache.get(
             torque,
             0.0,

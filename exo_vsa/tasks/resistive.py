@@ -9,7 +9,7 @@ import numpy as np
 
 from exo_vsa.actuator import vsm
 from exo_vsa.allocation import ImpedanceTarget
-from exo_vsa.patients import CompositePatient, PatientModel, RelaxedArm, VoluntaryEffort
+from exo_vsa.patients import PatientModel
 from exo_vsa.patients._checks import check_joint_count, per_joint, scalar
 from exo_vsa.tasks.reference_task import ReferenceTask, TargetCache
 
@@ -81,13 +81,17 @@ class ResistiveTask(ReferenceTask):
     name: ClassVar[str] = "resistive"
     summary: ClassVar[str] = "exo renders a spring-damper resistance the patient overcomes"
     default_duration: ClassVar[float] = 8.0
+    needs_exoskeleton: ClassVar[str | None] = (
+        "the resistance, its rest posture and the work done against it are per exoskeleton "
+        "joint, and the exercise is the patient's own voluntary effort with a human arm"
+    )
 
     def __init__(self, impairment: float = 0.1, params: ResistiveParams | None = None) -> None:
         self.impairment = scalar("impairment", impairment, 0.0, 1.0)
         self.params = params or ResistiveParams()
 
     def setup(self, exo: Any, duration: float, dt: float) -> np.ndarray:
-        self._prepare(exo, duration, dt)
+        self.prepare(exo, duration, dt)
         p = self.params
         self._k = p.array("stiffness")
         self._b = p.array("damping")
@@ -118,7 +122,7 @@ class ResistiveTask(ReferenceTask):
         return floor
 
     def patient(self) -> PatientModel:
-        return CompositePatient([RelaxedArm(), VoluntaryEffort(self.impairment, self.intent)])
+        return self.default_patient(self.impairment)
 
     def resistance(self, q: np.ndarray, v: np.ndarray, out: np.ndarray) -> np.ndarray:
         """``-K_r (q - q_start) - B_r v`` [N·m] written into ``out``."""

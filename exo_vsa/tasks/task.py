@@ -7,6 +7,13 @@ the :class:`~exo_vsa.allocation.ImpedanceTarget` (Cartesian stiffness at the han
 torque, joint stiffness) from which the allocator chooses ``k`` inside each actuator's envelope.
 Until the next solve, each tick's ``tau_ff`` is limited to the torque that stiffness can hold
 (``ImpedanceAllocator.torque_limit``; logged as ``torque_cut`` when it acts).
+
+Writing a task (the README's "Your own task and patient" and ``demos/custom_task_and_patient.py``
+show a whole one): subclass :class:`Task` (or :class:`~exo_vsa.tasks.ReferenceTask` for a task
+that follows a precomputed reference), call :meth:`Task.prepare` first in :meth:`Task.setup`,
+and implement :meth:`Task.target` and :meth:`Task.command`. Everything a subclass needs is
+public: :attr:`Task.exo`, :attr:`Task.n`, :attr:`Task.gravity_models`, the reference helpers
+of :class:`~exo_vsa.tasks.ReferenceTask` and :class:`~exo_vsa.tasks.TargetCache`.
 """
 
 from __future__ import annotations
@@ -17,7 +24,9 @@ from typing import Any, ClassVar
 import numpy as np
 
 from exo_vsa.allocation import ImpedanceTarget
+from exo_vsa.exceptions import TaskArmError
 from exo_vsa.patients.model import NoPatient, PatientModel
+from exo_vsa.tasks.gravity import GravityModels
 
 
 class Task(ABC):
@@ -26,6 +35,14 @@ class Task(ABC):
     Lifecycle: :meth:`setup` once (precompute references there, not per tick), then per tick
     :meth:`command` (every 1 ms) and :meth:`target` (at the allocator rate), then
     :meth:`metrics` once on the finished log.
+
+    Attributes (set by :meth:`prepare`, hence available from :meth:`setup` on):
+        exo: The ``ExoModel`` of the run.
+        duration: Run duration [s].
+        dt: Control period [s].
+        n: Number of actuated joints (the length of ``q_eq``, ``tau_ff`` and joint targets).
+        gravity_models: :class:`~exo_vsa.tasks.gravity.GravityModels` of ``exo`` (gravity of
+            exo + arm, the arm alone, the exo alone; its own ``pin.Data``).
     """
 
     #: Command-line id (e.g. ``"assist-reaching"``).
@@ -34,6 +51,31 @@ class Task(ABC):
     summary: ClassVar[str] = ""
     #: Default duration [s].
     default_duration: ClassVar[float] = 10.0
+    #: Why the task needs the exoskeleton with a patient's arm, or None if any fixed-base arm
+    #: the simulator accepts will do (checked by :meth:`prepare`).
+    needs_exoskeleton: ClassVar[str | None] = None
+
+    exo: Any
+    duration: float
+    dt: float
+    n: int
+    gravity_models: GravityModels
+
+    def prepare(self, exo: Any, duration: float, dt: float) -> None:
+        """Store the run's ``exo``, ``duration`` [s], ``dt`` [s], ``n`` and ``gravity_models``.
+
+        Call it first in :meth:`setup`.
+
+        Raises:
+            TaskArmError: :attr:`needs_exoskeleton` is set and ``exo`` is another arm.
+        """
+        if self.needs_exoskeleton is not None and not getattr(exo, "is_exoskeleton", False):
+            raise TaskArmError(self.name, tuple(exo.joint_names), self.needs_exoskeleton)
+        self.exo = exo
+        self.duration = duration
+        self.dt = dt
+        self.n = len(exo.joint_names)
+        self.gravity_models = GravityModels(exo)
 
     def setup(self, exo: Any, duration: float, dt: float) -> np.ndarray:
         """Prepare for a run; return the initial configuration [rad] (default: exo.neutral()).
@@ -43,13 +85,18 @@ class Task(ABC):
             duration: Run duration [s].
             dt: Control period [s].
         """
-        self.exo = exo
-        self.duration = duration
-        self.dt = dt
+        self.prepare(exo, duration, dt)
         return np.asarray(exo.neutral(), dtype=float)
 
+    @property
+    def wears_arm(self) -> bool:
+        """True unless the task was set up on an arm without a patient's arm (e.g. a UR5);
+        the built-in tasks' default patients need the arm, and are :class:`NoPatient` there."""
+        exo = getattr(self, "exo", None)
+        return exo is None or getattr(exo, "arm_model", None) is not None
+
     def patient(self) -> PatientModel:
-        """The patient model this task is meant to run with by default."""
+        """The patient model this task is meant to run with by default (here none)."""
         return NoPatient()
 
     @abstractmethod

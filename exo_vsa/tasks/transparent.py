@@ -9,7 +9,7 @@ import numpy as np
 
 from exo_vsa.allocation import ImpedanceTarget
 from exo_vsa.exceptions import ParameterError
-from exo_vsa.patients import CompositePatient, PatientModel, RelaxedArm, VoluntaryEffort
+from exo_vsa.patients import PatientModel
 from exo_vsa.patients._checks import scalar
 from exo_vsa.tasks.reference_task import ReferenceTask, TargetCache
 
@@ -19,8 +19,10 @@ class TransparentParams:
     """The free motion the patient makes.
 
     Attributes:
-        start: Start posture [rad]. Default (20, 20, 0, 60) deg.
-        end: Far posture [rad]. Default (20, 70, 0, 110) deg.
+        start: Start posture [rad], one angle per actuated joint. Default None: (20, 20, 0, 60)
+            deg on the exoskeleton; ``exo.neutral()`` on another arm.
+        end: Far posture [rad]. Default None: (20, 70, 0, 110) deg on the exoskeleton; on
+            another arm :meth:`ReferenceTask.default_posture`.
         move_time: Each stroke [s]. Default 2.0 s. hold_time: rest at each end [s], 0.5 s.
         joint_stiffness: None (default): transparent, the allocator softens every joint as
             far as the torque allows, down to ``minimum_stiffness``. A value [N·m/rad]: the
@@ -33,8 +35,8 @@ class TransparentParams:
             30 deg travel holds 2.6 N·m of unplanned torque while the pivot catches up.
     """
 
-    start: tuple[float, ...] = (0.349066, 0.349066, 0.0, 1.047198)
-    end: tuple[float, ...] = (0.349066, 1.221730, 0.0, 1.919862)
+    start: tuple[float, ...] | None = None
+    end: tuple[float, ...] | None = None
     move_time: float = 2.0
     hold_time: float = 0.5
     joint_stiffness: float | None = None
@@ -69,20 +71,25 @@ class TransparentTask(ReferenceTask):
     their own arm.
 
     Args:
-        impairment: Default patient's impairment [0, 1]. Default 0.
+        impairment: Default patient's impairment [0, 1]. Default 0. (On an arm without a
+            patient's arm, e.g. a UR5: no patient.)
         params: The motion.
     """
 
     name: ClassVar[str] = "transparent"
     summary: ClassVar[str] = "exo carries itself with the softest springs; patient moves freely"
     default_duration: ClassVar[float] = 8.0
+    EXO_POSTURES: ClassVar[dict[str, tuple[float, ...]]] = {
+        "start": (0.349066, 0.349066, 0.0, 1.047198),
+        "end": (0.349066, 1.221730, 0.0, 1.919862),
+    }
 
     def __init__(self, impairment: float = 0.0, params: TransparentParams | None = None) -> None:
         self.impairment = scalar("impairment", impairment, 0.0, 1.0)
         self.params = params or TransparentParams()
 
     def setup(self, exo: Any, duration: float, dt: float) -> np.ndarray:
-        self._prepare(exo, duration, dt)
+        self.prepare(exo, duration, dt)
         p = self.params
         self.stroke_reference(p, duration, dt)
         self._q_eq = np.zeros(self.n)
@@ -93,7 +100,7 @@ class TransparentTask(ReferenceTask):
         return self.joint_ref.position[0].copy()
 
     def patient(self) -> PatientModel:
-        return CompositePatient([RelaxedArm(), VoluntaryEffort(self.impairment, self.intent)])
+        return self.default_patient(self.impairment)
 
     def command(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         self._q_eq[:] = q
