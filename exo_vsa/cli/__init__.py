@@ -10,11 +10,19 @@ import sys
 from collections.abc import Sequence
 
 from exo_vsa import __version__
-from exo_vsa.cli import datasheet_cmd, demo_cmd, fit_cmd, reproduce_cmd, view_cmd
+from exo_vsa.cli import (
+    datasheet_cmd,
+    demo_cmd,
+    export_cmd,
+    fit_cmd,
+    reproduce_cmd,
+    run_cmd,
+    view_cmd,
+)
 from exo_vsa.exceptions import ExoVsaError
 
 #: Subcommand modules; each exposes ``register(subparsers)`` and sets ``func`` on its parser.
-COMMANDS = [datasheet_cmd, demo_cmd, fit_cmd, reproduce_cmd, view_cmd]
+COMMANDS = [datasheet_cmd, demo_cmd, export_cmd, fit_cmd, reproduce_cmd, run_cmd, view_cmd]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from exo_vsa.actuator import DSOVSAParams, datasheet
@@ -39,5 +40,5 @@ def run(args: argparse.Namespace) -> int:
             print(f"  {key:<{width}}  {text}")
     if args.plot is not None:
         for path in plot_curves(None, args.plot):
-            print(f"wrote {path}")
+            print(f"wrote {path}", file=sys.stderr)  # stdout holds the datasheet only
     return 0

@@ -5,21 +5,27 @@ from __future__ import annotations
 import argparse
 import inspect
 import json
+import sys
 from pathlib import Path
+from typing import Any
 
 from exo_vsa.exceptions import ParameterError
+from exo_vsa.summary import COMMON, clinical_rows, text_table
 from exo_vsa.units import jsonable
 
-#: Metrics printed after a run (all are in metrics.json).
-SHOWN = (
-    "real_time_factor",
-    "tracking_rms_joint_rad",
-    "tracking_rms_hand_m",
-    "interaction_torque_peak_Nm",
-    "interaction_torque_rms_Nm",
-    "max_deflection_fraction",
-    "allocator_failures",
-)
+
+def task_list() -> str:
+    """The task ids and their one-line summaries, one per line."""
+    from exo_vsa.tasks import TASKS
+
+    width = max((len(name) for name in TASKS), default=4)
+    return "\n".join(f"  {name:<{width}}  {cls.summary}" for name, cls in TASKS.items())
+
+
+def summary_table(title: str, metrics: dict[str, Any], task_keys: list[str]) -> str:
+    """The run's common metrics then the task's own, in clinical units (mm, deg, N·m, N)."""
+    rows = clinical_rows(metrics, [*COMMON, *task_keys])
+    return title + "\n" + text_table(rows, ("quantity", "value", "unit"))
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -36,6 +42,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", type=Path, help="output folder (default out/<task>)")
     parser.add_argument("--html", type=Path, help="also write a self-contained HTML replay")
     parser.add_argument(
+        "--json", action="store_true", help="print the metrics as JSON (SI units, as metrics.json)"
+    )
+    parser.add_argument(
         "--live",
         action="store_true",
         help="watch the run in the live viewer (127.0.0.1), paced to real time",
@@ -47,19 +56,21 @@ def run(args: argparse.Namespace) -> int:
     """Run the task and write its outputs."""
     from exo_vsa.tasks import TASKS
 
-    if args.list or not args.task:
-        width = max((len(name) for name in TASKS), default=4)
-        for name, cls in TASKS.items():
-            print(f"  {name:<{width}}  {cls.summary}")
-        return 0 if args.list else 2
+    if args.list:
+        print(task_list())
+        return 0
+    if not args.task:
+        print("exo-vsa demo: give a task name, one of:", file=sys.stderr)
+        print(task_list(), file=sys.stderr)
+        return 2
     if args.task not in TASKS:
         raise ParameterError("TASK", args.task, f"one of {sorted(TASKS)}")
     from exo_vsa.report import plot_run
-    from exo_vsa.robot import Patient, load_exoskeleton
+    from exo_vsa.robot import Anthropometry, load_exoskeleton
     from exo_vsa.sim import SimSettings, simulate
 
-    defaults = Patient()
-    patient = Patient(
+    defaults = Anthropometry()
+    patient = Anthropometry(
         height=args.height if args.height is not None else defaults.height,
         mass=args.mass if args.mass is not None else defaults.mass,
     )
@@ -70,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
             raise ParameterError("--impairment", args.impairment, f"not used by {args.task}")
         kwargs["impairment"] = args.impairment
     task = cls(**kwargs)
-    exo = load_exoskeleton(patient=patient)
+    exo = load_exoskeleton(anthropometry=patient)
     out = args.out or Path("out") / args.task
     viewer = None
     if args.live:
@@ -91,16 +102,22 @@ def run(args: argparse.Namespace) -> int:
         if viewer is not None:
             viewer.close()
     plots = plot_run(log, out, exo)
-    print(f"{args.task}: {log.metrics['duration_s']:.1f} s simulated")
-    for key in SHOWN:
-        print(f"  {key}: {json.dumps(jsonable(log.metrics.get(key)))}")
-    print(f"wrote {out / 'log.npz'}, {out / 'metrics.json'} and {len(plots)} plots in {out}/")
+    if args.json:
+        print(json.dumps(jsonable(log.metrics), indent=2, allow_nan=False))
+    else:
+        title = f"{args.task}: {log.metrics['duration_s']:.1f} s simulated"
+        print(summary_table(title, log.metrics, list(task.metrics(log))))
+    print(
+        f"wrote {out / 'log.npz'}, {out / 'metrics.json'} and {len(plots)} plots in {out}/",
+        file=sys.stderr,
+    )
     if args.html is not None:
         from exo_vsa.viz import write_html_replay
 
         info = write_html_replay(args.html, None, log.viz_mapping(), title=f"exo_vsa {args.task}")
         print(
             f"wrote {args.html} ({info.size_bytes / 1e6:.2f} MB, {info.frames} frames at "
-            f"{info.fps:g} fps)"
+            f"{info.fps:g} fps)",
+            file=sys.stderr,
         )
     return 0

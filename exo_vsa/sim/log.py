@@ -128,3 +128,13 @@ class SimLog:
         metrics_path = path.parent / METRICS_FILE
         metrics = json.loads(metrics_path.read_text()) if metrics_path.is_file() else {}
         return cls(arrays, task, names, hand, urdf, dt, metrics, error)
+
+    def to_dataframe(self) -> Any:
+        """The log as a ``pandas.DataFrame``, one row per tick, the unit in every column name
+        (``q_shoulder_flexion_rad``, ``spring_torque_elbow_flexion_Nm``; :mod:`exo_vsa.tables`),
+        the metadata and metrics in ``df.attrs``. Needs the ``tables`` extra
+        (``pip install 'exo_vsa[tables]'``; :class:`~exo_vsa.exceptions.MissingExtraError`
+        otherwise)."""
+        from exo_vsa.tables import to_dataframe
+
+        return to_dataframe(self)
