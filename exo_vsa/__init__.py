@@ -5,14 +5,19 @@ from exo_vsa.allocation import Allocation, ImpedanceAllocator, ImpedanceTarget
 from exo_vsa.exceptions import (
     CommandError,
     ExoVsaError,
+    MissingExtraError,
     ParameterError,
+    PatientTypeError,
     SimulationError,
+    StudyError,
+    TaskArmError,
     URDFError,
 )
 from exo_vsa.patients import PatientModel
-from exo_vsa.robot import ExoModel, Patient, load_exoskeleton
+from exo_vsa.robot import Anthropometry, ExoModel, Patient, load_exoskeleton
 from exo_vsa.sim import SimLog, SimSettings, Simulator, simulate
-from exo_vsa.tasks import TASKS, Task
+from exo_vsa.study import Study, load_study, run_study
+from exo_vsa.tasks import TASKS, ReferenceTask, Task
 
 __version__ = "0.1.0"
 
@@ -20,6 +25,7 @@ __all__ = [
     "DSOVSA",
     "TASKS",
     "Allocation",
+    "Anthropometry",
     "CascadePI",
     "CommandError",
     "DSOVSAParams",
@@ -27,17 +33,25 @@ __all__ = [
     "ExoVsaError",
     "ImpedanceAllocator",
     "ImpedanceTarget",
+    "MissingExtraError",
     "ParameterError",
     "Patient",
     "PatientModel",
+    "PatientTypeError",
+    "ReferenceTask",
     "SimLog",
     "SimSettings",
     "SimulationError",
     "Simulator",
+    "Study",
+    "StudyError",
     "Task",
+    "TaskArmError",
     "URDFError",
     "__version__",
     "datasheet",
     "load_exoskeleton",
+    "load_study",
+    "run_study",
     "simulate",
 ]

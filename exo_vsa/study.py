@@ -290,7 +290,11 @@ class _Checker:
         defaults = _defaults(cls)
         fields_ = {k: v for k, v in defaults.items() if k not in exclude}
         self.known(table, prefix, fields_)
-        values = {key: self.value(f"{prefix}.{key}", table[key], fields_[key]) for key in table}
+        kinds = {f.name: str(f.type) for f in dataclasses.fields(cls)}
+        values = {
+            key: self.value(f"{prefix}.{key}", table[key], fields_[key], kinds[key])
+            for key in table
+        }
         try:
             return cls(**values)
         except ParameterError as error:
@@ -301,8 +305,11 @@ class _Checker:
         except (TypeError, ValueError) as error:
             raise self.fail(prefix, table, f"valid {cls.__name__} fields ({error})") from None
 
-    def value(self, key: str, value: Any, default: Any) -> Any:
-        """``value`` converted to the type of ``default`` (TOML arrays -> tuples)."""
+    def value(self, key: str, value: Any, default: Any, kind: str = "") -> Any:
+        """``value`` converted to the type of ``default`` (TOML arrays -> tuples; an array is
+        accepted where the field's annotation ``kind`` allows a tuple)."""
+        if isinstance(value, list) and "tuple" in kind:
+            return _numbers(self, key, value)
         if isinstance(default, bool):
             if not isinstance(value, bool):
                 raise self.fail(key, value, "true or false")

@@ -47,7 +47,37 @@ def test_demo_writes_log_metrics_plots_and_replay(tmp_path, capsys):
     for name in ("joints", "stiffness", "torques", "interaction", "allocator", "hand"):
         assert (tmp_path / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
     assert html.read_text().count("<script") >= 1
-    assert "wrote" in capsys.readouterr().out
+    captured = capsys.readouterr()
+    assert "wrote" in captured.err and "wrote" not in captured.out  # progress on stderr
+
+
+def test_demo_prints_a_table_in_clinical_units_with_the_tasks_own_results(tmp_path, capsys):
+    """The summary is in mm, deg, N·m and includes the task's metrics (ROM reached)."""
+    assert main(["demo", "passive-rom", "--duration", "0.3", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "tracking rms hand" in out and " mm" in out and " N·m" in out
+    assert "rom achieved" in out and " deg" in out  # the task's own result
+    assert "_rad" not in out  # no SI keys: converted at the edge
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    hand_mm = 1e3 * metrics["tracking_rms_hand_m"]
+    assert f"{hand_mm:.3g}" in out
+
+
+def test_demo_json_is_the_metrics_and_nothing_else(tmp_path, capsys):
+    """--json prints valid strict JSON (the metrics) on stdout; messages go to stderr."""
+    assert main(["demo", "resistive", "--duration", "0.2", "--json", "--out", str(tmp_path)]) == 0
+    captured = capsys.readouterr()
+    metrics = json.loads(captured.out, parse_constant=lambda name: pytest.fail(name))
+    assert metrics["task"] == "resistive" and "work_against_resistance_J" in metrics
+    assert "wrote" in captured.err
+
+
+def test_demo_without_a_task_prints_the_list_and_exits_2(capsys):
+    """demo with no task name: a message and the task list on stderr, exit code 2."""
+    assert main(["demo"]) == 2
+    captured = capsys.readouterr()
+    assert "give a task name" in captured.err and captured.out == ""
+    assert all(name in captured.err for name in CONTRACT_IDS)
 
 
 def test_unknown_task_and_bad_patient_are_refused(tmp_path, capsys):

@@ -38,3 +38,12 @@ def test_cli_plot_writes_pngs(tmp_path, capsys):
         data = (tmp_path / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
     assert "N·m/deg" in capsys.readouterr().out
+
+
+def test_datasheet_json_with_plots_is_valid_json(tmp_path, capsys):
+    """--plot DIR --json: stdout is the JSON alone; the "wrote" lines go to stderr."""
+    assert main(["datasheet", "--json", "--plot", str(tmp_path)]) == 0
+    captured = capsys.readouterr()
+    data = json.loads(captured.out)
+    assert data["nominal_torque_Nm"] == 55.7
+    assert "wrote" in captured.err

@@ -73,6 +73,19 @@ def test_reproduced_values_match_the_paper(reproduced):
     assert 0.0 < m["stiffness_regulation"]["step_rise_time_s"] < 0.82
 
 
+def test_reproduce_md_sets_each_experiment_against_table_i(reproduced):
+    """reproduce.md has a row per figure with Table I beside the simulated value."""
+    directory, _ = reproduced
+    text = (directory / "reproduce.md").read_text()
+    rows = [line for line in text.splitlines() if line.startswith("| ")]
+    table_i = [row for row in rows if "| Table I |" in row]
+    assert len(table_i) == 3  # nominal torque, nominal speed, stiffness variation time
+    assert any("55.7 | 55.7" in row for row in table_i)
+    assert any("full stroke time" in row and "0.82 |" in row for row in table_i)
+    experiments = {row.split("|")[1].strip() for row in rows[1:]}
+    assert {"calibration", "decoupling", "load sharing", "nominal"} <= experiments
+
+
 def test_stroke_takes_the_papers_stiffness_variation_time():
     """The closed-loop 0 -> 60 mm stroke takes 0.82 s (Table I) within 3 %."""
     _, series = paper.stiffness_regulation(duration=1.0)

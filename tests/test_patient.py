@@ -84,3 +84,34 @@ def test_unknown_segment_refused():
     """Asking for a segment that does not exist lists the valid ones."""
     with pytest.raises(ParameterError, match="segment = 'thigh'"):
         Anthropometry().segment("thigh")
+
+
+def test_patient_is_a_deprecated_alias_of_anthropometry():
+    """Constructing Patient warns (DeprecationWarning) and gives an Anthropometry."""
+    from exo_vsa.robot import Patient
+
+    with pytest.warns(DeprecationWarning, match="Anthropometry"):
+        body = Patient(1.8, 80.0)
+    assert isinstance(body, Anthropometry) and body.height == 1.8
+
+
+def test_load_exoskeleton_takes_the_body_size_under_either_name():
+    """patient= (the old contract) and anthropometry= fit the same lengths; both is refused."""
+    from exo_vsa.exceptions import ParameterError
+    from exo_vsa.robot import load_exoskeleton
+
+    body = Anthropometry(1.9, 85.0)
+    old, new = load_exoskeleton(patient=body), load_exoskeleton(anthropometry=body)
+    assert old.urdf_xml == new.urdf_xml and new.anthropometry == body
+    with pytest.raises(ParameterError, match="anthropometry"):
+        load_exoskeleton(patient=body, anthropometry=body)
+
+
+def test_a_behaviour_model_is_refused_as_a_body_size():
+    """load_exoskeleton(anthropometry=<a PatientModel>) names the type it expects."""
+    from exo_vsa.exceptions import ParameterError
+    from exo_vsa.patients import RelaxedArm
+    from exo_vsa.robot import load_exoskeleton
+
+    with pytest.raises(ParameterError, match="Anthropometry"):
+        load_exoskeleton(anthropometry=RelaxedArm())

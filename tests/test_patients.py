@@ -181,3 +181,32 @@ def test_passive_params_reject_bad_fields():
         PassiveArmParams(stiffness=(-1.0, 1.0, 1.0, 1.0))
     with pytest.raises(ParameterError, match="damping"):
         PassiveArmParams(damping=(1.0, 1.0))
+
+
+def test_default_patient_plus_spasticity_is_one_call():
+    """patients.default(spasticity=True) and task.patient().with_spasticity() add the reflex."""
+    from exo_vsa.patients import Spasticity, default
+    from exo_vsa.tasks import AssistReachingTask
+
+    for patient in (
+        default(0.4, spasticity=True),
+        AssistReachingTask().patient().with_spasticity(),
+    ):
+        assert isinstance(patient, CompositePatient)
+        assert any(isinstance(m, Spasticity) for m in patient.models)
+        assert "spasticity" in patient.name
+    assert "spasticity" not in default(0.4).name
+
+
+def test_body_size_passed_as_patient_model_is_a_typed_error():
+    """simulate(..., patient=Anthropometry()) raises PatientTypeError naming both types."""
+    from exo_vsa.exceptions import PatientTypeError
+    from exo_vsa.patients import check_patient_model
+    from exo_vsa.robot import Anthropometry, load_exoskeleton
+    from exo_vsa.sim import simulate
+    from exo_vsa.tasks import TransparentTask
+
+    with pytest.raises(PatientTypeError, match="Anthropometry is the body size"):
+        simulate(load_exoskeleton(), TransparentTask(), 0.1, patient=Anthropometry())
+    with pytest.raises(PatientTypeError, match="PatientModel"):
+        check_patient_model(Anthropometry())

@@ -302,3 +302,41 @@ def test_task_rejects_posture_outside_limits(exo):
     task = PassiveROMTask(params=PassiveROMParams(start=(0.3, 0.3, 0.0, -1.0)))
     with pytest.raises(ParameterError, match="start"):
         task.setup(exo, 1.0, DT)
+
+
+@pytest.fixture(scope="module")
+def ur5():
+    import example_robot_data as erd
+
+    path = erd.getModelPath("ur_description/urdf/ur5_robot.urdf")
+    return load_exoskeleton(f"{path}/ur_description/urdf/ur5_robot.urdf")
+
+
+@pytest.mark.parametrize("name", ["passive-rom", "transparent", "assist-reaching"])
+def test_any_arm_tasks_run_on_the_ur5(ur5, name):
+    """passive-rom, transparent and assist-reaching run on the UR5 (6 joints, no human arm):
+    a finite 0.8 s run, no patient, inside the joint limits, no solver failure."""
+    from exo_vsa.patients import NoPatient
+    from exo_vsa.sim import simulate
+
+    task = TASKS[name]()
+    log = simulate(ur5, task, duration=0.8)
+    assert log.error is None and len(log) == 800
+    assert isinstance(task.patient(), NoPatient)
+    assert np.isfinite(log.q).all() and log.q.shape[1] == 6
+    assert np.all(log.q_ref >= ur5.lower - 1e-9) and np.all(log.q_ref <= ur5.upper + 1e-9)
+    assert log.metrics["allocator_failures"] == 0
+    if name == "passive-rom":  # stiff joint tracking: the hand stays on its path
+        assert log.metrics["tracking_rms_hand_m"] < 0.01
+
+
+def test_ur5_default_start_is_one_its_actuators_can_hold(ur5):
+    """On another arm the default start posture needs at most a third of the nominal torque
+    (the UR5's own neutral needs 59 N·m at the shoulder, above the DSO-VSA's 55.7)."""
+    from exo_vsa.tasks.reference_task import supported_posture
+
+    nominal = ur5.actuator_params[0].nominal_torque
+    assert np.abs(ur5.gravity(ur5.neutral())).max() > nominal
+    q = supported_posture(ur5)
+    assert np.abs(ur5.gravity(q)).max() <= nominal / 3.0
+    assert np.all(q >= ur5.lower) and np.all(q <= ur5.upper)

@@ -107,6 +107,11 @@ class ReachingParams:
 
     def __post_init__(self) -> None:
         scalar("arm_support", self.arm_support, 0.0, 1.0)
+        scalar("move_time", self.move_time, 1e-3)
+        scalar("hold_time", self.hold_time, 0.0)
+        shape = np.shape(self.offsets)
+        if len(shape) != 2 or shape[0] < 1 or shape[1] != 3:
+            raise ParameterError("offsets", self.offsets, "one or more (x, y, z) offsets [m]")
 
 
 class AssistReachingTask(ReferenceTask):

@@ -43,6 +43,8 @@ class PassiveROMParams:
     joint_stiffness: float | tuple[float, ...] = 3000.0
 
     def __post_init__(self) -> None:
+        scalar("move_time", self.move_time, 1e-3)
+        scalar("hold_time", self.hold_time, 0.0)
         values = np.asarray(self.joint_stiffness, dtype=float)
         if values.ndim > 1 or not (np.isfinite(values).all() and (values > 0.0).all()):
             raise ParameterError(
