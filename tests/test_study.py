@@ -152,7 +152,7 @@ def test_run_study_gives_each_patient_its_folder(tmp_path):
 
 def test_dump_toml_writes_what_tomllib_reads():
     """dump_toml's output parses back to the same document (strings, arrays, tables)."""
-    import tomllib
+    from exo_vsa.study import tomllib  # tomllib, or tomli on Python 3.10
 
     document = {
         "study": {"name": 'a "quoted" name', "duration": 1.5},
