@@ -262,7 +262,9 @@ class _Checker:
             if key not in valid:
                 raise self.fail(f"{prefix}.{key}", table[key], f"a key among {valid}")
 
-    def plain(self, table: Mapping[str, Any], prefix: str, spec: Mapping[str, tuple[Any, str]]):
+    def plain(
+        self, table: Mapping[str, Any], prefix: str, spec: Mapping[str, tuple[Any, str]]
+    ) -> dict[str, Any]:
         """Check the keys of a plain table (``spec``: key -> (default, description))."""
         self.known(table, prefix, spec)
         out = {}
@@ -284,7 +286,9 @@ class _Checker:
             out[key] = float(value) if _is_number(value) else value
         return out
 
-    def params(self, cls: type, table: Mapping[str, Any], prefix: str, exclude=()) -> Any:
+    def params(
+        self, cls: type, table: Mapping[str, Any], prefix: str, exclude: tuple[str, ...] = ()
+    ) -> Any:
         """``cls(**table)`` after checking keys and value types against its fields' defaults;
         the dataclass's own ParameterError becomes a StudyError on the same key."""
         defaults = _defaults(cls)
@@ -710,10 +714,10 @@ def run_study(study: Study, out: str | Path | None = None) -> list[StudyRun]:
         sim = Simulator(
             exo,
             task,
-            patient,
-            study.settings,
-            study.allocator,
-            study.dynamics,
+            patient=patient,
+            settings=study.settings,
+            allocator_settings=study.allocator,
+            dynamics=study.dynamics,
             duration=duration,
         )
         log = sim.run(duration)

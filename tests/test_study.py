@@ -161,3 +161,11 @@ def test_dump_toml_writes_what_tomllib_reads():
         "outputs": {"plots": False},
     }
     assert tomllib.loads(dump_toml(document)) == document
+
+
+def test_run_json_is_each_patients_metrics(tmp_path, capsys):
+    """exo-vsa run --json prints strict JSON keyed by patient name on stdout."""
+    path = write(tmp_path, SHORT.replace("duration = 0.3", "duration = 0.1"))
+    assert main(["run", str(path), "--json", "--out", str(tmp_path / "out")]) == 0
+    data = json.loads(capsys.readouterr().out, parse_constant=lambda name: pytest.fail(name))
+    assert data["patient"]["task"] == "passive-rom"

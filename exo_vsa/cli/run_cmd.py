@@ -41,7 +41,8 @@ def run(args: argparse.Namespace) -> int:
         )
     runs = run_study(study, args.out)
     if args.json:
-        print(json.dumps({r.patient: jsonable(r.log.metrics) for r in runs}, indent=2))
+        metrics = {r.patient: jsonable(r.log.metrics) for r in runs}
+        print(json.dumps(metrics, indent=2, allow_nan=False))
     for index, result in enumerate(runs):
         if not args.json:
             if index:
