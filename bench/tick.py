@@ -94,13 +94,13 @@ def mujoco_peer(duration: float) -> dict | None:
         import mujoco
     except ImportError:
         return None
-    from exo_vsa.robot import Patient
+    from exo_vsa.robot import Anthropometry
     from exo_vsa.robot.fit import fit_urdf
     from exo_vsa.robot.loader import default_urdf_path
     from exo_vsa.sim import kernel
 
     exo = load_exoskeleton()
-    xml = fit_urdf(default_urdf_path().read_text(), Patient(), attach_arm=True)
+    xml = fit_urdf(default_urdf_path().read_text(), Anthropometry(), attach_arm=True)
     model = mujoco.MjModel.from_xml_string(xml)
     model.opt.timestep = 1e-3
     data = mujoco.MjData(model)

@@ -6,15 +6,20 @@ from exo_vsa.exceptions import (
     CommandError,
     ExoVsaError,
     LogError,
+    MissingExtraError,
     OutputError,
     ParameterError,
+    PatientTypeError,
     SimulationError,
+    StudyError,
+    TaskArmError,
     URDFError,
 )
 from exo_vsa.patients import PatientModel
-from exo_vsa.robot import ExoModel, Patient, load_exoskeleton
+from exo_vsa.robot import Anthropometry, ExoModel, Patient, load_exoskeleton
 from exo_vsa.sim import SimLog, SimSettings, Simulator, simulate
-from exo_vsa.tasks import TASKS, Task
+from exo_vsa.study import Study, load_study, run_study
+from exo_vsa.tasks import TASKS, ReferenceTask, Task
 
 __version__ = "0.1.0"
 
@@ -22,6 +27,7 @@ __all__ = [
     "DSOVSA",
     "TASKS",
     "Allocation",
+    "Anthropometry",
     "CascadePI",
     "CommandError",
     "DSOVSAParams",
@@ -31,17 +37,25 @@ __all__ = [
     "ImpedanceTarget",
     "LogError",
     "OutputError",
+    "MissingExtraError",
     "ParameterError",
     "Patient",
     "PatientModel",
+    "PatientTypeError",
+    "ReferenceTask",
     "SimLog",
     "SimSettings",
     "SimulationError",
     "Simulator",
+    "Study",
+    "StudyError",
     "Task",
+    "TaskArmError",
     "URDFError",
     "__version__",
     "datasheet",
     "load_exoskeleton",
+    "load_study",
+    "run_study",
     "simulate",
 ]

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from exo_vsa.cli import main
 from exo_vsa.exceptions import URDFError
-from exo_vsa.robot import Patient, default_urdf_path, load_exoskeleton
+from exo_vsa.robot import Anthropometry, default_urdf_path, load_exoskeleton
 from exo_vsa.robot.fit import fit_urdf
 
 POSTURES = [np.zeros(4), np.radians([20, 30, 0, 90]), np.radians([80, -20, 40, 120])]
@@ -21,8 +21,8 @@ POSTURES = [np.zeros(4), np.radians([20, 30, 0, 90]), np.radians([80, -20, 40, 1
 
 def test_lengths_move_the_hand():
     """A taller patient lengthens both segments: the hand hangs lower by exactly the difference."""
-    short = load_exoskeleton(patient=Patient(1.55, 60.0))
-    tall = load_exoskeleton(patient=Patient(1.95, 95.0))
+    short = load_exoskeleton(patient=Anthropometry(1.55, 60.0))
+    tall = load_exoskeleton(patient=Anthropometry(1.95, 95.0))
     reach = {
         e: e.patient.upper_arm_length + e.patient.forearm_length + e.patient.hand_offset
         for e in (short, tall)
@@ -43,7 +43,7 @@ def test_lengths_move_the_hand():
 
 def test_fit_moves_cuffs_and_elbow_actuator():
     """The elbow joint, elbow actuator and cuffs sit at the patient's proportions."""
-    exo = load_exoskeleton(patient=Patient(1.90, 85.0))
+    exo = load_exoskeleton(patient=Anthropometry(1.90, 85.0))
     data = exo.model.createData()
     pin.framesForwardKinematics(exo.model, data, np.zeros(4))
     p = exo.patient
@@ -60,7 +60,7 @@ def test_written_urdf_reloads_identically(tmp_path: Path):
     """The written URDF reloads (plain Pinocchio and our loader) to the same M(q) and g(q)."""
     out = tmp_path / "patient.urdf"
     assert main(["fit", "--height", "1.82", "--mass", "81", "--out", str(out)]) == 0
-    original = load_exoskeleton(patient=Patient(1.82, 81.0))
+    original = load_exoskeleton(patient=Anthropometry(1.82, 81.0))
     plain = pin.buildModelFromUrdf(str(out))
     reloaded = load_exoskeleton(out)
     assert reloaded.joint_names == original.joint_names
@@ -101,7 +101,7 @@ def test_fit_needs_the_exoskeleton_parts():
     """Fitting a URDF that lacks the elbow joint names the missing joint."""
     text = default_urdf_path().read_text().replace('name="elbow_flexion"', 'name="elbow"')
     with pytest.raises(URDFError, match="joint 'elbow_flexion': missing"):
-        fit_urdf(text, Patient())
+        fit_urdf(text, Anthropometry())
 
 
 def test_fitted_file_refuses_a_second_patient(tmp_path: Path):
@@ -109,7 +109,7 @@ def test_fitted_file_refuses_a_second_patient(tmp_path: Path):
     out = tmp_path / "p.urdf"
     main(["fit", "--out", str(out)])
     with pytest.raises(URDFError, match="already carries a patient's arm"):
-        load_exoskeleton(out, patient=Patient())
+        load_exoskeleton(out, patient=Anthropometry())
 
 
 @settings(max_examples=15, deadline=None)
@@ -119,7 +119,7 @@ def test_fitted_file_refuses_a_second_patient(tmp_path: Path):
 )
 def test_fit_conserves_mass_and_reach(height, mass):
     """For any patient: total mass = exoskeleton + arm, and q = 0 reach = the arm's length."""
-    patient = Patient(height, mass)
+    patient = Anthropometry(height, mass)
     exo = load_exoskeleton(patient=patient)
     alone = load_exoskeleton(patient=patient, attach_arm=False)
     total = sum(i.mass for i in exo.model.inertias)
@@ -170,7 +170,7 @@ def test_fit_cli_refuses_a_massless_bar_and_writes_nothing(tmp_path: Path, capsy
 def test_fit_refuses_bars_that_would_give_nan(mass, ixx, iyy, izz, match):
     """fit_urdf (trusting its caller) refuses a bar without positive mass or definite inertia."""
     with pytest.raises(URDFError, match=match) as info:
-        fit_urdf(spoiled_bar(mass, ixx, iyy, izz), Patient())
+        fit_urdf(spoiled_bar(mass, ixx, iyy, izz), Anthropometry())
     assert info.value.element == "link 'upper_arm_link'"
 
 
@@ -178,7 +178,7 @@ def test_every_fitted_number_is_finite():
     """check_finite accepts the fitted URDF and refuses one with a 'nan' attribute, naming it."""
     from exo_vsa.robot.fit import check_finite
 
-    fitted = fit_urdf(default_urdf_path().read_text(), Patient())
+    fitted = fit_urdf(default_urdf_path().read_text(), Anthropometry())
     assert check_finite(fitted) == fitted
     spoiled = re.sub(r'ixx="[^"]*"', 'ixx="nan"', fitted, count=1)
     with pytest.raises(URDFError, match="ixx = 'nan' is not finite") as info:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from exo_vsa.robot import Patient, load_exoskeleton
+from exo_vsa.robot import Anthropometry, load_exoskeleton
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -13,8 +13,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "fit", help="write the exoskeleton + patient's arm as one standalone URDF"
     )
-    parser.add_argument("--height", type=float, default=Patient.height, help="stature [m]")
-    parser.add_argument("--mass", type=float, default=Patient.mass, help="body mass [kg]")
+    parser.add_argument("--height", type=float, default=Anthropometry.height, help="stature [m]")
+    parser.add_argument("--mass", type=float, default=Anthropometry.mass, help="body mass [kg]")
     parser.add_argument("--out", type=Path, required=True, metavar="FILE.urdf")
     parser.add_argument("--urdf", type=Path, default=None, help="exoskeleton URDF (default: ours)")
     parser.set_defaults(func=run)
@@ -24,7 +24,7 @@ def run(args: argparse.Namespace) -> int:
     """Fit, attach the arm, write the URDF and print the figures (mm and kg at this edge)."""
     from exo_vsa.sim.log import ensure_writable
 
-    patient = Patient(height=args.height, mass=args.mass)
+    patient = Anthropometry(height=args.height, mass=args.mass)
     ensure_writable(args.out.parent)  # before the fit, not after it
     exo = load_exoskeleton(args.urdf, patient=patient)  # refuses a bar that would give NaN
     args.out.write_text(exo.urdf_xml, encoding="utf-8")

@@ -25,7 +25,7 @@ from lxml import etree
 
 from exo_vsa._signals import import_whole
 from exo_vsa.exceptions import URDFError
-from exo_vsa.robot.patient import Patient, Segment
+from exo_vsa.robot.patient import Anthropometry, Segment
 from exo_vsa.robot.urdf_guard import parse_xml
 
 if TYPE_CHECKING:
@@ -219,7 +219,7 @@ def _patient_link(segment: Segment, radius: float) -> yourdfpy.Link:
     )
 
 
-def fit_urdf(xml: str, patient: Patient, attach_arm: bool = True) -> str:
+def fit_urdf(xml: str, patient: Anthropometry, attach_arm: bool = True) -> str:
     """Return the exoskeleton URDF fitted to ``patient`` (and with the arm attached).
 
     Args:

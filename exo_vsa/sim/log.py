@@ -246,6 +246,16 @@ class SimLog:
         check_layout(path, contents, len(joint_names), complete)
         return cls(contents, task, joint_names, hand_frame, urdf_xml, dt, metrics, error)
 
+    def to_dataframe(self) -> Any:
+        """The log as a ``pandas.DataFrame``, one row per tick, the unit in every column name
+        (``q_shoulder_flexion_rad``, ``spring_torque_elbow_flexion_Nm``; :mod:`exo_vsa.tables`),
+        the metadata and metrics in ``df.attrs``. Needs the ``tables`` extra
+        (``pip install 'exo_vsa[tables]'``; :class:`~exo_vsa.exceptions.MissingExtraError`
+        otherwise)."""
+        from exo_vsa.tables import to_dataframe
+
+        return to_dataframe(self)
+
 
 def ensure_writable(directory: str | Path) -> Path:
     """Create ``directory`` if needed and prove it writable by creating and removing a file.

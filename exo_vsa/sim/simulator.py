@@ -65,7 +65,7 @@ from exo_vsa._numba import records
 from exo_vsa.actuator import CascadeGains, DynamicsParams, dtm, laws
 from exo_vsa.allocation import Allocation, AllocatorSettings, ImpedanceAllocator
 from exo_vsa.exceptions import ExoVsaError, ParameterError, SimulationError
-from exo_vsa.patients import PatientModel
+from exo_vsa.patients import PatientModel, check_patient_model
 from exo_vsa.sim import kernel
 from exo_vsa.sim.bank import ActuatorBank
 from exo_vsa.sim.log import SimLog
@@ -193,6 +193,8 @@ class Simulator:
             grows).
         on_tick: Optional callback ``f(t, q, extras)`` after every tick (a viewer subscribes
             here; it should return quickly).
+        gains: Cascade PI gains for every joint (their ``rate`` is set to
+            ``1 / control_period``); default :class:`~exo_vsa.actuator.CascadeGains`.
 
     Attributes:
         bank: The actuators and their controllers (:class:`~exo_vsa.sim.bank.ActuatorBank`).
@@ -212,6 +214,7 @@ class Simulator:
         dynamics: DynamicsParams | None = None,
         duration: float = 10.0,
         on_tick: Callable[[float, np.ndarray, dict[str, Any]], object] | None = None,
+        gains: CascadeGains | None = None,
     ) -> None:
         if not (math.isfinite(duration) and duration > 0.0):
             raise ParameterError("duration", duration, "a finite value > 0 s")
@@ -236,7 +239,7 @@ class Simulator:
         q0 = np.array(task.setup(exo, duration, s.dt), dtype=float)
         if q0.shape != (model.nq,) or not np.isfinite(q0).all():
             raise ParameterError("initial q", q0, f"({model.nq},) finite angles [rad]")
-        self.patient = patient if patient is not None else task.patient()
+        self.patient = check_patient_model(patient) if patient is not None else task.patient()
         self.patient.reset(exo)
         period = 1.0 / s.allocator_rate
         base = allocator_settings or AllocatorSettings()
@@ -246,8 +249,8 @@ class Simulator:
         self.allocate_every = max(1, round(period / s.dt))
         self.control_every = round(s.control_period / s.dt)
         self.dynamics = dynamics or DynamicsParams()
-        gains = CascadeGains(rate=1.0 / s.control_period)
-        self.bank = ActuatorBank(exo.actuator_params, self.dynamics, gains)
+        self.gains = replace(gains or CascadeGains(), rate=1.0 / s.control_period)
+        self.bank = ActuatorBank(exo.actuator_params, self.dynamics, self.gains)
         self.joints = self._joint_records()
         self.kernel_settings = _settings_record(s)
         self.links = links = records(kernel.links_dtype(model.nv, self.n))
@@ -573,6 +576,8 @@ def simulate(
     allocator_settings: AllocatorSettings | None = None,
     out_dir: Any = None,
     on_tick: Callable[[float, np.ndarray, dict[str, Any]], object] | None = None,
+    dynamics: DynamicsParams | None = None,
+    gains: CascadeGains | None = None,
 ) -> SimLog:
     """Run ``task`` on ``exo`` for ``duration`` [s] (default: the task's) and return the log.
 
@@ -585,13 +590,23 @@ def simulate(
         allocator_settings: Allocator parameters.
         out_dir: If given, the log and metrics are saved there (``SimLog.save``).
         on_tick: Per-tick callback (e.g. a viewer), see :class:`Simulator`.
+        dynamics: Actuator dynamics parameters (every joint).
+        gains: Cascade PI gains (every joint; the rate follows ``control_period``).
 
     Raises:
         SimulationError: On divergence (the partial log is kept on the exception as ``log``).
     """
     duration = task.default_duration if duration is None else duration
     sim = Simulator(
-        exo, task, patient, settings, allocator_settings, duration=duration, on_tick=on_tick
+        exo,
+        task,
+        patient,
+        settings,
+        allocator_settings,
+        dynamics,
+        duration=duration,
+        on_tick=on_tick,
+        gains=gains,
     )
     return run_and_save(sim, duration, out_dir)  # a diverged run saves its partial log too
 
