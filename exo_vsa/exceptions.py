@@ -32,6 +32,18 @@ class ParameterError(ExoVsaError, ValueError):
         super().__init__(message)
 
 
+class FrameNotFound(ParameterError):  # noqa: N818 - pink's name for the same error
+    """A frame name is not in the model.
+
+    Attributes:
+        frames: The model's frame names (the valid choices, listed in the message).
+    """
+
+    def __init__(self, name: str, frames: list[str]) -> None:
+        self.frames = list(frames)
+        super().__init__("frame", name, f"one of the model's frames {self.frames}")
+
+
 class CommandError(ParameterError):
     """A command (stiffness, torque, pivot set point) sent to a controller is refused."""
 

@@ -111,14 +111,28 @@ def spring_travel(a, lever: float) -> float:  # noqa: ANN001
 
 
 @njit(cache=True)
+def stop_torque(a, value: float) -> float:  # noqa: ANN001
+    """Torque [N·m] at the mechanical deflection stop for a stiffness-law value [N·m/rad]:
+    ``delta theta_mech`` (the envelope's first piece)."""
+    return value * a.deflection_mech
+
+
+@njit(cache=True)
+def spring_torque(a, value: float) -> float:  # noqa: ANN001
+    """Torque [N·m] at the spring's full compression for a stiffness-law value [N·m/rad]:
+    ``h_s,max sqrt(k_s delta)`` (the envelope's second piece)."""
+    return a.spring_compression * math.sqrt(a.spring_constant * value)
+
+
+@njit(cache=True)
 def torque_envelope(a, value: float) -> float:  # noqa: ANN001
     """Torque magnitude [N·m] the actuator can hold at a stiffness-law value [N·m/rad]:
     ``min(delta theta_mech, h_s,max sqrt(k_s delta), nominal)`` (inf: the nominal torque)."""
     envelope = a.nominal_torque
     if value == _INF:
         return envelope
-    stop = value * a.deflection_mech
-    spring = a.spring_compression * math.sqrt(a.spring_constant * value)
+    stop = stop_torque(a, value)
+    spring = spring_torque(a, value)
     if stop < envelope:
         envelope = stop
     if spring < envelope:
@@ -144,8 +158,10 @@ __all__ = [
     "pivot_for_stiffness",
     "pivot_of_angle",
     "series_stiffness",
+    "spring_torque",
     "spring_travel",
     "stiffness",
     "stiffness_for_torque",
+    "stop_torque",
     "torque_envelope",
 ]

@@ -3,12 +3,13 @@
 from exo_vsa.allocation.allocator import (
     Allocation,
     AllocatorSettings,
-    FrameNotFound,
     ImpedanceAllocator,
     loaded_cartesian_stiffness,
 )
-from exo_vsa.allocation.problem import AllocationProblem, build_problem
+from exo_vsa.allocation.osqp_solver import OSQPSolver, Solution
+from exo_vsa.allocation.problem import AllocationProblem
 from exo_vsa.allocation.target import ImpedanceTarget
+from exo_vsa.exceptions import FrameNotFound
 
 __all__ = [
     "Allocation",
@@ -17,6 +18,7 @@ __all__ = [
     "FrameNotFound",
     "ImpedanceAllocator",
     "ImpedanceTarget",
-    "build_problem",
+    "OSQPSolver",
+    "Solution",
     "loaded_cartesian_stiffness",
 ]

@@ -1,9 +1,12 @@
 """The OSQP impedance allocator: task-space impedance goals -> per-joint stiffness and torque.
 
-Built once with a fixed sparsity pattern; each tick updates the matrix values and vectors with
-OSQP's ``update()`` and warm-starts from the previous solution. On any failure (status not
-``solved``, NaN, time limit) the tick returns the documented safe command and the next tick
-cold-starts; :meth:`ImpedanceAllocator.solve` never raises once its inputs passed validation.
+Built once with a fixed sparsity pattern; each tick assembles the QP's values in the compiled
+:func:`exo_vsa.allocation.kernel.fill`, hands them to the OSQP adapter
+(:class:`~exo_vsa.allocation.osqp_solver.OSQPSolver`, warm-started from the previous solution)
+and turns the solution into the command with :func:`exo_vsa.allocation.kernel.record`. On any
+failure (status not ``solved``, NaN, time limit) the tick returns the documented safe command
+and the next tick cold-starts; :meth:`ImpedanceAllocator.solve` never raises once its inputs
+passed validation.
 
 Safe command (``Allocation.fallback = True``): hold the last feasible compliance (always inside
 the rate limit) and command the demanded torque limited to the true envelope at that stiffness
@@ -31,42 +34,48 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import osqp
 import pinocchio as pin
-import scipy.sparse as sparse
 
-from exo_vsa.actuator import DSOVSAParams, vsm
+from exo_vsa._numba import records
+from exo_vsa.actuator import DSOVSAParams, laws
+from exo_vsa.actuator.records import ACTUATOR, pack_actuator
 from exo_vsa.allocation import kernel
-from exo_vsa.allocation.envelope import envelope_constants, true_envelope
+from exo_vsa.allocation.osqp_solver import INFINITY, OSQPSolver, Solution
 from exo_vsa.allocation.problem import (
     ROWS_PER_JOINT,
     TORQUE_PRIORITY,
     AllocationProblem,
-    build_problem,
+    Layout,
+    dense_problem,
+    layout,
     projector_of,
-    sparsity,
     stiffness_relative_terms,
+    tangent_row,
+)
+from exo_vsa.allocation.records import (
+    JOINT,
+    SETTINGS,
+    command_dtype,
+    compliance_block,
+    qp_dtype,
 )
 from exo_vsa.allocation.target import ImpedanceTarget
-from exo_vsa.exceptions import ParameterError
+from exo_vsa.exceptions import FrameNotFound, ParameterError
+from exo_vsa.validation import check_finite_fields
 
-#: OSQP's infinity (bounds beyond it are treated as absent).
-OSQP_INFINITY = float(osqp.constant("OSQP_INFTY"))
-_sqrt = math.sqrt
+if TYPE_CHECKING:
+    from exo_vsa.robot import ExoModel
+
 _isfinite = math.isfinite
-#: OSQP status names accepted as a solution.
-ACCEPTED_STATUS = ("solved",)
 TORQUE_CUT_TOLERANCE = kernel.TORQUE_CUT_TOLERANCE
-
-
-class FrameNotFound(ParameterError):  # noqa: N818 - pink's name for the same error
-    """A frame name is not in the model (the message lists the frames)."""
-
-    def __init__(self, name: str, frames: list[str]) -> None:
-        super().__init__("frame", name, f"one of the model's frames {frames}")
+#: The arrays of an :class:`Allocation` read from the command record (flags as bool).
+_COMMAND_ARRAYS = ("stiffness", "compliance", "torque", "pivot", "torque_demand")
+_COMMAND_FLAGS = ("torque_cut", "envelope_corrected", "rate_limited")
+#: OSQP's data vectors in the order :meth:`OSQPSolver.solve` takes them.
+_QP_VECTORS = ("px", "q", "ax", "l", "u")
 
 
 @dataclass(frozen=True)
@@ -120,30 +129,41 @@ class AllocatorSettings:
     initial_pivot: float = 0.030
 
     def __post_init__(self) -> None:
-        for name in ("pivot_min", "pivot_max", "period", "eps", "initial_pivot"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ParameterError(name, value, "a finite value > 0")
+        positive = ("pivot_min", "pivot_max", "period", "eps", "initial_pivot")
+        check_finite_fields(self, names=positive, positive=positive)
         if self.pivot_min >= self.pivot_max:
             raise ParameterError("pivot_min", self.pivot_min, f"< pivot_max = {self.pivot_max}")
-        if self.pivot_rate is not None and not (
-            math.isfinite(self.pivot_rate) and self.pivot_rate > 0.0
-        ):
-            raise ParameterError("pivot_rate", self.pivot_rate, "None or a finite value > 0 [m/s]")
-        for name in ("softness_weight", "proximal_weight", "envelope_margin", "symmetric_weight"):
+        for name in ("pivot_rate", "time_limit"):
             value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ParameterError(name, value, "a finite value >= 0")
+            if value is not None and not (_isfinite(value) and value > 0.0):
+                raise ParameterError(name, value, "None or a finite value > 0")
+        weights = ("softness_weight", "proximal_weight", "envelope_margin", "symmetric_weight")
+        check_finite_fields(self, 0.0, names=weights)
         if self.envelope_margin >= 0.5:
             raise ParameterError("envelope_margin", self.envelope_margin, "a value in [0, 0.5)")
         if not 0.0 < self.envelope_use <= 1.0:
             raise ParameterError("envelope_use", self.envelope_use, "a value in (0, 1]")
-        if self.time_limit is not None and not (
-            math.isfinite(self.time_limit) and self.time_limit > 0.0
-        ):
-            raise ParameterError("time_limit", self.time_limit, "None or a finite value > 0 s")
         if self.max_iter < 1:
             raise ParameterError("max_iter", self.max_iter, "an integer >= 1")
+
+    @property
+    def shrink(self) -> float:
+        """Fraction of the envelope the QP's rows allow [-]: ``envelope_use (1 - margin)``."""
+        return self.envelope_use * (1.0 - self.envelope_margin)
+
+    def osqp_settings(self) -> dict[str, Any]:
+        """The OSQP settings these allocator settings imply."""
+        settings: dict[str, Any] = {
+            "verbose": False,
+            "eps_abs": self.eps,
+            "eps_rel": self.eps,
+            "max_iter": self.max_iter,
+            "polishing": False,
+            "warm_starting": True,
+        }
+        if self.time_limit is not None:
+            settings["time_limit"] = self.time_limit
+        return settings
 
 
 @dataclass(frozen=True)
@@ -197,75 +217,35 @@ class Allocation:
         return bool(self.torque_cut.any() or self.envelope_corrected.any())
 
 
-@dataclass
-class _Joints:
-    """Per-joint constants, computed once."""
-
-    constants: tuple[np.ndarray, ...]
-    stroke: np.ndarray
-    gain: np.ndarray
-    pivot_min: np.ndarray
-    pivot_max: np.ndarray
-    pivot_step: np.ndarray
-    compliance_min: np.ndarray
-    compliance_max: np.ndarray
-
-
-def _joints(params: tuple[DSOVSAParams, ...], settings: AllocatorSettings) -> _Joints:
-    for index, p in enumerate(params):
-        if not settings.pivot_max < p.stroke:
-            raise ParameterError(
-                "pivot_max", settings.pivot_max, f"< stroke {p.stroke} m of actuator {index}"
-            )
-    stroke = np.array([p.stroke for p in params])
-    rate = np.array([settings.pivot_rate or p.stroke / p.stiffness_variation_time for p in params])
-    stiff = np.array([vsm.stiffness(p, settings.pivot_max) for p in params])
-    soft = np.array([vsm.stiffness(p, settings.pivot_min) for p in params])
-    return _Joints(
-        constants=envelope_constants(params),
-        stroke=stroke,
-        gain=np.array([p.lever_gain for p in params]),
-        pivot_min=np.full(len(params), settings.pivot_min),
-        pivot_max=np.full(len(params), settings.pivot_max),
-        pivot_step=rate * settings.period if settings.rate_limit else np.full(len(params), np.inf),
-        compliance_min=1.0 / stiff,
-        compliance_max=1.0 / soft,
-    )
-
-
-def pivot_of_compliance(compliance: np.ndarray, stroke: np.ndarray, gain: np.ndarray) -> np.ndarray:
-    """Pivot [m] of a compliance [rad/(N·m)]: ``l_t / (1 + sqrt(r_tau^2 k_s c))``."""
-    return stroke / (1.0 + np.sqrt(gain * compliance))
-
-
-def compliance_of_pivot(pivot: np.ndarray, stroke: np.ndarray, gain: np.ndarray) -> np.ndarray:
-    """Compliance [rad/(N·m)] at a pivot in (0, l_t) [m]: inverse of the stiffness law."""
-    return ((stroke - pivot) / pivot) ** 2 / gain
-
-
 class ImpedanceAllocator:
     """Chooses every joint's stiffness and torque for an impedance target, with OSQP.
 
-    The QP of :mod:`exo_vsa.allocation.problem` is set up once with a fixed sparsity pattern;
-    each :meth:`solve` writes only the values that change into preallocated buffers (the
-    reference assembly :meth:`build` is kept for inspection, and a test checks both agree) and
-    calls OSQP's extension object directly (``update_data_mat``/``update_data_vec``/``solve``):
-    the public ``OSQP.update``/``OSQP.solve`` wrappers add Python bookkeeping per call
-    (``bench/allocator.py`` measures both).
+    The QP of :mod:`exo_vsa.allocation.problem` has a fixed sparsity pattern; each
+    :meth:`solve` assembles its values into preallocated buffers (:func:`kernel.fill`, the only
+    assembly; :meth:`build` returns the same buffers as dense matrices for inspection) and
+    solves it through :class:`~exo_vsa.allocation.osqp_solver.OSQPSolver`.
 
     Args:
-        exo: An ``ExoModel`` (``model``, ``actuator_params``, ``v_indices``, ``hand_frame``).
+        exo: The exoskeleton (``model``, ``actuator_params``, ``v_indices``, ``hand_frame``).
         settings: Allocator parameters.
-        osqp_settings: Extra OSQP settings (override the defaults set here).
+        osqp_settings: Extra OSQP settings (override the defaults of ``settings``).
+
+    Attributes:
+        actuators: The actuators' constants, one ``ACTUATOR`` record per joint.
+        joints: Per-joint allocator data, one ``JOINT`` record per joint.
+        solver: The OSQP adapter.
+        solution: The last solve's :class:`~exo_vsa.allocation.osqp_solver.Solution` (or None).
+        compliance: The last command's compliance [rad/(N·m)] (n,): the next scale.
+        failures: Solves that returned the safe command since the last :meth:`reset`.
     """
 
     def __init__(
         self,
-        exo: Any,
+        exo: ExoModel,
         settings: AllocatorSettings | None = None,
         **osqp_settings: Any,
     ) -> None:
-        self.settings = settings or AllocatorSettings()
+        self.settings = settings = settings or AllocatorSettings()
         self.model = exo.model
         self.data = exo.model.createData()
         self.v_indices = np.array(exo.v_indices, dtype=int)
@@ -276,99 +256,43 @@ class ImpedanceAllocator:
         self._all_columns = bool(np.array_equal(self.v_indices, np.arange(self.model.nv)))
         self.hand_frame = exo.hand_frame
         self._frames: dict[str | None, int] = {None: self.frame_id(exo.hand_frame)}
-        self.joints = _joints(self.params, self.settings)
-        pattern_p, pattern_a = sparsity(n)
-        # CSC order (column-major) of the structural entries.
-        columns_p, rows_p = np.nonzero(pattern_p.T)
-        columns_a, rows_a = np.nonzero(pattern_a.T)
-        self._p_index: tuple[np.ndarray, np.ndarray] = (rows_p, columns_p)
-        self._a_index: tuple[np.ndarray, np.ndarray] = (rows_a, columns_a)
-        self._osqp_settings = {
-            "verbose": False,
-            "eps_abs": self.settings.eps,
-            "eps_rel": self.settings.eps,
-            "max_iter": self.settings.max_iter,
-            "polishing": False,
-            "warm_starting": True,
-        }
-        if self.settings.time_limit is not None:
-            self._osqp_settings["time_limit"] = self.settings.time_limit
-        self._osqp_settings.update(osqp_settings)
-        self._solver: osqp.OSQP | None = None
+        self.layout = layout(n)
+        self.actuators = records(ACTUATOR, n)
+        for i, params in enumerate(self.params):
+            pack_actuator(params, out=self.actuators[i])
+        self.joints = _joint_records(self.params, self.actuators, settings, self.layout)
+        self._settings = _settings_record(settings)
+        self._qp_array = _qp_record(self.layout, settings)
+        self._qp = self._qp_array[0]
+        self._views = {name: self._qp_array[name][0] for name in self._qp_array.dtype.names}
+        self._vectors = tuple(self._views[name] for name in _QP_VECTORS)
+        lay = self.layout
+        self.solver = OSQPSolver(
+            (lay.p_rows, lay.p_columns),
+            (lay.a_rows, lay.a_columns),
+            (2 * n, ROWS_PER_JOINT * n),
+            **{**settings.osqp_settings(), **osqp_settings},
+        )
+        self.solution: Solution | None = None
         self._target: ImpedanceTarget | None = None
-        self._buffers(n)
-        self.reset()
-
-    def _buffers(self, n: int) -> None:
-        """Preallocate the per-tick arrays and the index maps into OSQP's CSC data."""
-        rows_p, cols_p = self._p_index
-        block = cols_p < n
-        self._p_cc = (rows_p[block], cols_p[block])  # compliance block, CSC order
-        self._p_cc_diag = np.nonzero(block & (rows_p == cols_p))[0]
-        self._px = np.zeros(len(rows_p))
-        self._ax = np.zeros(len(self._a_index[0]))
-        rows_a, cols_a = self._a_index
-        negative = (cols_a >= n) & (rows_a >= 2 * n) & ((rows_a - 2 * n) % 2 == 1)
-        self._ax[:] = np.where(negative, -1.0, 1.0)
-        self._ax_slope = np.array(
-            [np.nonzero((cols_a == i) & (rows_a >= 2 * n))[0] for i in range(n)]
-        )  # (n, 4) positions of the tangent slopes
-        m = ROWS_PER_JOINT * n
-        self._q = np.zeros(2 * n)
-        # OSQP's extension wants its own infinity (the public wrapper clamps; we bypass it).
-        self._l = np.full(m, -OSQP_INFINITY)
-        box = self.settings.envelope_use * (1.0 - self.settings.envelope_margin)
-        self._l[n : 2 * n] = -box  # see build_problem
-        self._u = np.zeros(m)
-        self._u[n : 2 * n] = box
-        self._zeros_x, self._zeros_y = np.zeros(2 * n), np.zeros(m)
-        self._w_tau = math.nan  # no torque weight loaded yet
-        j = self.joints
-        theta, spring, nominal = j.constants
-        # Per-joint constants (K_* columns of exo_vsa.allocation.kernel, in that order).
-        self._floats = [
-            tuple(
-                float(v)
-                for v in (
-                    j.stroke[i],
-                    j.gain[i],
-                    j.pivot_step[i],
-                    j.compliance_min[i],
-                    j.compliance_max[i],
-                    theta[i],
-                    spring[i],
-                    nominal[i],
-                )
-            )
-            for i in range(n)
-        ]
-        # the compiled per-solve arithmetic's inputs (exo_vsa.allocation.kernel)
-        self._joint_constants = np.array(self._floats)
-        self._slope_at = self._ax_slope.astype(np.int64)
-        self._pairs = np.array(self._p_cc, dtype=np.int64).T.copy()
-        self._diagonal = self._p_cc_diag.astype(np.int64)
-        self._shrink = self.settings.envelope_use * (1.0 - self.settings.envelope_margin)
-        self._bounds = np.zeros((n, 2))
-        self._gram = np.zeros((n, n))
-        self._envelope = np.zeros(n)  # true envelope at the last solve's compliance [N·m]
         self._last: Allocation | None = None
-        self._scratch = np.zeros((5, n))  # w_soft, w_prox, share, curvature, linear
-        self._no_sym = (np.zeros((n, n)), np.zeros(n))
-        self._no_joint = (np.zeros(n), np.zeros(n))
+        self._envelope = np.zeros(n)  # true envelope at the last command [N·m]
+        self._no_wrench, self._no_torque, self._no_x = np.zeros(6), np.zeros(n), np.zeros(2 * n)
+        self.reset()
 
     # -- state --------------------------------------------------------------------------------
     def reset(self, stiffness: np.ndarray | None = None) -> None:
         """Forget the previous solution; assume ``stiffness`` [N·m/rad] (default: initial pivot)."""
         if stiffness is None:
-            pivot = np.full(self.n, self.settings.initial_pivot)
-            compliance = compliance_of_pivot(pivot, self.joints.stroke, self.joints.gain)
+            pivot = self.settings.initial_pivot
+            compliance = np.array([laws.compliance(a, pivot) for a in self.actuators])
         else:
             stiffness = np.array(stiffness, dtype=float)
             if stiffness.shape != (self.n,) or not (np.isfinite(stiffness) & (stiffness > 0)).all():
                 raise ParameterError("stiffness", stiffness, f"({self.n},) finite values > 0")
             compliance = 1.0 / stiffness
         self.compliance = compliance
-        self._cold = True
+        self.solver.discard_warm_start()
         self.failures = 0
 
     def torque_limit(self, allocation: Allocation) -> np.ndarray:
@@ -376,8 +300,11 @@ class ImpedanceAllocator:
         ``envelope_use`` times the true envelope (the bound the QP itself respects)."""
         if allocation is self._last:  # the envelope the solve just checked against
             return self.settings.envelope_use * self._envelope
-        envelope = true_envelope(allocation.compliance, *self.joints.constants)
-        return np.asarray(self.settings.envelope_use * envelope)
+        envelope = [
+            laws.torque_envelope(a, 1.0 / c)
+            for a, c in zip(self.actuators, allocation.compliance.tolist(), strict=True)
+        ]
+        return self.settings.envelope_use * np.array(envelope)
 
     def frame_id(self, name: str) -> int:
         """Pinocchio frame index of ``name``; raises :class:`FrameNotFound`."""
@@ -396,65 +323,27 @@ class ImpedanceAllocator:
         return full if self._all_columns else full[:, self.v_indices]
 
     def compliance_bounds(self) -> np.ndarray:
-        """(n, 2) compliance box for the next solve [rad/(N·m)]: range and rate limit.
-
-        The pivot may move ``pivot_rate * period`` per solve; if the current pivot lies outside
-        ``[pivot_min, pivot_max]`` and one step cannot reach it (e.g. the first tick), the box is
-        the single point one step toward the range.
-        """
-        j = self.joints
+        """(n, 2) compliance box for the next solve [rad/(N·m)]: range and rate limit
+        (:func:`exo_vsa.allocation.kernel.compliance_box`)."""
         bounds = np.empty((self.n, 2))
-        for i in range(self.n):
-            bounds[i] = self._joint_bounds(i, float(self.compliance[i]))
-        del j
+        for i, compliance in enumerate(self.compliance.tolist()):
+            bounds[i] = kernel.compliance_box(
+                self.joints[i], self.actuators[i], self._settings, compliance
+            )
         return bounds
 
-    def _joint_bounds(self, i: int, compliance: float) -> tuple[float, float]:
-        stroke, gain, step = self._floats[i][:3]
-        low_pivot, high_pivot = self.settings.pivot_min, self.settings.pivot_max
-        pivot = stroke / (1.0 + math.sqrt(gain * compliance))
-        low = max(pivot - step, low_pivot)
-        high = min(pivot + step, high_pivot)
-        if low > high:
-            low = high = pivot + step if pivot < low_pivot else pivot - step
-        # Stiffer (larger pivot) = less compliant.
-        return ((stroke - high) / high) ** 2 / gain, ((stroke - low) / low) ** 2 / gain
-
     def build(self, q: np.ndarray, target: ImpedanceTarget) -> AllocationProblem:
-        """This tick's QP (the reference assembly of what OSQP is given), for inspection."""
+        """This tick's QP, dense: the buffers OSQP would be given (for inspection)."""
         self._check(q, target)
-        jacobian = self.jacobian(q, target.frame)
-        return build_problem(
-            jacobian,
-            target.sqrt_stiffness,
-            target.rank,
-            self._demand(jacobian, target),
-            target.joint_stiffness,
-            self._weights(target),
-            self.compliance_bounds(),
-            self.compliance,
-            self.joints.constants,
-            self.settings.envelope_use,
-            self.settings.envelope_margin,
-            self.settings.symmetric_weight,
+        self._fill(self.jacobian(q, target.frame), target)
+        return dense_problem(
+            self.layout,
+            self._qp,
+            self.joints,
+            self.actuators["nominal_torque"],
+            float(self._settings["constant"]),
+            INFINITY,
         )
-
-    def _weights(self, target: ImpedanceTarget) -> tuple:
-        return (
-            target.cartesian_weight,
-            np.broadcast_to(np.asarray(target.joint_stiffness_weight, float), (self.n,)),
-            target.torque_weight,
-            self.settings.softness_weight,
-            self.settings.proximal_weight,
-        )
-
-    @staticmethod
-    def _demand(jacobian: np.ndarray, target: ImpedanceTarget) -> np.ndarray:
-        n = jacobian.shape[1]
-        demand = np.zeros(n) if target.joint_torque is None else target.joint_torque.copy()
-        if target.wrench is not None:
-            demand += jacobian.T @ target.wrench
-        return demand
 
     def _check(self, q: np.ndarray, target: ImpedanceTarget) -> None:
         q = np.asarray(q)
@@ -470,85 +359,47 @@ class ImpedanceAllocator:
             self._frames[target.frame] = self.frame_id(target.frame)
 
     def _load_target(self, target: ImpedanceTarget) -> None:
-        """Per-target constants (recomputed only when the target object changes)."""
-        w_cart = target.cartesian_weight
-        self._w_cart = w_cart
-        self._joint_target = None
-        constant = w_cart * target.rank
+        """Per-target settings (rewritten only when the target object changes)."""
+        s = self._settings
+        s["cartesian_weight"] = target.cartesian_weight
+        constant = target.cartesian_weight * target.rank
+        s["joint_target"] = target.joint_stiffness is not None
         if target.joint_stiffness is not None:
-            w_joint = self._weights(target)[1]
-            self._joint_target = (np.array(w_joint, dtype=float), target.joint_stiffness)
-            constant += float(np.sum(w_joint))
+            weight = np.broadcast_to(np.asarray(target.joint_stiffness_weight, float), (self.n,))
+            self.joints["joint_weight"] = weight
+            self.joints["joint_stiffness"] = target.joint_stiffness
+            constant += float(np.sum(weight))
+        s["target_constant"] = constant
         w_tau = target.torque_weight * TORQUE_PRIORITY
-        if w_tau != self._w_tau:  # the torque weight rarely changes between targets
-            self._px[len(self._p_cc[0]) :] = 2.0 * w_tau
-            self._q_torque = -2.0 * w_tau / self.joints.constants[2]
-            self._w_tau = w_tau
-        self._constant = constant
-        self._target = target
+        if w_tau != s["torque_weight"]:  # the torque weight rarely changes between targets
+            s["torque_weight"] = w_tau
+            self._views["px"][compliance_block(self.n) :] = 2.0 * w_tau
         if self.settings.symmetric_weight > 0.0:
             self._projector = projector_of(target.sqrt_stiffness)
+        self._target = target
 
-    def _fill(self, jacobian: np.ndarray, target: ImpedanceTarget) -> tuple:
-        """Write this tick's values into the buffers (same values as :meth:`build`): the
-        matrix products in numpy, the per-joint arithmetic in :func:`kernel.fill`.
-
-        Returns:
-            ``(demand [N·m], compliance bounds (n, 2) [rad/(N·m)])``.
-        """
+    def _fill(self, jacobian: np.ndarray, target: ImpedanceTarget) -> None:
+        """Assemble this tick's QP into the buffers (:func:`kernel.fill`), linearised at the
+        last command's compliance."""
         if target is not self._target:
             self._load_target(target)
-        scale = self.compliance
-        self._previous = scale
-        self._symmetric_constant = 0.0
-        w_sym = self.settings.symmetric_weight
-        h2, b2 = self._no_sym
-        if w_sym > 0.0:
+        self.joints["scale"] = self.compliance
+        if self.settings.symmetric_weight > 0.0:
             weighted = target.sqrt_stiffness @ jacobian[:3]
-            h2, b2, c2 = stiffness_relative_terms(weighted, scale, self._projector)
-            self._symmetric_constant = w_sym * c2
-        joint_weight, joint_stiffness = (
-            self._no_joint if self._joint_target is None else self._joint_target
-        )
-        demand = self._demand(jacobian, target)
-        w_soft, w_prox, share, curvature, linear = self._scratch
+            h2, b2, c2 = stiffness_relative_terms(weighted, self.compliance, self._projector)
+            self._views["symmetric_hessian"][:] = h2
+            self.joints["symmetric_linear"] = b2
+            self._settings["symmetric_constant"] = self.settings.symmetric_weight * c2
         kernel.fill(
+            self.joints,
+            self.actuators,
+            self._settings,
+            self._qp,
             target.sqrt_stiffness,
             jacobian,
-            self._gram,
-            scale,
-            self._w_cart,
-            self._pairs,
-            self._diagonal,
-            joint_weight,
-            joint_stiffness,
-            self._joint_target is not None,
-            h2,
-            b2,
-            w_sym,
-            self.settings.softness_weight,
-            self.settings.proximal_weight,
-            demand,
-            self._q_torque,
-            self._joint_constants,
-            self._shrink,
-            self.settings.pivot_min,
-            self.settings.pivot_max,
-            self._slope_at,
-            self._px,
-            self._q,
-            self._ax,
-            self._l,
-            self._u,
-            self._bounds,
-            w_soft,
-            w_prox,
-            share,
-            curvature,
-            linear,
+            self._no_wrench if target.wrench is None else target.wrench,
+            self._no_torque if target.joint_torque is None else target.joint_torque,
         )
-        self._regularisation = (w_soft, w_prox)  # this solve's (scratch rows)
-        return demand, self._bounds
 
     # -- solve --------------------------------------------------------------------------------
     def solve(self, q: np.ndarray, target: ImpedanceTarget) -> Allocation:
@@ -562,95 +413,109 @@ class ImpedanceAllocator:
         start = time.perf_counter()
         self._check(q, target)
         jacobian = self.jacobian(q, target.frame)
-        demand, bounds = self._fill(jacobian, target)
-        status, iterations, obj_val, x = "not_run", 0, math.nan, None
+        self._fill(jacobian, target)
         osqp_start = time.perf_counter()
-        try:
-            x, status, iterations, obj_val = self._osqp()
-        except Exception as error:  # noqa: BLE001 - a loop never dies on a solver failure
-            status = f"error: {type(error).__name__}"
+        solution = self.solver.solve(*self._vectors)
         osqp_time = time.perf_counter() - osqp_start
-        n = self.n
-        compliance = np.empty(n)
-        floats = np.empty((3, n))  # stiffness, torque, pivot
-        flags = np.empty((3, n), dtype=bool)  # torque cut, envelope corrected, rate limited
-        cartesian_compliance = np.empty((3, 3))
-        cartesian_stiffness = np.empty((3, 3))
-        w_soft, w_prox = self._regularisation
+        self.solution = solution
+        return self._command(jacobian, solution, start, osqp_time)
+
+    def _command(
+        self, jacobian: np.ndarray, solution: Solution, start: float, osqp_time: float
+    ) -> Allocation:
+        """The :class:`Allocation` of ``solution`` (:func:`kernel.record`); counts failures.
+        ``start`` is the solve's start (``time.perf_counter``) [s]."""
+        out_array = records(command_dtype(self.n), 1)
+        out = out_array[0]
         accepted, objective, conditioned = kernel.record(
+            self.joints,
+            self.actuators,
+            self._settings,
             jacobian,
-            x if x is not None else self._zeros_x,
-            status in ACCEPTED_STATUS and x is not None,
-            self._previous,
-            bounds,
-            demand,
-            self._joint_constants,
-            compliance,
-            floats,
-            flags,
-            cartesian_compliance,
-            obj_val + self._constant + self._symmetric_constant,
-            self._w_tau,
-            w_soft,
-            w_prox,
-            self._envelope,
-            cartesian_stiffness,
+            self._no_x if solution.x is None else solution.x,
+            solution.found,
+            solution.obj_val,
+            out,
         )
-        singular = False
+        fields: dict[str, Any] = {name: out_array[name][0] for name in _COMMAND_ARRAYS}
+        fields.update((name, out_array[name][0].view(bool)) for name in _COMMAND_FLAGS)
+        compliance_3x3 = out_array["cartesian_compliance"][0]
+        stiffness_3x3, singular = out_array["cartesian_stiffness"][0], False
         if not conditioned:
-            cartesian_stiffness, singular = _inverse_spd(cartesian_compliance)
-        if accepted:
-            self._cold = False
-        else:
-            self._cold = True
+            stiffness_3x3, singular = _inverse_spd(compliance_3x3)
+        if not accepted:
             self.failures += 1
-        self.compliance = compliance
-        allocation = _new_allocation(
-            {
-                "stiffness": floats[0],
-                "compliance": compliance,
-                "torque": floats[1],
-                "pivot": floats[2],
-                "torque_demand": demand,
-                "cartesian_stiffness": cartesian_stiffness,
-                "cartesian_compliance": cartesian_compliance,
-                "status": status,
-                "iterations": iterations,
-                "solve_time": time.perf_counter() - start,
-                "osqp_time": osqp_time,
-                "objective": objective,
-                "fallback": not accepted,
-                "torque_cut": flags[0],
-                "envelope_corrected": flags[1],
-                "rate_limited": flags[2],
-                "singular": singular,
-            }
+            self.solver.discard_warm_start()
+        fields.update(
+            cartesian_stiffness=stiffness_3x3,
+            cartesian_compliance=compliance_3x3,
+            status=solution.status,
+            iterations=solution.iterations,
+            osqp_time=osqp_time,
+            objective=objective,
+            fallback=not accepted,
+            singular=singular,
         )
+        fields["solve_time"] = time.perf_counter() - start
+        allocation = _new_allocation(fields)
+        self.compliance = fields["compliance"]
+        self._envelope = out_array["envelope"][0]
         self._last = allocation
         return allocation
 
-    def _osqp(self) -> tuple[np.ndarray, str, int, float]:
-        if self._solver is None:
-            n2, m = 2 * self.n, len(self._l)
-            solver = osqp.OSQP()
-            solver.setup(
-                _csc(self._px, self._p_index, (n2, n2)),
-                self._q,
-                _csc(self._ax, self._a_index, (m, n2)),
-                self._l,
-                self._u,
-                **self._osqp_settings,
+
+def _joint_records(
+    params: tuple[DSOVSAParams, ...], actuators: Any, settings: AllocatorSettings, lay: Layout
+) -> Any:
+    """The :data:`JOINT` records' constants: rate limit, compliance range, CSC positions."""
+    n = len(params)
+    joints = records(JOINT, n)
+    for i, (p, a) in enumerate(zip(params, actuators, strict=True)):
+        if not settings.pivot_max < p.stroke:
+            raise ParameterError(
+                "pivot_max", settings.pivot_max, f"< stroke {p.stroke} m of actuator {i}"
             )
-            self._solver = solver
-        engine = self._solver._solver
-        engine.update_data_mat(P_x=self._px, P_i=None, A_x=self._ax, A_i=None)
-        engine.update_data_vec(q=self._q, l=self._l, u=self._u)
-        if self._cold:
-            engine.warm_start(self._zeros_x, self._zeros_y)
-        engine.solve()
-        info = engine.info
-        status = str(info.status)
-        return engine.solution.x, status, int(info.iter), float(info.obj_val)
+        rate = settings.pivot_rate or p.stroke / p.stiffness_variation_time  # [m/s]
+        joints["pivot_step"][i] = rate * settings.period if settings.rate_limit else math.inf
+        joints["compliance_min"][i] = laws.compliance(a, settings.pivot_max)
+        joints["compliance_max"][i] = laws.compliance(a, settings.pivot_min)
+        joints["diagonal"][i] = lay.p_position(i, i)
+        for piece, row_field, slope_field in (
+            (0, "stop_row", "stop_slope_at"),
+            (1, "spring_row", "spring_slope_at"),
+        ):
+            rows = [tangent_row(n, i, piece, side) for side in range(2)]
+            joints[row_field][i] = rows
+            joints[slope_field][i] = [lay.a_position(row, i) for row in rows]
+    return joints
+
+
+def _settings_record(settings: AllocatorSettings) -> Any:
+    """The :data:`SETTINGS` record of ``settings`` (per-target fields filled by the solve)."""
+    s = records(SETTINGS, 1)[0]
+    s["symmetric_weight"] = settings.symmetric_weight
+    s["softness_weight"] = settings.softness_weight
+    s["proximal_weight"] = settings.proximal_weight
+    s["torque_weight"] = math.nan  # no target loaded yet
+    s["shrink"] = settings.shrink
+    s["pivot_min"] = settings.pivot_min
+    s["pivot_max"] = settings.pivot_max
+    return s
+
+
+def _qp_record(lay: Layout, settings: AllocatorSettings) -> Any:
+    """OSQP's buffers (a one-record array) with the values no solve changes: A's ±1 entries,
+    the torque box and the absent lower bounds of the tangent rows."""
+    n = lay.n
+    qp = records(qp_dtype(n), 1)
+    block = compliance_block(n)
+    qp["pair_row"][0] = lay.p_rows[:block]
+    qp["pair_column"][0] = lay.p_columns[:block]
+    qp["ax"][0] = lay.a_values()
+    qp["l"][0] = -INFINITY
+    qp["l"][0, n : 2 * n] = -settings.shrink  # nominal torque, same headroom as the envelope
+    qp["u"][0, n : 2 * n] = settings.shrink
+    return qp
 
 
 def _new_allocation(fields: dict[str, Any]) -> Allocation:
@@ -661,17 +526,8 @@ def _new_allocation(fields: dict[str, Any]) -> Allocation:
     return allocation
 
 
-def _csc(values: np.ndarray, index: tuple[np.ndarray, np.ndarray], shape: tuple[int, int]) -> Any:
-    rows, cols = index
-    indptr = np.searchsorted(cols, np.arange(shape[1] + 1))
-    return sparse.csc_matrix((values, rows, indptr), shape=shape)
-
-
 def _inverse_spd(matrix: np.ndarray) -> tuple[np.ndarray, bool]:
     """Inverse of a symmetric PSD 3x3 with eigenvalues floored at 1e-12 of the largest."""
-    inverse = np.empty((3, 3))
-    if kernel.inverse_3x3(np.ascontiguousarray(matrix, dtype=float), inverse):
-        return inverse, False  # well conditioned: the adjugate, exact algebra
     eigenvalues, eigenvectors = np.linalg.eigh(matrix)
     floor = 1e-12 * max(float(eigenvalues.max()), 1e-300)
     singular = bool(eigenvalues.min() < floor)
@@ -680,7 +536,7 @@ def _inverse_spd(matrix: np.ndarray) -> tuple[np.ndarray, bool]:
 
 
 def loaded_cartesian_stiffness(
-    exo: Any,
+    exo: ExoModel,
     q: np.ndarray,
     stiffness: np.ndarray,
     wrench: np.ndarray,

@@ -1,13 +1,21 @@
-r"""The DSO-VSA torque envelope written in compliance ``c = 1/stiffness`` [rad/(N·m)].
+r"""The QP's linearisation of the DSO-VSA torque envelope: tangent rows at the last command.
 
-Reference section 8: the torque the spring can hold is
+The envelope itself is :func:`exo_vsa.actuator.laws.torque_envelope` (reference section 8),
+written in compliance ``c = 1/stiffness`` [rad/(N·m)]:
 
-.. math:: \tau_{env}(c) = \min(\theta_{mech}/c,\; h_{s,max}\sqrt{k_s/c},\; \tau_{nom})
+.. math:: \tau_{env}(c) = \min(\tau_{stop}(c),\; \tau_{spring}(c),\; \tau_{nom}),\quad
+    \tau_{stop} = \theta_{mech}/c,\; \tau_{spring} = h_{s,max}\sqrt{k_s/c}
 
 Three pieces, each convex and decreasing in c, joined by concave kinks, so the envelope itself is
 not convex. The minimum of the tangents of *every* piece at a linearisation point ``c0`` lies
 below the envelope everywhere (each tangent lies below its own convex piece): that gives linear
-rows that are a conservative inner approximation, exact at ``c0``.
+rows that are a conservative inner approximation, exact at ``c0``. In the QP's relative
+variables ``x = c / c0``, ``y = tau / tau_nom`` the tangents read
+
+.. math:: |y| \le s_{stop} (2 - x), \qquad |y| \le s_{spring} (3 - x) / 2
+
+with :math:`s = \mathrm{shrink}\,\tau_{piece}(c_0)/\tau_{nom}` (``shrink`` is the fraction of the
+envelope a command may use, see ``AllocatorSettings``).
 
 A consequence (a rate limit in disguise): the tangent of :math:`\theta_{mech}/c` reaches zero at
 ``c = 2 c0``, so with these rows the compliance can at most double per solve.
@@ -15,41 +23,17 @@ A consequence (a rate limit in disguise): the tangent of :math:`\theta_{mech}/c`
 
 from __future__ import annotations
 
-import numpy as np
-
-from exo_vsa.actuator import DSOVSAParams
-
-
-def envelope_constants(params: tuple[DSOVSAParams, ...]) -> tuple[np.ndarray, ...]:
-    """Per-joint constants ``(theta_mech [rad], h*sqrt(k_s) [N^0.5·m^0.5... ], tau_nom [N·m])``.
-
-    ``h*sqrt(k_s)`` has unit N·m·rad^-1/2 when multiplied by ``1/sqrt(c)``; see
-    :func:`true_envelope`.
-    """
-    theta = np.array([p.max_deflection_mech for p in params])
-    spring = np.array([p.spring_max_compression * np.sqrt(p.spring_constant) for p in params])
-    nominal = np.array([p.nominal_torque for p in params])
-    return theta, spring, nominal
+from exo_vsa._numba import njit
+from exo_vsa.actuator import laws
 
 
-def true_envelope(
-    compliance: np.ndarray, theta: np.ndarray, spring: np.ndarray, nominal: np.ndarray
-) -> np.ndarray:
-    """Torque magnitude [N·m] each joint can hold at compliance [rad/(N·m)] (c > 0)."""
-    return np.minimum(np.minimum(theta / compliance, spring / np.sqrt(compliance)), nominal)
+@njit(cache=True)
+def tangent_slopes(a, compliance: float, shrink: float) -> tuple[float, float]:  # noqa: ANN001
+    """``(s_stop, s_spring)`` [-] of the tangent rows at ``compliance`` c0 [rad/(N·m)] for the
+    :data:`~exo_vsa.actuator.records.ACTUATOR` record ``a`` (module docstring)."""
+    stiffness = 1.0 / compliance
+    scale = shrink / a.nominal_torque
+    return scale * laws.stop_torque(a, stiffness), scale * laws.spring_torque(a, stiffness)
 
 
-def tangent_rows(
-    c0: np.ndarray, theta: np.ndarray, spring: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    r"""Tangents of the two curved pieces at ``c0``: ``|tau| <= b_k - a_k c``.
-
-    Piece 1: :math:`\theta/c \ge \theta (2 c_0 - c)/c_0^2`, so :math:`a_1 = \theta/c_0^2`,
-    :math:`b_1 = 2\theta/c_0`. Piece 2: :math:`h\sqrt{k/c} \ge h\sqrt{k/c_0}(3c_0 - c)/(2c_0)`,
-    so :math:`a_2 = h\sqrt{k}/(2 c_0^{3/2})`, :math:`b_2 = 1.5 h\sqrt{k/c_0}`.
-
-    Returns:
-        ``(a_1, b_1, a_2, b_2)``: slopes [N·m per rad/(N·m)] and intercepts [N·m].
-    """
-    root = np.sqrt(c0)
-    return theta / c0**2, 2.0 * theta / c0, spring / (2.0 * c0 * root), 1.5 * spring / root
+__all__ = ["tangent_slopes"]

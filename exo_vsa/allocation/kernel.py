@@ -1,15 +1,20 @@
-"""The allocator's compiled per-solve arithmetic: the QP's values and the solution's record.
+"""The allocator's compiled per-solve arithmetic: the QP OSQP solves, and the solution's record.
 
-:meth:`ImpedanceAllocator.solve <exo_vsa.allocation.ImpedanceAllocator.solve>` keeps the small
-matrix products in numpy and hands the per-joint arithmetic to these two functions (numba, no
-fast-math, the same operations in the same order as the reference assembly
-:func:`exo_vsa.allocation.problem.build_problem`, which a test compares them with):
+:meth:`ImpedanceAllocator.solve <exo_vsa.allocation.ImpedanceAllocator.solve>` hands the
+arithmetic of a solve to two functions (numba, no fast-math; ``NUMBA_DISABLE_JIT=1`` runs them as
+Python):
 
-- :func:`fill` writes this solve's values into the OSQP buffers;
+- :func:`fill` assembles this solve's QP (:mod:`exo_vsa.allocation.problem`) into the OSQP
+  buffers: the only assembly of the QP (``ImpedanceAllocator.build`` reads these buffers back);
 - :func:`record` turns OSQP's solution (or the safe command) into the per-joint command and
   its flags, checked against the true envelope.
 
-Per-joint constants ``joints`` (n, ``JOINT_CONSTANTS``), SI units: ``K_*`` columns.
+Data, by name: ``joints`` (:data:`~exo_vsa.allocation.records.JOINT`, one record per joint),
+``actuators`` (:data:`~exo_vsa.actuator.records.ACTUATOR`, same order), ``s``
+(:data:`~exo_vsa.allocation.records.SETTINGS`), ``qp`` (:func:`~exo_vsa.allocation.records.
+qp_dtype`) and ``out`` (:func:`~exo_vsa.allocation.records.command_dtype`). The laws (pivot,
+stiffness, envelope) are :mod:`exo_vsa.actuator.laws`. The decision vector is
+``x = (c_1/c_prev,1 .. c_n/c_prev,n, tau_1/tau_nom,1 .. tau_n/tau_nom,n)``.
 """
 
 from __future__ import annotations
@@ -17,86 +22,53 @@ from __future__ import annotations
 import math
 
 from exo_vsa._numba import njit
+from exo_vsa.actuator import laws
+from exo_vsa.allocation.envelope import tangent_slopes
 from exo_vsa.allocation.problem import PROXIMAL_FLOOR, SOFTNESS_KAPPA
-
-K_STROKE = 0  # l_t [m]
-K_GAIN = 1  # lever gain of the stiffness law k = gain (l / (l_t - l))^2 [N·m/rad]
-K_PIVOT_STEP = 2  # pivot travel per solve [m] (inf: no rate limit)
-K_COMPLIANCE_MIN = 3  # [rad/(N·m)]
-K_COMPLIANCE_MAX = 4
-K_THETA = 5  # envelope constants (true_envelope): theta / c, spring / sqrt(c), nominal [N·m]
-K_SPRING = 6
-K_NOMINAL = 7
-JOINT_CONSTANTS = 8
 
 #: A torque differing from its demand by more than this fraction of the nominal torque (plus
 #: 1e-3 of the demand) is reported as "cut" (about 0.056 N·m for the prototype).
 TORQUE_CUT_TOLERANCE = 1e-3
 
 
+# ============================================================================== assembly
 @njit(cache=True)
-def fill(  # noqa: ANN201
-    sqrt_stiffness,  # noqa: ANN001
-    jacobian,  # noqa: ANN001
-    gram,  # noqa: ANN001
-    scale,  # noqa: ANN001
-    w_cart: float,
-    pairs,  # noqa: ANN001
-    diagonal,  # noqa: ANN001
-    joint_weight,  # noqa: ANN001
-    joint_stiffness,  # noqa: ANN001
-    has_joint_target: bool,
-    h2,  # noqa: ANN001
-    b2,  # noqa: ANN001
-    w_sym: float,
-    w_soft_max: float,
-    w_prox_scale: float,
-    demand,  # noqa: ANN001
-    q_torque,  # noqa: ANN001
-    joints,  # noqa: ANN001
-    shrink: float,
-    pivot_min: float,
-    pivot_max: float,
-    slope_at,  # noqa: ANN001
-    px,  # noqa: ANN001
-    q,  # noqa: ANN001
-    ax,  # noqa: ANN001
-    lower,  # noqa: ANN001
-    upper,  # noqa: ANN001
-    bounds,  # noqa: ANN001
-    w_soft,  # noqa: ANN001
-    w_prox,  # noqa: ANN001
-    share,  # noqa: ANN001
-    curvature,  # noqa: ANN001
-    linear,  # noqa: ANN001
-) -> None:
-    """This solve's QP values (``problem`` module: relative compliance ``x_c = c / c_prev``).
+def fill(joints, actuators, s, qp, sqrt_stiffness, jacobian, wrench, joint_torque) -> None:  # noqa: ANN001
+    """This solve's QP values, linearised at the previous compliance ``joints.scale``.
 
     Args:
+        joints: Per-joint records; reads the constants, ``scale`` and the joint target;
+            writes ``demand``, the compliance box and the regularisation weights.
+        actuators: The actuators' constants, one record per joint.
+        s: Settings record; writes ``constant`` (the objective's constant [-]).
+        qp: OSQP buffers, written (``l`` of the tangent rows and A's ±1 entries untouched).
         sqrt_stiffness: ``K_d^1/2`` (3, 3) [N^0.5/m^0.5].
-        jacobian: The frame Jacobian (6, n) [m/rad, -] (its linear rows are used).
-        gram: (n, n) written: ``(K^1/2 J)^T (K^1/2 J)`` [N·m/rad] (explicit sums: the result
-            does not depend on a BLAS kernel's memory alignment).
-        scale: The previous compliance c_prev (n,) [rad/(N·m)].
-        w_cart: Cartesian weight [-].
-        pairs: (p, 2) row, column of the compliance block's entries in CSC order.
-        diagonal: (n,) position of each diagonal entry among ``pairs``.
-        joint_weight, joint_stiffness: Joint-stiffness target weights [-] and stiffness
-            [N·m/rad] (n,), used if ``has_joint_target``.
-        h2, b2, w_sym: Stiffness-relative terms (n, n), (n,) and their weight (0: off).
-        w_soft_max, w_prox_scale: Softness and proximal weights [-].
-        demand: Torque demand (n,) [N·m].
-        q_torque: ``-2 w_tau / nominal`` (n,) [1/(N·m)].
-        joints: Per-joint constants (``K_*``).
-        shrink: ``envelope_use (1 - envelope_margin)`` [-].
-        pivot_min, pivot_max: Pivot range [m].
-        slope_at: (n, 4) positions of each joint's tangent slopes in ``ax``.
-        px, q, ax, lower, upper: OSQP buffers, written (the torque box rows untouched).
-        bounds: (n, 2) compliance box, written [rad/(N·m)].
-        w_soft, w_prox: (n,) the regularisation weights used, written [-].
-        share, curvature, linear: (n,) scratch.
+        jacobian: The frame Jacobian (6, n) [m/rad, -] (its linear rows enter the match).
+        wrench: Wrench at the frame (6,) [N, N·m] (zeros: none).
+        joint_torque: Joint torque feed-forward (n,) [N·m] (zeros: none).
     """
-    n = scale.shape[0]
+    n = joints.shape[0]
+    gram(qp, sqrt_stiffness, jacobian)
+    match_terms(joints, s, qp)
+    regularise(joints, s, qp)
+    constant = s.target_constant + s.symmetric_constant
+    for i in range(n):
+        demand = joint_torque[i]
+        for k in range(6):
+            demand += jacobian[k, i] * wrench[k]
+        joints[i].demand = demand
+        qp.q[n + i] = (-2.0 * s.torque_weight / actuators[i].nominal_torque) * demand
+        relative = demand / actuators[i].nominal_torque
+        constant += s.torque_weight * relative * relative + joints[i].w_prox
+        constraint_rows(joints[i], actuators[i], s, qp, i)
+    s.constant = constant
+
+
+@njit(cache=True)
+def gram(qp, sqrt_stiffness, jacobian) -> None:  # noqa: ANN001
+    """``qp.gram = (K^1/2 J)^T (K^1/2 J)`` [N·m/rad] (explicit sums: the result does not
+    depend on a BLAS kernel's memory alignment)."""
+    n = jacobian.shape[1]
     for r in range(n):
         for c in range(r, n):
             total = 0.0
@@ -107,191 +79,174 @@ def fill(  # noqa: ANN201
                     left += sqrt_stiffness[k, m] * jacobian[m, r]
                     right += sqrt_stiffness[k, m] * jacobian[m, c]
                 total += left * right
-            gram[r, c] = total
-            gram[c, r] = total
-    w_cart2 = 2.0 * w_cart
-    for position in range(pairs.shape[0]):
-        r, c = pairs[position, 0], pairs[position, 1]
-        value = w_cart2 * gram[r, c] * gram[r, c] * scale[r] * scale[c]
-        if w_sym > 0.0:
-            value += 2.0 * w_sym * h2[r, c] * scale[r] * scale[c]
-        px[position] = value
-    minus = -2.0 * w_cart
-    for i in range(n):
-        x = scale[i] * gram[i, i]
-        share[i] = x
-        curvature[i] = w_cart2 * x * x
-        linear[i] = minus * x
-    if w_sym > 0.0:
-        for i in range(n):
-            curvature[i] += 2.0 * w_sym * h2[i, i] * scale[i] * scale[i]
-            linear[i] -= 2.0 * w_sym * b2[i] * scale[i]
-            share[i] += w_sym * scale[i] * math.sqrt(h2[i, i])
-    if has_joint_target:
-        for i in range(n):
-            gain = scale[i] * joint_stiffness[i]
-            w2 = 2.0 * joint_weight[i]
-            curvature[i] += w2 * gain * gain
-            linear[i] -= w2 * gain
-            share[i] += joint_weight[i] * gain
-    for i in range(n):
-        w_soft[i] = w_soft_max / (1.0 + (share[i] / SOFTNESS_KAPPA) ** 4.0)
-        w_prox[i] = w_prox_scale * (curvature[i] + PROXIMAL_FLOOR)
-        px[diagonal[i]] = curvature[i] + 2.0 * w_prox[i]
-        q[i] = linear[i] - (w_soft[i] + 2.0 * w_prox[i])
-        q[n + i] = q_torque[i] * demand[i]
-    for i in range(n):
-        stroke, gain, step = joints[i, K_STROKE], joints[i, K_GAIN], joints[i, K_PIVOT_STEP]
-        c_prev = scale[i]
-        # the rate limit: the pivot moves at most ``step`` per solve, inside the range
-        pivot = stroke / (1.0 + math.sqrt(gain * c_prev))
-        low = pivot - step
-        if not low > pivot_min:
-            low = pivot_min
-        high = pivot + step
-        if not high < pivot_max:
-            high = pivot_max
-        if low > high:
-            low = high = pivot + step if pivot < pivot_min else pivot - step
-        # stiffer (larger pivot) = less compliant
-        c_low = ((stroke - high) / high) ** 2.0 / gain
-        c_high = ((stroke - low) / low) ** 2.0 / gain
-        bounds[i, 0], bounds[i, 1] = c_low, c_high
-        lower[i] = c_low / c_prev
-        upper[i] = c_high / c_prev
-        # tangent rows of the true envelope at c_prev (conservative), shrunk
-        piece_1 = shrink * joints[i, K_THETA] / (c_prev * joints[i, K_NOMINAL])
-        piece_2 = shrink * joints[i, K_SPRING] / (math.sqrt(c_prev) * joints[i, K_NOMINAL])
-        half = 0.5 * piece_2
-        ax[slope_at[i, 0]] = piece_1
-        ax[slope_at[i, 1]] = piece_1
-        ax[slope_at[i, 2]] = half
-        ax[slope_at[i, 3]] = half
-        row = 2 * n + 4 * i
-        upper[row] = 2.0 * piece_1
-        upper[row + 1] = 2.0 * piece_1
-        upper[row + 2] = 1.5 * piece_2
-        upper[row + 3] = 1.5 * piece_2
+            qp.gram[r, c] = total
+            qp.gram[c, r] = total
 
 
 @njit(cache=True)
-def record(  # noqa: ANN201
-    jacobian,  # noqa: ANN001
-    x,  # noqa: ANN001
-    solved: bool,
-    scale,  # noqa: ANN001
-    bounds,  # noqa: ANN001
-    demand,  # noqa: ANN001
-    joints,  # noqa: ANN001
-    compliance,  # noqa: ANN001
-    floats,  # noqa: ANN001
-    flags,  # noqa: ANN001
-    cartesian_compliance,  # noqa: ANN001
-    objective_offset: float,
-    w_tau: float,
-    w_soft,  # noqa: ANN001
-    w_prox,  # noqa: ANN001
-    envelope_out,  # noqa: ANN001
-    cartesian_stiffness,  # noqa: ANN001
-):
+def match_terms(joints, s, qp) -> None:  # noqa: ANN001
+    """The match terms in relative compliance: P's compliance block, and per joint the
+    diagonal ``curvature``, the ``linear`` term and the ``share`` of constrained compliance
+    (Cartesian, stiffness-relative and joint-stiffness matches, ``problem`` module)."""
+    w_cart2, w_sym = 2.0 * s.cartesian_weight, s.symmetric_weight
+    for position in range(qp.pair_row.shape[0]):
+        r, c = qp.pair_row[position], qp.pair_column[position]
+        scales = joints[r].scale * joints[c].scale
+        value = w_cart2 * qp.gram[r, c] * qp.gram[r, c] * scales
+        if w_sym > 0.0:
+            value += 2.0 * w_sym * qp.symmetric_hessian[r, c] * scales
+        qp.px[position] = value
+    for i in range(joints.shape[0]):
+        j = joints[i]
+        x = j.scale * qp.gram[i, i]
+        share, curvature, linear = x, w_cart2 * x * x, -w_cart2 * x
+        if w_sym > 0.0:
+            curvature += 2.0 * w_sym * qp.symmetric_hessian[i, i] * j.scale * j.scale
+            linear -= 2.0 * w_sym * j.symmetric_linear * j.scale
+            share += w_sym * j.scale * math.sqrt(qp.symmetric_hessian[i, i])
+        if s.joint_target:
+            gain = j.scale * j.joint_stiffness
+            curvature += 2.0 * j.joint_weight * gain * gain
+            linear -= 2.0 * j.joint_weight * gain
+            share += j.joint_weight * gain
+        j.share, j.curvature, j.linear = share, curvature, linear
+
+
+@njit(cache=True)
+def regularise(joints, s, qp) -> None:  # noqa: ANN001
+    """Softness push on free joints and the proximal term (``problem`` module): writes each
+    joint's ``w_soft``, ``w_prox``, P's diagonal and the compliance half of ``q``."""
+    for i in range(joints.shape[0]):
+        j = joints[i]
+        j.w_soft = s.softness_weight / (1.0 + (j.share / SOFTNESS_KAPPA) ** 4.0)
+        j.w_prox = s.proximal_weight * (j.curvature + PROXIMAL_FLOOR)
+        qp.px[j.diagonal] = j.curvature + 2.0 * j.w_prox
+        qp.q[i] = j.linear - (j.w_soft + 2.0 * j.w_prox)
+
+
+@njit(cache=True)
+def compliance_box(j, a, s, compliance: float) -> tuple[float, float]:  # noqa: ANN001
+    """Compliance box [rad/(N·m)] of the next solve from ``compliance``: the pivot range and
+    the rate limit (the pivot moves at most ``j.pivot_step`` per solve). If the pivot lies
+    outside the range and one step cannot reach it (e.g. the first tick), the box is the single
+    point one step toward the range."""
+    pivot = laws.pivot_for_compliance(a, compliance)
+    low = pivot - j.pivot_step
+    if not low > s.pivot_min:
+        low = s.pivot_min
+    high = pivot + j.pivot_step
+    if not high < s.pivot_max:
+        high = s.pivot_max
+    if low > high:
+        low = high = pivot + j.pivot_step if pivot < s.pivot_min else pivot - j.pivot_step
+    return laws.compliance(a, high), laws.compliance(a, low)  # stiffer = less compliant
+
+
+@njit(cache=True)
+def constraint_rows(j, a, s, qp, i: int) -> None:  # noqa: ANN001
+    """Joint ``i``'s compliance box row and its tangent rows of the envelope at ``j.scale``
+    (:mod:`exo_vsa.allocation.envelope`)."""
+    scale = j.scale
+    low, high = compliance_box(j, a, s, scale)
+    j.compliance_low, j.compliance_high = low, high
+    qp.l[i] = low / scale
+    qp.u[i] = high / scale
+    stop, spring = tangent_slopes(a, scale, s.shrink)
+    for side in range(2):  # the rows of +tau and -tau
+        qp.ax[j.stop_slope_at[side]] = stop
+        qp.u[j.stop_row[side]] = 2.0 * stop
+        qp.ax[j.spring_slope_at[side]] = 0.5 * spring
+        qp.u[j.spring_row[side]] = 1.5 * spring
+
+
+# ============================================================================== command
+@njit(cache=True)
+def record(joints, actuators, s, jacobian, x, solved: bool, obj_val: float, out):  # noqa: ANN001, ANN201
     """The command of a solve: OSQP's solution if ``solved`` and finite, else the safe command
-    (hold ``scale``, command the demand), checked against the true envelope.
+    (hold ``joints.scale``, command the demand), checked against the true envelope.
 
     Args:
+        joints, actuators, s: As for :func:`fill`, after it.
         jacobian: The frame Jacobian (6, n) [m/rad, -].
-        x: OSQP's solution (2n,): relative compliance, torque / nominal.
+        x: OSQP's solution (2n,) (any finite values if not ``solved``).
         solved: OSQP reported an accepted status.
-        scale: The previous compliance (n,) [rad/(N·m)].
-        bounds: (n, 2) compliance box [rad/(N·m)] (absorbs OSQP's tolerance).
-        demand: Torque demand (n,) [N·m].
-        joints: Per-joint constants (``K_*``).
-        compliance: (n,) written [rad/(N·m)].
-        floats: (3, n) written: stiffness [N·m/rad], torque [N·m], pivot [m].
-        flags: (3, n) written: torque cut, envelope corrected, rate limited.
-        cartesian_compliance: (3, 3) written: ``J diag(c) J^T`` [m/N] (explicit sums).
-        objective_offset: OSQP's objective value plus the constant terms the QP drops [-].
-        w_tau: Torque weight [-].
-        w_soft, w_prox: The regularisation weights of this solve (n,) [-].
-        envelope_out: (n,) written: the true envelope at the commanded compliance [N·m].
-        cartesian_stiffness: (3, 3) written if well conditioned: the inverse of
-            ``cartesian_compliance`` [N/m] (adjugate / determinant).
+        obj_val: OSQP's objective value [-].
+        out: Command record, written.
 
     Returns:
         ``(accepted, objective, well_conditioned)``: whether the solution was used (False: the
-        safe command), the objective [-] (NaN for the safe command) and whether the 3x3
-        inverse was written (else the caller floors the eigenvalues).
+        safe command), the objective [-] (NaN for the safe command) and whether
+        ``out.cartesian_stiffness`` was written (else the caller floors the eigenvalues).
     """
-    n = scale.shape[0]
+    n = joints.shape[0]
     accepted = solved
-    if accepted:
-        for k in range(2 * n):
-            if not math.isfinite(x[k]):
-                accepted = False
+    for k in range(2 * n):
+        if not math.isfinite(x[k]):
+            accepted = False
     for i in range(n):
-        if accepted:
-            value = x[i] * scale[i]
-            if value < bounds[i, 0]:
-                value = bounds[i, 0]
-            if value > bounds[i, 1]:
-                value = bounds[i, 1]
-            torque = x[n + i] * joints[i, K_NOMINAL]
-        else:
-            value = scale[i]
-            torque = demand[i]
-        compliance[i] = value
-        nominal = joints[i, K_NOMINAL]
-        envelope = joints[i, K_THETA] / value  # the true envelope [N·m]
-        spring = joints[i, K_SPRING] / math.sqrt(value)
-        if spring < envelope:
-            envelope = spring
-        if nominal < envelope:
-            envelope = nominal
-        envelope_out[i] = envelope
-        corrected = False
-        if abs(torque) > envelope:
-            corrected = accepted  # the safe command's cut is a torque cut
-            torque = math.copysign(envelope, torque)
-        floats[1, i] = torque
-        flags[0, i] = abs(torque - demand[i]) > TORQUE_CUT_TOLERANCE * (nominal + abs(demand[i]))
-        flags[1, i] = corrected
-        low, high = bounds[i, 0], bounds[i, 1]
-        tol = 1e-6 * high
-        flags[2, i] = joints[i, K_PIVOT_STEP] < math.inf and (
-            (value <= low + tol and low > joints[i, K_COMPLIANCE_MIN] + tol)
-            or (value >= high - tol and high < joints[i, K_COMPLIANCE_MAX] - tol)
-        )
-        floats[0, i] = 1.0 / value
-        floats[2, i] = joints[i, K_STROKE] / (1.0 + math.sqrt(joints[i, K_GAIN] * value))
-    for a in range(3):
-        for b in range(a, 3):
+        joint_command(joints[i], actuators[i], x, accepted, out, i)
+    for r in range(3):
+        for c in range(r, 3):
             total = 0.0
             for i in range(n):
-                total += jacobian[a, i] * compliance[i] * jacobian[b, i]
-            cartesian_compliance[a, b] = total
-            cartesian_compliance[b, a] = total
-    objective = math.nan
+                total += jacobian[r, i] * out.compliance[i] * jacobian[c, i]
+            out.cartesian_compliance[r, c] = total
+            out.cartesian_compliance[c, r] = total
+    objective = reported_objective(joints, s, x, obj_val) if accepted else math.nan
+    return accepted, objective, inverse_3x3(out.cartesian_compliance, out.cartesian_stiffness)
+
+
+@njit(cache=True)
+def joint_command(j, a, x, accepted: bool, out, i: int) -> None:  # noqa: ANN001
+    """Joint ``i``'s command into ``out``: compliance inside its box, torque inside the true
+    envelope (:func:`exo_vsa.actuator.laws.torque_envelope`), the flags."""
+    n = x.shape[0] // 2
     if accepted:
-        # the terms the QP drops: the constant, the torque match's, the regularisation's
-        objective = objective_offset
-        total = 0.0
-        for i in range(n):
-            total += w_prox[i]
-        objective += total
-        total = 0.0
-        for i in range(n):
-            scaled = demand[i] / joints[i, K_NOMINAL]
-            total += scaled * scaled
-        objective += w_tau * total
-        total = 0.0
-        for i in range(n):
-            total += w_soft[i] * x[i]
-        objective += total
-        total = 0.0
-        for i in range(n):
-            step = x[i] - 1.0
-            total += w_prox[i] * (step * step)
-        objective -= total
-    return accepted, objective, inverse_3x3(cartesian_compliance, cartesian_stiffness)
+        value = x[i] * j.scale
+        value = j.compliance_low if value < j.compliance_low else value
+        value = j.compliance_high if value > j.compliance_high else value
+        torque = x[n + i] * a.nominal_torque
+    else:
+        value = j.scale
+        torque = j.demand
+    stiffness = 1.0 / value
+    envelope = laws.torque_envelope(a, stiffness)
+    corrected = False
+    if abs(torque) > envelope:
+        corrected = accepted  # the safe command's cut is a torque cut
+        torque = math.copysign(envelope, torque)
+    tolerance = TORQUE_CUT_TOLERANCE * (a.nominal_torque + abs(j.demand))
+    out.compliance[i] = value
+    out.stiffness[i] = stiffness
+    out.torque[i] = torque
+    out.pivot[i] = laws.pivot_for_compliance(a, value)
+    out.torque_demand[i] = j.demand
+    out.envelope[i] = envelope
+    out.torque_cut[i] = abs(torque - j.demand) > tolerance
+    out.envelope_corrected[i] = corrected
+    out.rate_limited[i] = rate_limited(j, value)
+
+
+@njit(cache=True)
+def rate_limited(j, compliance: float) -> bool:  # noqa: ANN001
+    """Whether ``compliance`` [rad/(N·m)] sits on a rate-limit bound (not the range's)."""
+    low, high = j.compliance_low, j.compliance_high
+    tol = 1e-6 * high
+    return j.pivot_step < math.inf and (
+        (compliance <= low + tol and low > j.compliance_min + tol)
+        or (compliance >= high - tol and high < j.compliance_max - tol)
+    )
+
+
+@njit(cache=True)
+def reported_objective(joints, s, x, obj_val: float) -> float:  # noqa: ANN001
+    """The objective without the softness and proximal terms [-]: OSQP's value plus the
+    constant the QP drops, minus the regularisation at ``x``."""
+    objective = obj_val + s.constant
+    for i in range(joints.shape[0]):
+        step = x[i] - 1.0
+        objective += joints[i].w_soft * x[i] - joints[i].w_prox * (step * step)
+    return objective
 
 
 @njit(cache=True)

@@ -1,4 +1,9 @@
-r"""Building the allocation QP (pure functions): matrices a test can inspect.
+r"""The allocation QP: its variables, objective and constraints, and its fixed sparsity.
+
+One function assembles what OSQP solves (:func:`exo_vsa.allocation.kernel.fill`, compiled);
+:meth:`ImpedanceAllocator.build <exo_vsa.allocation.ImpedanceAllocator.build>` returns the same
+buffers as a dense :class:`AllocationProblem` (:func:`dense_problem`) so a test can inspect them
+and compare them with an independent assembly (``tests/allocation_reference.py``).
 
 Decision variables, scaled so that OSQP sees numbers of order one:
 ``x = (xc_1..xc_n, y_1..y_n)`` with joint compliance ``c_i = c_prev,i * xc_i`` [rad/(N·m)]
@@ -51,8 +56,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: Rows per joint: compliance box, torque box, then 4 tangent rows.
+#: Rows per joint: compliance box, torque box, then the tangent rows.
 ROWS_PER_JOINT = 6
+#: Tangent rows of the envelope per joint: two pieces (deflection stop, spring), each for
+#: +tau and -tau.
+TANGENT_ROWS = 4
 #: Internal multiplier of the torque weight: a torque miss of 1 % of nominal costs as much as a
 #: full miss on one Cartesian direction, so the stiffness yields first when they conflict.
 TORQUE_PRIORITY = 1e4
@@ -70,7 +78,7 @@ class AllocationProblem:
         P: Hessian (2n, 2n), symmetric [-].
         q: Linear term (2n,) [-].
         A: Constraint matrix (6n, 2n) [-].
-        l: Lower bounds (6n,) [-].
+        l: Lower bounds (6n,) [-] (``-inf``: no bound).
         u: Upper bounds (6n,) [-].
         compliance_scale: c = compliance_scale * x[:n] [rad/(N·m)] (the previous command).
         torque_scale: tau = torque_scale * x[n:] [N·m].
@@ -101,6 +109,12 @@ class AllocationProblem:
         return float(0.5 * x @ self.P @ x + self.q @ x + self.constant) - left_out
 
 
+def tangent_row(n: int, joint: int, piece: int, side: int) -> int:
+    """Row of A of a tangent row: ``piece`` 0 (deflection stop) or 1 (spring), ``side`` 0
+    (+tau) or 1 (-tau); the rows of joint ``joint`` follow the 2n box rows."""
+    return 2 * n + TANGENT_ROWS * joint + 2 * piece + side
+
+
 def sparsity(n: int) -> tuple[np.ndarray, np.ndarray]:
     """Fixed structural pattern ``(P_upper, A)`` as boolean arrays for ``n`` joints."""
     pattern_p = np.zeros((2 * n, 2 * n), dtype=bool)
@@ -109,38 +123,89 @@ def sparsity(n: int) -> tuple[np.ndarray, np.ndarray]:
     pattern_a = np.zeros((ROWS_PER_JOINT * n, 2 * n), dtype=bool)
     pattern_a[range(2 * n), range(2 * n)] = True
     for i in range(n):
-        rows = 2 * n + 4 * i + np.arange(4)
+        rows = tangent_row(n, i, 0, 0) + np.arange(TANGENT_ROWS)
         pattern_a[rows, i] = True
         pattern_a[rows, n + i] = True
     return pattern_p, pattern_a
 
 
-def cartesian_terms(jacobian_linear: np.ndarray, sqrt_stiffness: np.ndarray) -> tuple:
-    r"""``(H, b)`` of the weighted Cartesian match for compliances ``c`` [rad/(N·m)].
+@dataclass(frozen=True)
+class Layout:
+    """Where each entry of P (upper triangle) and A sits in OSQP's CSC data (column-major).
+
+    Attributes:
+        n: Joint count.
+        p_rows, p_columns: Row and column of each entry of P's data.
+        a_rows, a_columns: Row and column of each entry of A's data.
+    """
+
+    n: int
+    p_rows: np.ndarray
+    p_columns: np.ndarray
+    a_rows: np.ndarray
+    a_columns: np.ndarray
+
+    def p_position(self, row: int, column: int) -> int:
+        """Position of P's entry (row, column) (upper triangle) in P's data."""
+        return int(np.flatnonzero((self.p_rows == row) & (self.p_columns == column))[0])
+
+    def a_position(self, row: int, column: int) -> int:
+        """Position of A's entry (row, column) in A's data."""
+        return int(np.flatnonzero((self.a_rows == row) & (self.a_columns == column))[0])
+
+    def a_values(self) -> np.ndarray:
+        """A's data before the slopes are written: 1, and -1 on the torque of the -tau rows."""
+        n = self.n
+        tangent = self.a_rows >= 2 * n
+        negative = tangent & (self.a_columns >= n) & ((self.a_rows - 2 * n) % 2 == 1)
+        return np.where(negative, -1.0, 1.0)
+
+
+def layout(n: int) -> Layout:
+    """The CSC :class:`Layout` of :func:`sparsity` for ``n`` joints."""
+    pattern_p, pattern_a = sparsity(n)
+    p_columns, p_rows = np.nonzero(pattern_p.T)
+    a_columns, a_rows = np.nonzero(pattern_a.T)
+    return Layout(n, p_rows, p_columns, a_rows, a_columns)
+
+
+def dense_problem(
+    lay: Layout,
+    qp: np.void,
+    joints: np.ndarray,
+    torque_scale: np.ndarray,
+    constant: float,
+    infinity: float,
+) -> AllocationProblem:
+    """The dense :class:`AllocationProblem` of the buffers OSQP is given (read, not re-built).
 
     Args:
-        jacobian_linear: Linear frame Jacobian (3, n) [m/rad], world-aligned.
-        sqrt_stiffness: :math:`K_d^{1/2}` (3, 3) [N^0.5/m^0.5].
+        lay: The problem's sparsity layout.
+        qp: A :func:`~exo_vsa.allocation.records.qp_dtype` record after ``kernel.fill``.
+        joints: The :data:`~exo_vsa.allocation.records.JOINT` records of the same solve.
+        torque_scale: Nominal torque per joint [N·m].
+        constant: The objective's constant [-].
+        infinity: The solver's infinity: a lower bound at or below ``-infinity`` is absent.
     """
-    weighted = sqrt_stiffness @ jacobian_linear
-    gram = weighted.T @ weighted
-    return gram * gram, np.diag(gram).copy()
-
-
-def regularisation_weights(
-    share: np.ndarray, curvature: np.ndarray, w_soft: float, w_prox: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Per-joint softness and proximal weights (see the module docstring).
-
-    Args:
-        share: Each joint's share of the constrained compliance r_i [-].
-        curvature: Diagonal curvature h_ii of the match terms in relative compliance [-].
-        w_soft: Softness weight w_s [-].
-        w_prox: Proximal weight w_p [-].
-    """
-    return (
-        w_soft / (1.0 + (share / SOFTNESS_KAPPA) ** 4),
-        w_prox * (curvature + PROXIMAL_FLOOR),
+    n = lay.n
+    upper = np.zeros((2 * n, 2 * n))
+    upper[lay.p_rows, lay.p_columns] = qp["px"]
+    A = np.zeros((ROWS_PER_JOINT * n, 2 * n))
+    A[lay.a_rows, lay.a_columns] = qp["ax"]
+    lower = np.array(qp["l"], dtype=float)
+    lower[lower <= -infinity] = -np.inf
+    return AllocationProblem(
+        P=upper + np.triu(upper, 1).T,
+        q=np.array(qp["q"], dtype=float),
+        A=A,
+        l=lower,
+        u=np.array(qp["u"], dtype=float),
+        compliance_scale=np.array(joints["scale"], dtype=float),
+        torque_scale=np.array(torque_scale, dtype=float),
+        torque_demand=np.array(joints["demand"], dtype=float),
+        compliance_bounds=np.stack([joints["compliance_low"], joints["compliance_high"]], axis=1),
+        constant=float(constant),
+        regularisation=(np.array(joints["w_soft"]), np.array(joints["w_prox"])),
     )
 
 
@@ -168,111 +233,3 @@ def stiffness_relative_terms(
 def projector_of(sqrt_stiffness: np.ndarray) -> np.ndarray:
     """Projector onto the range of K_d from K_d^(1/2) (3, 3)."""
     return sqrt_stiffness @ np.linalg.pinv(sqrt_stiffness)
-
-
-def build_problem(
-    jacobian: np.ndarray,
-    sqrt_stiffness: np.ndarray,
-    rank: int,
-    torque_demand: np.ndarray,
-    joint_stiffness: np.ndarray | None,
-    weights: tuple[float, np.ndarray, float, float, float],
-    compliance_bounds: np.ndarray,
-    previous_compliance: np.ndarray,
-    constants: tuple[np.ndarray, ...],
-    envelope_use: float,
-    margin: float,
-    symmetric_weight: float = 0.0,
-) -> AllocationProblem:
-    """Assemble one tick's QP from its ingredients (pure).
-
-    Args:
-        jacobian: Frame Jacobian (6, n) of the actuated joints [m/rad; rad/rad], world-aligned.
-        sqrt_stiffness: K_d^(1/2) (3, 3) [N^0.5/m^0.5].
-        rank: Rank of K_d (the objective's constant).
-        torque_demand: Desired joint torque (n,) [N·m].
-        joint_stiffness: Per-joint stiffness targets (n,) [N·m/rad] or None.
-        weights: ``(cartesian, joint_stiffness (n,), torque, softness, proximal)`` [-].
-        compliance_bounds: (n, 2) allowed compliance box [rad/(N·m)].
-        previous_compliance: c_prev (n,) > 0: scale and linearisation point [rad/(N·m)].
-        constants: ``(theta_mech, h*sqrt(k_s), tau_nominal)`` per joint, see ``envelope``.
-        envelope_use: Fraction of the torque envelope a command may use [-] (headroom for the
-            impedance's own deflection and disturbances).
-        margin: Relative shrink of the envelope rows absorbing OSQP's tolerance [-].
-        symmetric_weight: w_S of the stiffness-relative match [-] (0: the reference's form).
-    """
-    n = jacobian.shape[1]
-    w_cart, w_joint, w_torque, w_soft, w_prox = weights
-    theta, spring, nominal = constants
-    scale = previous_compliance
-    hessian, linear = cartesian_terms(jacobian[:3], sqrt_stiffness)
-
-    P = np.zeros((2 * n, 2 * n))
-    q = np.zeros(2 * n)
-    P[:n, :n] = 2.0 * w_cart * hessian * np.outer(scale, scale)
-    q[:n] = -2.0 * w_cart * linear * scale
-    share = scale * linear  # c_prev |u_i|^2
-    constant = w_cart * rank
-    if symmetric_weight > 0.0:
-        weighted = sqrt_stiffness @ jacobian[:3]
-        h2, b2, c2 = stiffness_relative_terms(
-            weighted, previous_compliance, projector_of(sqrt_stiffness)
-        )
-        P[:n, :n] += 2.0 * symmetric_weight * h2 * np.outer(scale, scale)
-        q[:n] -= 2.0 * symmetric_weight * b2 * scale
-        constant += symmetric_weight * c2
-        # the joint's share of the stiffness-relative term counts for the softness push too
-        share = share + symmetric_weight * scale * np.sqrt(np.diag(h2))
-    curvature = P[range(n), range(n)].copy()
-    if joint_stiffness is not None:
-        gain = scale * joint_stiffness
-        curvature += 2.0 * w_joint * gain**2
-        q[:n] -= 2.0 * w_joint * gain
-        share = share + w_joint * gain
-        constant += float(np.sum(w_joint))
-    w_soft_i, w_prox_i = regularisation_weights(share, curvature, w_soft, w_prox)
-    P[range(n), range(n)] = curvature + 2.0 * w_prox_i
-    q[:n] -= w_soft_i + 2.0 * w_prox_i
-    constant += float(np.sum(w_prox_i))
-    demand = torque_demand / nominal
-    w_tau = w_torque * TORQUE_PRIORITY
-    P[range(n, 2 * n), range(n, 2 * n)] = 2.0 * w_tau
-    q[n:] = -2.0 * w_tau * demand
-    constant += float(w_tau * demand @ demand)
-
-    A = np.zeros((ROWS_PER_JOINT * n, 2 * n))
-    lower = np.full(ROWS_PER_JOINT * n, -np.inf)
-    upper = np.zeros(ROWS_PER_JOINT * n)
-    A[range(n), range(n)] = 1.0
-    lower[:n] = compliance_bounds[:, 0] / scale
-    upper[:n] = compliance_bounds[:, 1] / scale
-    A[range(n, 2 * n), range(n, 2 * n)] = 1.0
-    shrink = envelope_use * (1.0 - margin)
-    lower[n : 2 * n] = -shrink  # nominal torque, with the same headroom as the spring rows
-    upper[n : 2 * n] = shrink
-    piece_1 = shrink * theta / (scale * nominal)  # theta/c0, relative to nominal
-    piece_2 = shrink * spring / (np.sqrt(scale) * nominal)  # h sqrt(k/c0), relative
-    joints = np.arange(n)
-    base = 2 * n + 4 * joints
-    for offset, slope, intercept, sign in (
-        (0, piece_1, 2.0 * piece_1, 1.0),
-        (1, piece_1, 2.0 * piece_1, -1.0),
-        (2, 0.5 * piece_2, 1.5 * piece_2, 1.0),
-        (3, 0.5 * piece_2, 1.5 * piece_2, -1.0),
-    ):
-        A[base + offset, joints] = slope
-        A[base + offset, n + joints] = sign
-        upper[base + offset] = intercept
-    return AllocationProblem(
-        P=P,
-        q=q,
-        A=A,
-        l=lower,
-        u=upper,
-        compliance_scale=scale,
-        torque_scale=nominal,
-        torque_demand=torque_demand,
-        compliance_bounds=compliance_bounds,
-        constant=constant,
-        regularisation=(w_soft_i, w_prox_i),
-    )

@@ -1,0 +1,152 @@
+"""OSQP behind one small adapter: a fixed sparsity set up once, fast updates, a result record.
+
+:class:`OSQPSolver` owns the OSQP object. Each :meth:`~OSQPSolver.solve` writes the new values of
+P, A, q, l and u through OSQP's extension object (``update_data_mat``, ``update_data_vec``,
+``warm_start``, ``solve``): the public ``OSQP.update`` / ``OSQP.solve`` wrappers add Python
+bookkeeping per call (measured 42 us against 18 us for this 8-variable problem,
+``bench/allocator.py``). Nothing outside this module touches OSQP's private attributes.
+
+Solver failure is data (the way ``qpsolvers/solvers/osqp_.py`` reports it): :class:`Solution`
+carries the status, and the next solve after a failure cold-starts from zero. An exception from
+OSQP is reported as status ``"error: <type>"``, never raised.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import osqp
+import scipy.sparse as sparse
+
+#: OSQP's infinity (bounds beyond it are treated as absent). The extension object takes bounds
+#: as given (the public wrapper clamps them), so buffers hold this value, not ``inf``.
+INFINITY = float(osqp.constant("OSQP_INFTY"))
+#: OSQP status names accepted as a solution.
+ACCEPTED_STATUS = ("solved",)
+
+
+@dataclass(frozen=True)
+class Solution:
+    """One OSQP solve (after ``qpsolvers.Solution``).
+
+    Attributes:
+        status: OSQP's status name (``"solved"``, ``"maximum iterations reached"``, ...) or
+            ``"error: <exception type>"``.
+        found: The status is an accepted one (:data:`ACCEPTED_STATUS`).
+        x: The primal solution (a copy), or None if OSQP raised.
+        iterations: OSQP iterations.
+        obj_val: OSQP's objective value ``1/2 x^T P x + q^T x`` [-].
+        setup_time: OSQP's own set-up time [s] (0 unless this solve set OSQP up).
+        update_time: OSQP's own time for the data update [s].
+        solve_time: OSQP's own solve time [s].
+    """
+
+    status: str
+    found: bool
+    x: np.ndarray | None
+    iterations: int
+    obj_val: float
+    setup_time: float = 0.0
+    update_time: float = 0.0
+    solve_time: float = 0.0
+
+
+class OSQPSolver:
+    """A QP ``min 1/2 x^T P x + q^T x s.t. l <= A x <= u`` with a fixed sparsity pattern.
+
+    Args:
+        p_pattern: ``(rows, columns)`` of P's upper-triangle entries, in CSC order.
+        a_pattern: ``(rows, columns)`` of A's entries, in CSC order.
+        shape: ``(variables, constraints)``.
+        settings: OSQP settings (``eps_abs``, ``max_iter``, ...).
+    """
+
+    def __init__(
+        self,
+        p_pattern: tuple[np.ndarray, np.ndarray],
+        a_pattern: tuple[np.ndarray, np.ndarray],
+        shape: tuple[int, int],
+        **settings: Any,
+    ) -> None:
+        self._p_pattern, self._a_pattern = p_pattern, a_pattern
+        self.variables, self.constraints = shape
+        self.settings = dict(settings)
+        self._osqp: osqp.OSQP | None = None
+        self._engine: Any = None
+        self._zeros = (np.zeros(self.variables), np.zeros(self.constraints))
+        self.cold = True
+
+    @property
+    def ready(self) -> bool:
+        """Whether OSQP has been set up (on the first :meth:`solve`)."""
+        return self._osqp is not None
+
+    def discard_warm_start(self) -> None:
+        """Start the next solve from zero (after a failure or a reset)."""
+        self.cold = True
+
+    def solve(
+        self, px: np.ndarray, q: np.ndarray, ax: np.ndarray, lower: np.ndarray, upper: np.ndarray
+    ) -> Solution:
+        """Solve with new values (P's and A's data in the fixed pattern's CSC order).
+
+        Warm-starts from the previous solution unless the previous solve failed or
+        :meth:`discard_warm_start` was called. Never raises.
+        """
+        setup_time = 0.0
+        try:
+            if self._osqp is None:
+                setup_time = self._setup(px, q, ax, lower, upper)
+            engine = self._engine
+            engine.update_data_mat(P_x=px, P_i=None, A_x=ax, A_i=None)
+            engine.update_data_vec(q=q, l=lower, u=upper)
+            if self.cold:
+                engine.warm_start(*self._zeros)
+            engine.solve()
+        except Exception as error:  # noqa: BLE001 - a failure is data, the loop goes on
+            self.cold = True
+            return Solution(f"error: {type(error).__name__}", False, None, 0, float("nan"))
+        info = engine.info
+        status = str(info.status)
+        found = status in ACCEPTED_STATUS
+        self.cold = not found
+        return Solution(
+            status,
+            found,
+            np.array(engine.solution.x),
+            int(info.iter),
+            float(info.obj_val),
+            setup_time,
+            float(info.update_time),
+            float(info.solve_time),
+        )
+
+    def _setup(
+        self, px: np.ndarray, q: np.ndarray, ax: np.ndarray, lower: np.ndarray, upper: np.ndarray
+    ) -> float:
+        """Set OSQP up with the fixed pattern; returns OSQP's set-up time [s]."""
+        n, m = self.variables, self.constraints
+        solver = osqp.OSQP()
+        solver.setup(
+            _csc(px, self._p_pattern, (n, n)),
+            q,
+            _csc(ax, self._a_pattern, (m, n)),
+            lower,
+            upper,
+            **self.settings,
+        )
+        self._osqp, self._engine = solver, solver._solver
+        return float(self._engine.info.setup_time)
+
+
+def _csc(
+    values: np.ndarray, pattern: tuple[np.ndarray, np.ndarray], shape: tuple[int, int]
+) -> sparse.csc_matrix:
+    rows, columns = pattern
+    indptr = np.searchsorted(columns, np.arange(shape[1] + 1))
+    return sparse.csc_matrix((values, rows, indptr), shape=shape)
+
+
+__all__ = ["ACCEPTED_STATUS", "INFINITY", "OSQPSolver", "Solution"]

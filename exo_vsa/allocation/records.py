@@ -1,0 +1,126 @@
+"""Named records the allocator's compiled kernels read (:mod:`exo_vsa.allocation.kernel`).
+
+- :data:`JOINT`: per-joint allocator data, one record per actuated joint: constants set once
+  (rate limit, compliance range, where the joint's entries sit in OSQP's CSC data), the
+  per-target joint-stiffness goal, and per-solve values and scratch.
+- :data:`SETTINGS`: one record of per-solve settings (weights, envelope shrink, pivot range and
+  the objective's constant).
+- :func:`qp_dtype` (OSQP's data vectors and the small matrices of one solve) and
+  :func:`command_dtype` (one solve's command) depend on the joint count: their array fields
+  have a fixed shape per problem size.
+
+The actuator constants come from :data:`~exo_vsa.actuator.records.ACTUATOR`, one record per
+joint (:func:`~exo_vsa.actuator.records.pack_actuator`). SI units throughout: compliance
+[rad/(N·m)], pivot [m], torque [N·m]; QP quantities are dimensionless.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import numpy as np
+
+from exo_vsa._numba import record_dtype
+from exo_vsa.allocation.problem import ROWS_PER_JOINT, TANGENT_ROWS
+
+_F = "f8"
+_I = "i8"
+#: Flags in a record's array fields (numba has no boolean nested arrays): 0 or 1, read back
+#: with ``.view(bool)``.
+_FLAG = "u1"
+
+JOINT = record_dtype(
+    [
+        # constants (set once)
+        ("pivot_step", _F),  # pivot travel per solve [m] (inf: no rate limit)
+        ("compliance_min", _F),  # at pivot_max [rad/(N·m)]
+        ("compliance_max", _F),  # at pivot_min [rad/(N·m)]
+        # the tangent rows of the envelope (+tau, -tau): their rows of A, and where their
+        # compliance slopes sit in A's CSC data
+        ("stop_row", _I, (2,)),
+        ("spring_row", _I, (2,)),
+        ("stop_slope_at", _I, (2,)),
+        ("spring_slope_at", _I, (2,)),
+        ("diagonal", _I),  # position of the compliance diagonal in P's data
+        # per target
+        ("joint_weight", _F),  # joint-stiffness target weight [-]
+        ("joint_stiffness", _F),  # joint-stiffness target [N·m/rad]
+        # per solve
+        ("scale", _F),  # previous compliance c_prev: scale and linearisation point
+        ("demand", _F),  # torque demand [N·m]
+        ("compliance_low", _F),  # compliance box (range and rate limit) [rad/(N·m)]
+        ("compliance_high", _F),
+        ("symmetric_linear", _F),  # b2 of the stiffness-relative match [-]
+        ("w_soft", _F),  # regularisation weights of this solve [-]
+        ("w_prox", _F),
+        ("share", _F),  # scratch: share of the constrained compliance [-]
+        ("curvature", _F),  # scratch: diagonal curvature of the match terms [-]
+        ("linear", _F),  # scratch: linear term of the match terms [-]
+    ]
+)
+
+SETTINGS = record_dtype(
+    [
+        ("cartesian_weight", _F),  # w_K [-]
+        ("joint_target", _I),  # 1: the joint-stiffness target is active
+        ("symmetric_weight", _F),  # w_S [-] (0: off)
+        ("softness_weight", _F),  # w_s [-]
+        ("proximal_weight", _F),  # w_p [-]
+        ("torque_weight", _F),  # w_tau TORQUE_PRIORITY [-]
+        ("shrink", _F),  # envelope_use (1 - envelope_margin) [-]
+        ("pivot_min", _F),  # pivot range [m]
+        ("pivot_max", _F),
+        ("target_constant", _F),  # the target's objective constant [-]
+        ("symmetric_constant", _F),  # this solve's stiffness-relative constant [-]
+        ("constant", _F),  # this solve's objective constant [-] (written by ``fill``)
+    ]
+)
+
+
+def compliance_block(n: int) -> int:
+    """Entries of the upper triangle of the (n, n) compliance block of P."""
+    return n * (n + 1) // 2
+
+
+@cache
+def qp_dtype(n: int) -> np.dtype:
+    """OSQP's data for ``n`` joints: ``px`` (P's upper triangle, CSC data), ``q``, ``ax`` (A's
+    CSC data), ``l``, ``u``; the compliance block's (row, column) in P's CSC order; the Gram
+    matrix and the stiffness-relative curvature (n, n) of the solve."""
+    block, rows = compliance_block(n), ROWS_PER_JOINT * n
+    return record_dtype(
+        [
+            ("px", _F, (block + n,)),
+            ("q", _F, (2 * n,)),
+            ("ax", _F, (2 * n + TANGENT_ROWS * 2 * n,)),
+            ("l", _F, (rows,)),
+            ("u", _F, (rows,)),
+            ("pair_row", _I, (block,)),
+            ("pair_column", _I, (block,)),
+            ("gram", _F, (n, n)),  # (K^1/2 J)^T (K^1/2 J) [N·m/rad]
+            ("symmetric_hessian", _F, (n, n)),  # H2 of the stiffness-relative match [-]
+        ]
+    )
+
+
+@cache
+def command_dtype(n: int) -> np.dtype:
+    """One solve's command for ``n`` joints (the arrays of an ``Allocation``)."""
+    return record_dtype(
+        [
+            ("compliance", _F, (n,)),  # [rad/(N·m)]
+            ("stiffness", _F, (n,)),  # [N·m/rad]
+            ("torque", _F, (n,)),  # [N·m]
+            ("pivot", _F, (n,)),  # [m]
+            ("torque_demand", _F, (n,)),  # [N·m]
+            ("envelope", _F, (n,)),  # true envelope at the compliance [N·m]
+            ("torque_cut", _FLAG, (n,)),
+            ("envelope_corrected", _FLAG, (n,)),
+            ("rate_limited", _FLAG, (n,)),
+            ("cartesian_compliance", _F, (3, 3)),  # [m/N]
+            ("cartesian_stiffness", _F, (3, 3)),  # [N/m]
+        ]
+    )
+
+
+__all__ = ["JOINT", "SETTINGS", "command_dtype", "compliance_block", "qp_dtype"]
