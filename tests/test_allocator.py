@@ -2,6 +2,7 @@
 
 import math
 
+import allocation_reference as reference
 import numpy as np
 import pytest
 from scipy.optimize import lsq_linear
@@ -12,8 +13,10 @@ from exo_vsa.allocation import (
     FrameNotFound,
     ImpedanceAllocator,
     ImpedanceTarget,
+    OSQPSolver,
     loaded_cartesian_stiffness,
 )
+from exo_vsa.allocation.osqp_solver import INFINITY
 from exo_vsa.exceptions import ParameterError
 from exo_vsa.robot import load_exoskeleton
 
@@ -40,28 +43,135 @@ def random_psd(rng, rank=3, scale=2000.0):
     return (basis * eigenvalues) @ basis.T
 
 
-def test_fast_path_matches_reference_assembly(exo):
-    """The preallocated per-tick buffers equal build_problem's matrices."""
-    allocator = ImpedanceAllocator(exo)
+def random_state(exo, rng, allocator, trial):
+    """A posture, a target (every term in turn) and a previous command for ``allocator``."""
+    q = random_posture(exo, rng)
+    n = allocator.n
     target = ImpedanceTarget(
-        cartesian_stiffness=np.diag([2000.0, 800.0, 50.0]),
-        wrench=[1.0, -2.0, 3.0],
-        joint_torque=[1.0, 2.0, -3.0, 0.5],
-        joint_stiffness=[10.0, 20.0, 30.0, 40.0],
-        joint_stiffness_weight=0.1,
+        cartesian_stiffness=random_psd(rng, rank=trial % 4),
+        wrench=rng.normal(scale=[20, 20, 20, 2, 2, 2]) if trial % 2 else None,
+        joint_torque=rng.normal(scale=5.0, size=n) if trial % 3 else None,
+        joint_stiffness=10 ** rng.uniform(0.5, 3.0, size=n) if trial % 5 == 0 else None,
+        joint_stiffness_weight=rng.uniform(0.0, 1.0, size=n) if trial % 10 == 0 else 0.2,
+        torque_weight=1.0 if trial % 4 else 0.3,
     )
-    problem = allocator.build(ELBOW_BENT, target)
-    allocator.solve(ELBOW_BENT, target)  # a non-default previous command
-    problem = allocator.build(ELBOW_BENT, target)
-    demand, bounds = allocator._fill(allocator.jacobian(ELBOW_BENT), target)
-    assert np.allclose(problem.P[allocator._p_index], allocator._px, rtol=1e-12, atol=0)
-    assert np.allclose(problem.A[allocator._a_index], allocator._ax, rtol=1e-12, atol=1e-15)
-    assert np.allclose(problem.q, allocator._q, rtol=1e-12, atol=1e-12)
-    assert np.allclose(problem.u, allocator._u, rtol=1e-12)
-    finite = np.isfinite(problem.l)
-    assert np.allclose(problem.l[finite], allocator._l[finite])
-    assert np.allclose(problem.torque_demand, demand)
-    assert np.allclose(problem.compliance_bounds, bounds)
+    stiffness = 10 ** rng.uniform(-1.5, 4.5, size=n)  # [N·m/rad], some outside the range
+    allocator.reset(stiffness)
+    return q, target
+
+
+@pytest.mark.parametrize("symmetric_weight", [0.0, 1.0])
+@pytest.mark.parametrize("rate_limit", [True, False])
+def test_buffers_match_independent_assembly(exo, symmetric_weight, rate_limit):
+    """build() (the buffers OSQP is given) equals the independent dense assembly to 1e-9."""
+    rng = np.random.default_rng(RNG_SEED + 10)
+    settings = AllocatorSettings(symmetric_weight=symmetric_weight, rate_limit=rate_limit)
+    allocator = ImpedanceAllocator(exo, settings)
+    for trial in range(40):
+        q, target = random_state(exo, rng, allocator, trial)
+        previous = allocator.compliance.copy()
+        problem = allocator.build(q, target)
+        expected = reference.build_problem(
+            allocator.jacobian(q), target, previous, allocator.params, settings
+        )
+        pairs = {
+            "P": (problem.P, expected.P),
+            "q": (problem.q, expected.q),
+            "A": (problem.A, expected.A),
+            "u": (problem.u, expected.u),
+            "compliance_bounds": (problem.compliance_bounds, expected.compliance_bounds),
+            "torque_demand": (problem.torque_demand, expected.torque_demand),
+            "w_soft": (problem.regularisation[0], expected.w_soft),
+            "w_prox": (problem.regularisation[1], expected.w_prox),
+        }
+        for name, (actual, wanted) in pairs.items():
+            tolerance = 1e-12 * max(1.0, float(np.abs(wanted).max()))
+            np.testing.assert_allclose(actual, wanted, rtol=1e-9, atol=tolerance, err_msg=name)
+        np.testing.assert_array_equal(np.isinf(problem.l), np.isinf(expected.l))
+        finite = np.isfinite(expected.l)
+        np.testing.assert_allclose(problem.l[finite], expected.l[finite], rtol=1e-9)
+        assert problem.constant == pytest.approx(expected.constant, rel=1e-9, abs=1e-12)
+        np.testing.assert_allclose(
+            allocator.compliance_bounds(), expected.compliance_bounds, rtol=1e-9
+        )
+
+
+def scipy_qp(problem):
+    """Minimise the dense QP with scipy's trust-constr (independent of OSQP), diagonally
+    scaled, from the feasible point "no change, no torque" [-]."""
+    from scipy.optimize import LinearConstraint, minimize
+
+    n = len(problem.q) // 2
+    scale = 1.0 / np.sqrt(np.diag(problem.P))  # x = scale * z
+    hessian, linear = problem.P * np.outer(scale, scale), problem.q * scale
+    start = np.concatenate([np.clip(1.0, problem.l[:n], problem.u[:n]), np.zeros(n)])
+    result = minimize(
+        lambda z: 0.5 * z @ hessian @ z + linear @ z,
+        start / scale,
+        jac=lambda z: hessian @ z + linear,
+        hess=lambda z: hessian,
+        constraints=[LinearConstraint(problem.A * scale, problem.l, problem.u)],
+        method="trust-constr",
+        options={"gtol": 1e-12, "xtol": 1e-14, "maxiter": 5000},
+    )
+    assert result.status in (1, 2), result.message
+    return scale * result.x
+
+
+def test_solution_matches_independent_scipy_solve(exo):
+    """On 40 random states OSQP's solution of the independently assembled QP is feasible, has
+    scipy's minimum (1e-7 relative) and lies within 1e-3 of scipy's minimiser (flat valleys);
+    the reported objective is the QP's plus its constant, less the regularisation."""
+    rng = np.random.default_rng(RNG_SEED + 11)
+    allocator = ImpedanceAllocator(exo, AllocatorSettings(eps=1e-10, max_iter=200_000))
+    n = allocator.n
+    for trial in range(40):
+        q, target = random_state(exo, rng, allocator, trial)
+        previous = allocator.compliance.copy()
+        expected = reference.build_problem(
+            allocator.jacobian(q), target, previous, allocator.params, allocator.settings
+        )
+        allocation = allocator.solve(q, target)
+        assert allocation.status == "solved"
+        x_osqp, x_scipy = allocator.solution.x, scipy_qp(expected)
+        row_values = expected.A @ x_osqp
+        assert np.all(row_values <= expected.u + 1e-6) and np.all(row_values >= expected.l - 1e-6)
+        assert np.abs(x_osqp - x_scipy).max() < 1e-3
+
+        def qp_objective(x, e=expected):
+            """The objective OSQP minimises [-]."""
+            return 0.5 * x @ e.P @ x + e.q @ x
+
+        minimum = qp_objective(x_scipy)
+        assert abs(qp_objective(x_osqp) - minimum) < 1e-7 * max(1.0, abs(minimum))
+        regularisation = -expected.w_soft @ x_osqp[:n] + expected.w_prox @ (x_osqp[:n] - 1) ** 2
+        reported = qp_objective(x_osqp) + expected.constant - regularisation
+        assert allocation.objective == pytest.approx(reported, rel=1e-9, abs=1e-9)
+
+
+def test_adapter_reports_failure_and_cold_starts():
+    """OSQPSolver: a solved record on a small QP, a failure as data and a cold restart."""
+    P = np.array([[4.0, 1.0], [0.0, 2.0]])  # upper triangle
+    rows_p, columns_p = np.array([0, 0, 1]), np.array([0, 1, 1])
+    rows_a, columns_a = np.array([0, 1]), np.array([0, 1])
+    values_p = P[rows_p, columns_p].copy()
+    q, values_a = np.array([1.0, 1.0]), np.ones(2)
+    lower, upper = np.full(2, -INFINITY), np.array([10.0, 10.0])
+    solver = OSQPSolver((rows_p, columns_p), (rows_a, columns_a), (2, 2), verbose=False)
+    assert not solver.ready
+    solution = solver.solve(values_p, q, values_a, lower, upper)
+    dense = np.array([[4.0, 1.0], [1.0, 2.0]])
+    assert solution.found and solution.status == "solved" and solver.ready and not solver.cold
+    np.testing.assert_allclose(solution.x, np.linalg.solve(dense, -q), atol=1e-3)
+    assert solution.iterations > 0 and solution.solve_time > 0.0
+    assert solution.obj_val == pytest.approx(-0.5 * q @ np.linalg.solve(dense, q), rel=1e-3)
+    failing = OSQPSolver(
+        (rows_p, columns_p), (rows_a, columns_a), (2, 2), verbose=False, max_iter=1
+    )
+    solution = failing.solve(values_p, q, values_a, lower, upper)
+    assert not solution.found and solution.status != "solved" and failing.cold
+    broken = failing.solve(values_p[:1], q, values_a, lower, upper)  # wrong size: OSQP raises
+    assert broken.status.startswith("error") and not broken.found and broken.x is None
 
 
 @pytest.mark.parametrize("rate_limit", [False, True])
@@ -93,12 +203,13 @@ def scipy_objective(exo, allocator, q, stiffness_target, softness):
     columns = [np.outer(root @ jacobian[:, i], root @ jacobian[:, i]).ravel() for i in range(4)]
     a, b = np.array(columns).T, projector.ravel()
     assert softness == 0.0
-    bounds = (allocator.joints.compliance_min, allocator.joints.compliance_max)
+    bounds = (allocator.joints["compliance_min"], allocator.joints["compliance_max"])
     result = lsq_linear(a, b, bounds=bounds, method="bvls", tol=1e-14)
     assert rank >= 1
     return float(np.sum((a @ result.x - b) ** 2))
 
 
+@pytest.mark.slow  # tens of seconds with NUMBA_DISABLE_JIT=1
 def test_objective_matches_independent_solver(exo):
     """On 200 random postures and targets the objective is within 1e-3 of scipy's BVLS."""
     rng = np.random.default_rng(RNG_SEED + 1)
@@ -128,6 +239,7 @@ def true_envelope(exo, allocation):
     )
 
 
+@pytest.mark.slow  # tens of seconds with NUMBA_DISABLE_JIT=1
 def test_random_demands_stay_inside_true_envelope(exo):
     """10^4 random demands, feasible and not: every command inside the true envelope."""
     rng = np.random.default_rng(RNG_SEED + 2)
@@ -235,7 +347,7 @@ def test_solver_failure_falls_back_and_never_raises(exo):
     assert np.allclose(allocation.compliance, before)
     assert abs(allocation.torque[0]) <= true_envelope(exo, allocation)[0]
     assert allocation.torque_cut[0]
-    assert allocator.failures == 1 and allocator._cold
+    assert allocator.failures == 1 and allocator.solver.cold
 
 
 def test_load_term_of_the_congruence_is_first_order_in_the_load(exo):
@@ -286,7 +398,7 @@ def test_bad_solve_inputs_raise_before_osqp(exo):
         allocator.solve(ELBOW_BENT, ImpedanceTarget(joint_torque=np.zeros(5)))
     with pytest.raises(FrameNotFound, match="no_such_frame"):
         allocator.solve(ELBOW_BENT, ImpedanceTarget(frame="no_such_frame"))
-    assert allocator._solver is None
+    assert not allocator.solver.ready
 
 
 def test_settings_validation():
@@ -297,17 +409,6 @@ def test_settings_validation():
         AllocatorSettings(period=0.0)
     with pytest.raises(ParameterError, match="pivot_rate"):
         AllocatorSettings(pivot_rate=math.nan)
-
-
-def test_symmetric_option_fast_path_matches_reference(exo):
-    """With symmetric_weight > 0 the per-tick buffers still equal build_problem's matrices."""
-    allocator = ImpedanceAllocator(exo, AllocatorSettings(symmetric_weight=1.0))
-    target = ImpedanceTarget(cartesian_stiffness=np.diag([2000.0, 800.0, 50.0]), wrench=[1, 2, 3])
-    allocator.solve(ELBOW_BENT, target)
-    problem = allocator.build(ELBOW_BENT, target)
-    allocator._fill(allocator.jacobian(ELBOW_BENT), target)
-    assert np.allclose(problem.P[allocator._p_index], allocator._px, rtol=1e-10, atol=1e-12)
-    assert np.allclose(problem.q, allocator._q, rtol=1e-10, atol=1e-12)
 
 
 def test_symmetric_option_still_recovers_achievable_targets(exo):
@@ -340,3 +441,28 @@ def test_symmetric_option_misses_unreachable_targets_less(exo):
         worst[weight] = float(np.abs(np.log(achieved / np.array([2000.0, 2000.0, 50.0]))).max())
     assert worst[0.0] > math.log(1000.0)  # measured 9.1: one axis ~9000 x too stiff
     assert worst[1.0] < worst[0.0] - math.log(10.0)  # measured 4.9: at least 10 x closer
+
+
+def test_torque_limit_of_an_older_allocation(exo):
+    """torque_limit of an allocation that is not the last one is envelope_use x the VSM's
+    envelope at that allocation's stiffness (the law, not the solve's cached values)."""
+    allocator = ImpedanceAllocator(exo)
+    first = allocator.solve(ELBOW_BENT, ImpedanceTarget(joint_torque=[5.0, -3.0, 1.0, 2.0]))
+    for _ in range(20):
+        allocator.solve(ELBOW_BENT, ImpedanceTarget(joint_stiffness=np.full(4, 2e3)))
+    use = allocator.settings.envelope_use
+    np.testing.assert_allclose(
+        allocator.torque_limit(first), use * true_envelope(exo, first), rtol=1e-12
+    )
+
+
+def test_frame_not_found_lists_the_frames(exo):
+    """FrameNotFound is the package's exception (also from exo_vsa.allocation) and lists the
+    model's frames."""
+    from exo_vsa import exceptions
+
+    assert FrameNotFound is exceptions.FrameNotFound
+    with pytest.raises(exceptions.FrameNotFound) as raised:
+        ImpedanceAllocator(exo).jacobian(ELBOW_BENT, "no_such_frame")
+    assert exo.hand_frame in raised.value.frames
+    assert exo.hand_frame in str(raised.value)

@@ -1,20 +1,10 @@
 """Equivalence of the optimised per-tick hot paths with the unoptimised code's recorded outputs.
 
-``tests/data/hotpath_reference.npz`` was written by :func:`record_actuator` and
-:func:`record_allocator` on commit abf046d (before the hot paths were optimised): a 2,000-tick
-CascadePI + DSOVSA closed loop with varying commands (including rejected ones), 500 ticks of
-the coupled baseline, and 500 allocator solves along a moving posture with changing targets.
-The allocator part was regenerated twice: for an intended change (the nominal-torque box
-shrunk by ``envelope_margin``, so solved torques stay strictly inside the true envelope), and
-when the small matrix products moved from numpy (BLAS) to explicit sums in the compiled kernel
-(:mod:`exo_vsa.allocation.kernel`). That last change moves values by rounding only, yet this
-sequence amplifies rounding: perturbing its postures by 2e-16 (relative) in the code before the
-change already moved the stiffness by 0.6 % median and 13 % at most over the 500 solves (OSQP's
-iterates flip where the objective is flat), so its recording is exact regression data, not a
-tolerance test; ``test_allocator.py`` checks the buffers against the reference assembly. (It
-was re-recorded once more when the objective's sums moved into the kernel: only the objective
-column changed, by at most 3.6e-12 on values up to 2e4, relative errors large only where the
-objective is ~1e-14.)
+``tests/data/hotpath_reference.npz`` was written by :func:`record_actuator` on commit abf046d
+(before the hot paths were optimised): a 2,000-tick CascadePI + DSOVSA closed loop with varying
+commands (including rejected ones) and 500 ticks of the coupled baseline. (Its ``allocator``
+array is no longer read: the allocator is checked by properties in ``test_allocator.py``, its
+buffers against an independent assembly and its solutions against scipy.)
 Regenerate only for an intended behaviour change: ``.venv/bin/python tests/test_hotpath.py``.
 """
 
@@ -28,8 +18,6 @@ import pytest
 
 from exo_vsa.actuator import DSOVSA, CascadePI
 from exo_vsa.actuator.coupled import CoupledCascadePI, CoupledVSA
-from exo_vsa.allocation import AllocatorSettings, ImpedanceAllocator, ImpedanceTarget
-from exo_vsa.robot import load_exoskeleton
 
 REFERENCE = Path(__file__).parent / "data" / "hotpath_reference.npz"
 RTOL = 1e-12
@@ -101,63 +89,6 @@ def record_actuator(ticks: int = 2000, coupled: bool = False) -> np.ndarray:
     return rows
 
 
-def record_allocator(solves: int = 500) -> np.ndarray:
-    """Allocator solves along a moving posture with a new target each solve."""
-    exo = load_exoskeleton()
-    # no wall-clock time limit: a solve that hits it would stop at a machine-dependent iteration
-    allocator = ImpedanceAllocator(exo, AllocatorSettings(time_limit=10.0))
-    q0 = np.asarray(exo.neutral(), dtype=float)
-    rows = []
-    for k in range(solves):
-        q = q0 + 0.3 * np.sin(0.02 * k + np.arange(4))
-        angle = 0.01 * k
-        c, s = math.cos(angle), math.sin(angle)
-        rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        torque = [5.0 * math.sin(0.03 * k), -2.0, 1.0, 3.0 + (80.0 if k % 50 == 7 else 0.0)]
-        if k % 3 == 0:
-            target = ImpedanceTarget(joint_torque=torque)
-        else:
-            target = ImpedanceTarget(
-                cartesian_stiffness=rotation
-                @ np.diag([1500.0, 300.0, 800.0 * (k % 2)])
-                @ rotation.T,
-                wrench=[0.0, 0.0, -5.0] if k % 5 == 0 else None,
-                joint_torque=torque,
-                joint_stiffness=[50.0, 60.0, 70.0, 80.0] if k % 7 == 0 else None,
-            )
-        a = allocator.solve(q, target)
-        rows.append(
-            np.concatenate(
-                [
-                    a.stiffness,
-                    a.compliance,
-                    a.torque,
-                    a.pivot,
-                    a.torque_demand,
-                    a.cartesian_stiffness.ravel(),
-                    a.cartesian_compliance.ravel(),
-                    a.torque_cut,
-                    a.envelope_corrected,
-                    a.rate_limited,
-                    [
-                        a.iterations,
-                        a.objective,
-                        float(a.fallback),
-                        float(a.singular),
-                        float(a.status == "solved"),
-                        float(a.cut),
-                    ],
-                    allocator._px,
-                    allocator._q,
-                    allocator._ax,
-                    allocator._l,
-                    allocator._u,
-                ]
-            )
-        )
-    return np.array(rows, dtype=float)
-
-
 def assert_equal_to_reference(actual: np.ndarray, expected: np.ndarray) -> None:
     """Equal to 1e-12 relative (exact where the reference is zero or infinite)."""
     assert actual.shape == expected.shape
@@ -191,16 +122,10 @@ def test_merged_derivative_and_gradient_equal_the_separate_calls(plant):
         assert merged == (derivative, torque, contact, *actuator.spring_gradient(state, q))
 
 
-def test_allocator_solves_match_unoptimised_recording():
-    """500 solves along a moving posture (outputs and OSQP buffers) equal the recorded ones."""
-    assert_equal_to_reference(record_allocator(), np.load(REFERENCE)["allocator"])
-
-
 if __name__ == "__main__":
     np.savez_compressed(
         REFERENCE,
         actuator=record_actuator(),
         coupled=record_actuator(500, coupled=True),
-        allocator=record_allocator(),
     )
     print(f"wrote {REFERENCE}")

@@ -358,11 +358,7 @@ def _motor_torque(  # noqa: ANN202
     """Shaft torque of one motor [N·m]: the driver saturates the current [A] at ``limit``,
     minus viscous and (tanh-smoothed) Coulomb friction at rotor rate ``omega`` [rad/s]."""
     current = _clamp(current, limit)[0]
-    return (
-        torque_constant * current
-        - viscous * omega
-        - coulomb * math.tanh(omega / friction_speed)
-    )
+    return torque_constant * current - viscous * omega - coulomb * math.tanh(omega / friction_speed)
 
 
 @njit(cache=True)

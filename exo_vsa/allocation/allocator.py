@@ -479,7 +479,7 @@ def _joint_records(
         joints["pivot_step"][i] = rate * settings.period if settings.rate_limit else math.inf
         joints["compliance_min"][i] = laws.compliance(a, settings.pivot_max)
         joints["compliance_max"][i] = laws.compliance(a, settings.pivot_min)
-        joints["diagonal"][i] = lay.p_position(i, i)
+        joints["diagonal_at"][i] = lay.p_position(i, i)
         for piece, row_field, slope_field in (
             (0, "stop_row", "stop_slope_at"),
             (1, "spring_row", "spring_slope_at"),

@@ -120,7 +120,7 @@ def regularise(joints, s, qp) -> None:  # noqa: ANN001
         j = joints[i]
         j.w_soft = s.softness_weight / (1.0 + (j.share / SOFTNESS_KAPPA) ** 4.0)
         j.w_prox = s.proximal_weight * (j.curvature + PROXIMAL_FLOOR)
-        qp.px[j.diagonal] = j.curvature + 2.0 * j.w_prox
+        qp.px[j.diagonal_at] = j.curvature + 2.0 * j.w_prox
         qp.q[i] = j.linear - (j.w_soft + 2.0 * j.w_prox)
 
 

@@ -8,7 +8,7 @@ bookkeeping per call (measured 42 us against 18 us for this 8-variable problem,
 
 Solver failure is data (the way ``qpsolvers/solvers/osqp_.py`` reports it): :class:`Solution`
 carries the status, and the next solve after a failure cold-starts from zero. An exception from
-OSQP is reported as status ``"error: <type>"``, never raised.
+OSQP, or an exit code refusing the data, is reported as status ``"error: ..."``, never raised.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ class Solution:
 
     Attributes:
         status: OSQP's status name (``"solved"``, ``"maximum iterations reached"``, ...) or
-            ``"error: <exception type>"``.
+            ``"error: <exception type or exit code>"`` (nothing was solved).
         found: The status is an accepted one (:data:`ACCEPTED_STATUS`).
         x: The primal solution (a copy), or None if OSQP raised.
         iterations: OSQP iterations.
@@ -100,14 +100,15 @@ class OSQPSolver:
             if self._osqp is None:
                 setup_time = self._setup(px, q, ax, lower, upper)
             engine = self._engine
-            engine.update_data_mat(P_x=px, P_i=None, A_x=ax, A_i=None)
-            engine.update_data_vec(q=q, l=lower, u=upper)
-            if self.cold:
-                engine.warm_start(*self._zeros)
+            code = engine.update_data_mat(P_x=px, P_i=None, A_x=ax, A_i=None)
+            code = code or engine.update_data_vec(q=q, l=lower, u=upper)
+            if self.cold and not code:
+                code = engine.warm_start(*self._zeros)
+            if code:  # OSQP refused the data (it prints why): nothing was solved
+                return self._failure(f"error: OSQP exit code {code} on update")
             engine.solve()
         except Exception as error:  # noqa: BLE001 - a failure is data, the loop goes on
-            self.cold = True
-            return Solution(f"error: {type(error).__name__}", False, None, 0, float("nan"))
+            return self._failure(f"error: {type(error).__name__}")
         info = engine.info
         status = str(info.status)
         found = status in ACCEPTED_STATUS
@@ -122,6 +123,10 @@ class OSQPSolver:
             float(info.update_time),
             float(info.solve_time),
         )
+
+    def _failure(self, status: str) -> Solution:
+        self.cold = True
+        return Solution(status, False, None, 0, float("nan"))
 
     def _setup(
         self, px: np.ndarray, q: np.ndarray, ax: np.ndarray, lower: np.ndarray, upper: np.ndarray

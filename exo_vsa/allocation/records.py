@@ -41,7 +41,7 @@ JOINT = record_dtype(
         ("spring_row", _I, (2,)),
         ("stop_slope_at", _I, (2,)),
         ("spring_slope_at", _I, (2,)),
-        ("diagonal", _I),  # position of the compliance diagonal in P's data
+        ("diagonal_at", _I),  # position of the compliance diagonal in P's data
         # per target
         ("joint_weight", _F),  # joint-stiffness target weight [-]
         ("joint_stiffness", _F),  # joint-stiffness target [N·m/rad]
