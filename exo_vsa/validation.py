@@ -41,9 +41,7 @@ def check_finite_fields(
     for name in selected:
         value = getattr(instance, name)
         if not is_real(value) or not math.isfinite(value) or value < minimum:
-            valid = (
-                "a finite real number" if minimum == -math.inf else f"a finite value >= {minimum}"
-            )
+            valid = "a finite real number" if minimum == -math.inf else f"a finite value >= {minimum}"
             raise ParameterError(name, value, valid)
     for name in positive:
         if not getattr(instance, name) > 0.0:
