@@ -1,8 +1,9 @@
 """Time the impedance allocator: OSQP update+solve per tick, warm-started, 4 joints.
 
-Prints the median and p99 of the update+solve wall time and of the whole ``solve()`` call, and
-the same run's ``pinocchio.aba`` time, with their ratios (machines are shared and noisy: compare
-ratios, not absolute numbers). ``--json`` prints one JSON object.
+Prints the median and p99 of the update+solve wall time (through the allocator's OSQP adapter)
+and of the whole ``solve()`` call, OSQP's own reported update+solve time, and the same run's
+``pinocchio.aba`` time, with their ratios (machines are shared and noisy: compare ratios, not
+absolute numbers). ``--json`` prints one JSON object.
 
 Run: ``.venv/bin/python bench/allocator.py [--ticks N] [--json]``.
 """
@@ -39,6 +40,7 @@ def run(ticks: int) -> dict:
     q0 = exo.neutral()
     period = allocator.settings.period
     update_solve, total, iterations = np.empty(ticks), np.empty(ticks), np.empty(ticks)
+    own = np.empty(ticks)  # OSQP's own update + solve time [s]
     failures = 0
     for k in range(ticks):
         t = k * period
@@ -56,6 +58,7 @@ def run(ticks: int) -> dict:
         update_solve[k] = allocation.osqp_time
         total[k] = allocation.solve_time
         iterations[k] = allocation.iterations
+        own[k] = allocator.solution.update_time + allocator.solution.solve_time
         failures += int(allocation.fallback)
     warm = slice(min(100, ticks // 10), None)  # skip the set-up and the first ticks
     aba = time_aba(exo, q0)
@@ -69,6 +72,7 @@ def run(ticks: int) -> dict:
         "aba_us": aba * 1e6,
         "median_over_aba": median / aba,
         "solve_call_over_aba": float(np.median(total[warm]) / aba),
+        "osqp_own_median_us": float(np.median(own[warm]) * 1e6),
         "iterations_median": float(np.median(iterations[warm])),
         "failures": failures,
     }
@@ -87,7 +91,8 @@ def main() -> None:
     print(f"allocator, {result['ticks']} warm-started ticks (4 joints, 8 variables, 24 rows)")
     print(
         f"  OSQP update+solve: median {result['median_us']:.1f} us, p99 {result['p99_us']:.1f} us"
-        f"  ({result['median_over_aba']:.1f} x aba)"
+        f"  ({result['median_over_aba']:.1f} x aba); OSQP's own update+solve time: median"
+        f" {result['osqp_own_median_us']:.1f} us"
     )
     print(
         f"  whole solve() call: median {result['solve_call_median_us']:.1f} us,"

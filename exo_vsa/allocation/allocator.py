@@ -261,9 +261,9 @@ class ImpedanceAllocator:
         for i, params in enumerate(self.params):
             pack_actuator(params, out=self.actuators[i])
         self.joints = _joint_records(self.params, self.actuators, settings, self.layout)
-        self._settings = _settings_record(settings)
+        self._settings = _settings_record(settings)  # one record (an array: see kernel)
+        self._s = self._settings[0]  # the same record, for Python's reads and writes
         self._qp_array = _qp_record(self.layout, settings)
-        self._qp = self._qp_array[0]
         self._views = {name: self._qp_array[name][0] for name in self._qp_array.dtype.names}
         self._vectors = tuple(self._views[name] for name in _QP_VECTORS)
         lay = self.layout
@@ -326,10 +326,9 @@ class ImpedanceAllocator:
         """(n, 2) compliance box for the next solve [rad/(N·m)]: range and rate limit
         (:func:`exo_vsa.allocation.kernel.compliance_box`)."""
         bounds = np.empty((self.n, 2))
-        for i, compliance in enumerate(self.compliance.tolist()):
-            bounds[i] = kernel.compliance_box(
-                self.joints[i], self.actuators[i], self._settings, compliance
-            )
+        kernel.compliance_boxes(
+            self.joints, self.actuators, self._settings, self.compliance, bounds
+        )
         return bounds
 
     def build(self, q: np.ndarray, target: ImpedanceTarget) -> AllocationProblem:
@@ -338,10 +337,10 @@ class ImpedanceAllocator:
         self._fill(self.jacobian(q, target.frame), target)
         return dense_problem(
             self.layout,
-            self._qp,
+            self._qp_array[0],
             self.joints,
             self.actuators["nominal_torque"],
-            float(self._settings["constant"]),
+            float(self._s["constant"]),
             INFINITY,
         )
 
@@ -360,7 +359,7 @@ class ImpedanceAllocator:
 
     def _load_target(self, target: ImpedanceTarget) -> None:
         """Per-target settings (rewritten only when the target object changes)."""
-        s = self._settings
+        s = self._s
         s["cartesian_weight"] = target.cartesian_weight
         constant = target.cartesian_weight * target.rank
         s["joint_target"] = target.joint_stiffness is not None
@@ -389,12 +388,12 @@ class ImpedanceAllocator:
             h2, b2, c2 = stiffness_relative_terms(weighted, self.compliance, self._projector)
             self._views["symmetric_hessian"][:] = h2
             self.joints["symmetric_linear"] = b2
-            self._settings["symmetric_constant"] = self.settings.symmetric_weight * c2
+            self._s["symmetric_constant"] = self.settings.symmetric_weight * c2
         kernel.fill(
             self.joints,
             self.actuators,
             self._settings,
-            self._qp,
+            self._qp_array,
             target.sqrt_stiffness,
             jacobian,
             self._no_wrench if target.wrench is None else target.wrench,
@@ -426,7 +425,6 @@ class ImpedanceAllocator:
         """The :class:`Allocation` of ``solution`` (:func:`kernel.record`); counts failures.
         ``start`` is the solve's start (``time.perf_counter``) [s]."""
         out_array = records(command_dtype(self.n), 1)
-        out = out_array[0]
         accepted, objective, conditioned = kernel.record(
             self.joints,
             self.actuators,
@@ -435,7 +433,7 @@ class ImpedanceAllocator:
             self._no_x if solution.x is None else solution.x,
             solution.found,
             solution.obj_val,
-            out,
+            out_array,
         )
         fields: dict[str, Any] = {name: out_array[name][0] for name in _COMMAND_ARRAYS}
         fields.update((name, out_array[name][0].view(bool)) for name in _COMMAND_FLAGS)
@@ -491,8 +489,10 @@ def _joint_records(
 
 
 def _settings_record(settings: AllocatorSettings) -> Any:
-    """The :data:`SETTINGS` record of ``settings`` (per-target fields filled by the solve)."""
-    s = records(SETTINGS, 1)[0]
+    """The :data:`SETTINGS` record of ``settings`` (per-target fields filled by the solve), as
+    a one-record array."""
+    array = records(SETTINGS, 1)
+    s = array[0]
     s["symmetric_weight"] = settings.symmetric_weight
     s["softness_weight"] = settings.softness_weight
     s["proximal_weight"] = settings.proximal_weight
@@ -500,7 +500,7 @@ def _settings_record(settings: AllocatorSettings) -> Any:
     s["shrink"] = settings.shrink
     s["pivot_min"] = settings.pivot_min
     s["pivot_max"] = settings.pivot_max
-    return s
+    return array
 
 
 def _qp_record(lay: Layout, settings: AllocatorSettings) -> Any:

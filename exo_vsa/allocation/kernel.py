@@ -12,7 +12,10 @@ Python):
 Data, by name: ``joints`` (:data:`~exo_vsa.allocation.records.JOINT`, one record per joint),
 ``actuators`` (:data:`~exo_vsa.actuator.records.ACTUATOR`, same order), ``s``
 (:data:`~exo_vsa.allocation.records.SETTINGS`), ``qp`` (:func:`~exo_vsa.allocation.records.
-qp_dtype`) and ``out`` (:func:`~exo_vsa.allocation.records.command_dtype`). The laws (pivot,
+qp_dtype`) and ``out`` (:func:`~exo_vsa.allocation.records.command_dtype`). The entry points
+take the single records as one-record arrays (``settings``, ``buffers``, ``command``): numba
+types an array argument from a cache, a bare record (``np.void``) afresh on every call (about
+4 us each, measured). The laws (pivot,
 stiffness, envelope) are :mod:`exo_vsa.actuator.laws`. The decision vector is
 ``x = (c_1/c_prev,1 .. c_n/c_prev,n, tau_1/tau_nom,1 .. tau_n/tau_nom,n)``.
 """
@@ -33,21 +36,22 @@ TORQUE_CUT_TOLERANCE = 1e-3
 
 # ============================================================================== assembly
 @njit(cache=True)
-def fill(joints, actuators, s, qp, sqrt_stiffness, jacobian, wrench, joint_torque) -> None:  # noqa: ANN001
+def fill(joints, actuators, settings, buffers, sqrt_stiffness, jacobian, wrench, joint_torque):  # noqa: ANN001, ANN201
     """This solve's QP values, linearised at the previous compliance ``joints.scale``.
 
     Args:
         joints: Per-joint records; reads the constants, ``scale`` and the joint target;
             writes ``demand``, the compliance box and the regularisation weights.
         actuators: The actuators' constants, one record per joint.
-        s: Settings record; writes ``constant`` (the objective's constant [-]).
-        qp: OSQP buffers, written (``l`` of the tangent rows and A's ±1 entries untouched).
+        settings: The settings (one record); writes ``constant`` (the objective's constant).
+        buffers: The OSQP buffers (one record), written (``l`` of the tangent rows and A's ±1
+            entries untouched).
         sqrt_stiffness: ``K_d^1/2`` (3, 3) [N^0.5/m^0.5].
         jacobian: The frame Jacobian (6, n) [m/rad, -] (its linear rows enter the match).
         wrench: Wrench at the frame (6,) [N, N·m] (zeros: none).
         joint_torque: Joint torque feed-forward (n,) [N·m] (zeros: none).
     """
-    n = joints.shape[0]
+    n, s, qp = joints.shape[0], settings[0], buffers[0]
     gram(qp, sqrt_stiffness, jacobian)
     match_terms(joints, s, qp)
     regularise(joints, s, qp)
@@ -143,6 +147,14 @@ def compliance_box(j, a, s, compliance: float) -> tuple[float, float]:  # noqa: 
 
 
 @njit(cache=True)
+def compliance_boxes(joints, actuators, settings, compliance, bounds) -> None:  # noqa: ANN001
+    """:func:`compliance_box` of every joint into ``bounds`` (n, 2) [rad/(N·m)]."""
+    for i in range(joints.shape[0]):
+        low, high = compliance_box(joints[i], actuators[i], settings[0], compliance[i])
+        bounds[i, 0], bounds[i, 1] = low, high
+
+
+@njit(cache=True)
 def constraint_rows(j, a, s, qp, i: int) -> None:  # noqa: ANN001
     """Joint ``i``'s compliance box row and its tangent rows of the envelope at ``j.scale``
     (:mod:`exo_vsa.allocation.envelope`)."""
@@ -161,24 +173,24 @@ def constraint_rows(j, a, s, qp, i: int) -> None:  # noqa: ANN001
 
 # ============================================================================== command
 @njit(cache=True)
-def record(joints, actuators, s, jacobian, x, solved: bool, obj_val: float, out):  # noqa: ANN001, ANN201
+def record(joints, actuators, settings, jacobian, x, solved: bool, obj_val: float, command):  # noqa: ANN001, ANN201
     """The command of a solve: OSQP's solution if ``solved`` and finite, else the safe command
     (hold ``joints.scale``, command the demand), checked against the true envelope.
 
     Args:
-        joints, actuators, s: As for :func:`fill`, after it.
+        joints, actuators, settings: As for :func:`fill`, after it.
         jacobian: The frame Jacobian (6, n) [m/rad, -].
         x: OSQP's solution (2n,) (any finite values if not ``solved``).
         solved: OSQP reported an accepted status.
         obj_val: OSQP's objective value [-].
-        out: Command record, written.
+        command: The command (one record), written.
 
     Returns:
         ``(accepted, objective, well_conditioned)``: whether the solution was used (False: the
         safe command), the objective [-] (NaN for the safe command) and whether
         ``out.cartesian_stiffness`` was written (else the caller floors the eigenvalues).
     """
-    n = joints.shape[0]
+    n, s, out = joints.shape[0], settings[0], command[0]
     accepted = solved
     for k in range(2 * n):
         if not math.isfinite(x[k]):
