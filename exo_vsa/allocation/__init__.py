@@ -4,8 +4,8 @@ from exo_vsa.allocation.allocator import (
     Allocation,
     AllocatorSettings,
     ImpedanceAllocator,
-    loaded_cartesian_stiffness,
 )
+from exo_vsa.allocation.congruence import loaded_cartesian_stiffness
 from exo_vsa.allocation.osqp_solver import OSQPSolver, Solution
 from exo_vsa.allocation.problem import AllocationProblem
 from exo_vsa.allocation.target import ImpedanceTarget

@@ -40,7 +40,7 @@ import numpy as np
 import pinocchio as pin
 
 from exo_vsa._numba import records
-from exo_vsa.actuator import DSOVSAParams, laws
+from exo_vsa.actuator import laws
 from exo_vsa.actuator.records import ACTUATOR, pack_actuator
 from exo_vsa.allocation import kernel
 from exo_vsa.allocation.osqp_solver import INFINITY, OSQPSolver, Solution
@@ -48,19 +48,17 @@ from exo_vsa.allocation.problem import (
     ROWS_PER_JOINT,
     TORQUE_PRIORITY,
     AllocationProblem,
-    Layout,
     dense_problem,
     layout,
     projector_of,
     stiffness_relative_terms,
-    tangent_row,
 )
 from exo_vsa.allocation.records import (
-    JOINT,
-    SETTINGS,
     command_dtype,
     compliance_block,
-    qp_dtype,
+    pack_joints,
+    pack_qp,
+    pack_settings,
 )
 from exo_vsa.allocation.target import ImpedanceTarget
 from exo_vsa.exceptions import FrameNotFound, ParameterError
@@ -180,7 +178,8 @@ class Allocation:
             ``(J diag(c) J^T)^-1`` [N/m] (3, 3); eigenvalues of the compliance below 1e-12 of
             the largest are floored there (``singular`` is then True).
         cartesian_compliance: ``J diag(c) J^T`` [m/N] (3, 3).
-        status: OSQP status name (``"solved"``, ...) or ``"not_run"``.
+        status: OSQP status name (``"solved"``, ...) or ``"error: ..."`` (OSQP raised or
+            refused the data; see :class:`~exo_vsa.allocation.osqp_solver.Solution`).
         iterations: OSQP iterations.
         solve_time: Wall time of the whole ``solve`` call [s].
         osqp_time: Wall time of OSQP's update and solve [s] (setup included on the first call).
@@ -260,10 +259,10 @@ class ImpedanceAllocator:
         self.actuators = records(ACTUATOR, n)
         for i, params in enumerate(self.params):
             pack_actuator(params, out=self.actuators[i])
-        self.joints = _joint_records(self.params, self.actuators, settings, self.layout)
-        self._settings = _settings_record(settings)  # one record (an array: see kernel)
+        self.joints = pack_joints(self.params, self.actuators, settings, self.layout)
+        self._settings = pack_settings(settings)  # one record (an array: see kernel)
         self._s = self._settings[0]  # the same record, for Python's reads and writes
-        self._qp_array = _qp_record(self.layout, settings)
+        self._qp_array = pack_qp(self.layout, settings)
         self._views = {name: self._qp_array[name][0] for name in self._qp_array.dtype.names}
         self._vectors = tuple(self._views[name] for name in _QP_VECTORS)
         lay = self.layout
@@ -462,62 +461,6 @@ class ImpedanceAllocator:
         return allocation
 
 
-def _joint_records(
-    params: tuple[DSOVSAParams, ...], actuators: Any, settings: AllocatorSettings, lay: Layout
-) -> Any:
-    """The :data:`JOINT` records' constants: rate limit, compliance range, CSC positions."""
-    n = len(params)
-    joints = records(JOINT, n)
-    for i, (p, a) in enumerate(zip(params, actuators, strict=True)):
-        if not settings.pivot_max < p.stroke:
-            raise ParameterError(
-                "pivot_max", settings.pivot_max, f"< stroke {p.stroke} m of actuator {i}"
-            )
-        rate = settings.pivot_rate or p.stroke / p.stiffness_variation_time  # [m/s]
-        joints["pivot_step"][i] = rate * settings.period if settings.rate_limit else math.inf
-        joints["compliance_min"][i] = laws.compliance(a, settings.pivot_max)
-        joints["compliance_max"][i] = laws.compliance(a, settings.pivot_min)
-        joints["diagonal_at"][i] = lay.p_position(i, i)
-        for piece, row_field, slope_field in (
-            (0, "stop_row", "stop_slope_at"),
-            (1, "spring_row", "spring_slope_at"),
-        ):
-            rows = [tangent_row(n, i, piece, side) for side in range(2)]
-            joints[row_field][i] = rows
-            joints[slope_field][i] = [lay.a_position(row, i) for row in rows]
-    return joints
-
-
-def _settings_record(settings: AllocatorSettings) -> Any:
-    """The :data:`SETTINGS` record of ``settings`` (per-target fields filled by the solve), as
-    a one-record array."""
-    array = records(SETTINGS, 1)
-    s = array[0]
-    s["symmetric_weight"] = settings.symmetric_weight
-    s["softness_weight"] = settings.softness_weight
-    s["proximal_weight"] = settings.proximal_weight
-    s["torque_weight"] = math.nan  # no target loaded yet
-    s["shrink"] = settings.shrink
-    s["pivot_min"] = settings.pivot_min
-    s["pivot_max"] = settings.pivot_max
-    return array
-
-
-def _qp_record(lay: Layout, settings: AllocatorSettings) -> Any:
-    """OSQP's buffers (a one-record array) with the values no solve changes: A's ±1 entries,
-    the torque box and the absent lower bounds of the tangent rows."""
-    n = lay.n
-    qp = records(qp_dtype(n), 1)
-    block = compliance_block(n)
-    qp["pair_row"][0] = lay.p_rows[:block]
-    qp["pair_column"][0] = lay.p_columns[:block]
-    qp["ax"][0] = lay.a_values()
-    qp["l"][0] = -INFINITY
-    qp["l"][0, n : 2 * n] = -settings.shrink  # nominal torque, same headroom as the envelope
-    qp["u"][0, n : 2 * n] = settings.shrink
-    return qp
-
-
 def _new_allocation(fields: dict[str, Any]) -> Allocation:
     """An :class:`Allocation` from all its fields, without the frozen dataclass's per-field
     ``object.__setattr__`` (same object, same fields; no ``__post_init__`` exists)."""
@@ -533,47 +476,3 @@ def _inverse_spd(matrix: np.ndarray) -> tuple[np.ndarray, bool]:
     singular = bool(eigenvalues.min() < floor)
     inverse = (eigenvectors / np.maximum(eigenvalues, floor)) @ eigenvectors.T
     return inverse, singular
-
-
-def loaded_cartesian_stiffness(
-    exo: ExoModel,
-    q: np.ndarray,
-    stiffness: np.ndarray,
-    wrench: np.ndarray,
-    frame: str | None = None,
-    step: float = 1e-6,
-) -> np.ndarray:
-    r"""Cartesian stiffness [N/m] including the load term of the congruence transform.
-
-    Joint-space stiffness under a wrench F held at the frame: :math:`K_q = \mathrm{diag}(k) -
-    \partial (J^T F)/\partial q` (the geometric term, by central differences of Pinocchio's
-    frame Jacobian); its Cartesian image is :math:`(J K_q^{-1} J^T)^{-1}` (linear part).
-
-    Args:
-        exo: The ExoModel.
-        q: Configuration [rad].
-        stiffness: Joint stiffness (n,) [N·m/rad].
-        wrench: (6,) wrench at the frame [N, N·m], world-aligned.
-        frame: Frame name (default: hand).
-        step: Finite-difference step [rad].
-    """
-    model, data = exo.model, exo.model.createData()
-    frame_id = model.getFrameId(frame or exo.hand_frame)
-    v_idx = list(exo.v_indices)
-    n = len(v_idx)
-
-    def torque(config: np.ndarray) -> np.ndarray:
-        jac = pin.computeFrameJacobian(model, data, config, frame_id, pin.LOCAL_WORLD_ALIGNED)
-        return np.asarray(jac[:, v_idx].T @ wrench)
-
-    geometric = np.zeros((n, n))
-    for k, index in enumerate(v_idx):
-        dv = np.zeros(model.nv)
-        dv[index] = step
-        plus = torque(pin.integrate(model, q, dv))
-        minus = torque(pin.integrate(model, q, -dv))
-        geometric[:, k] = (plus - minus) / (2.0 * step)
-    joint = np.diag(stiffness) - geometric
-    jac = pin.computeFrameJacobian(model, data, q, frame_id, pin.LOCAL_WORLD_ALIGNED)[:3, v_idx]
-    compliance = jac @ np.linalg.solve(joint, jac.T)
-    return np.linalg.inv(compliance)

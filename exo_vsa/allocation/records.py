@@ -9,6 +9,9 @@
   :func:`command_dtype` (one solve's command) depend on the joint count: their array fields
   have a fixed shape per problem size.
 
+:func:`pack_joints`, :func:`pack_settings` and :func:`pack_qp` are the only functions that map
+the allocator's settings and the QP's layout to record fields.
+
 The actuator constants come from :data:`~exo_vsa.actuator.records.ACTUATOR`, one record per
 joint (:func:`~exo_vsa.actuator.records.pack_actuator`). SI units throughout: compliance
 [rad/(N·m)], pivot [m], torque [N·m]; QP quantities are dimensionless.
@@ -16,12 +19,21 @@ joint (:func:`~exo_vsa.actuator.records.pack_actuator`). SI units throughout: co
 
 from __future__ import annotations
 
+import math
 from functools import cache
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from exo_vsa._numba import record_dtype
-from exo_vsa.allocation.problem import ROWS_PER_JOINT, TANGENT_ROWS
+from exo_vsa._numba import record_dtype, records
+from exo_vsa.actuator import laws
+from exo_vsa.allocation.osqp_solver import INFINITY
+from exo_vsa.allocation.problem import ROWS_PER_JOINT, TANGENT_ROWS, Layout, tangent_row
+from exo_vsa.exceptions import ParameterError
+
+if TYPE_CHECKING:
+    from exo_vsa.actuator import DSOVSAParams
+    from exo_vsa.allocation.allocator import AllocatorSettings
 
 _F = "f8"
 _I = "i8"
@@ -123,4 +135,70 @@ def command_dtype(n: int) -> np.dtype:
     )
 
 
-__all__ = ["JOINT", "SETTINGS", "command_dtype", "compliance_block", "qp_dtype"]
+def pack_joints(
+    params: tuple[DSOVSAParams, ...], actuators: Any, settings: AllocatorSettings, lay: Layout
+) -> Any:
+    """The :data:`JOINT` records of the joints of ``params`` (ACTUATOR records ``actuators``):
+    the constants (rate limit, compliance range, CSC positions); the rest is zero."""
+    n = len(params)
+    joints = records(JOINT, n)
+    for i, (p, a) in enumerate(zip(params, actuators, strict=True)):
+        if not settings.pivot_max < p.stroke:
+            raise ParameterError(
+                "pivot_max", settings.pivot_max, f"< stroke {p.stroke} m of actuator {i}"
+            )
+        rate = settings.pivot_rate or p.stroke / p.stiffness_variation_time  # [m/s]
+        joints["pivot_step"][i] = rate * settings.period if settings.rate_limit else math.inf
+        joints["compliance_min"][i] = laws.compliance(a, settings.pivot_max)
+        joints["compliance_max"][i] = laws.compliance(a, settings.pivot_min)
+        joints["diagonal_at"][i] = lay.p_position(i, i)
+        for piece, row_field, slope_field in (
+            (0, "stop_row", "stop_slope_at"),
+            (1, "spring_row", "spring_slope_at"),
+        ):
+            rows = [tangent_row(n, i, piece, side) for side in range(2)]
+            joints[row_field][i] = rows
+            joints[slope_field][i] = [lay.a_position(row, i) for row in rows]
+    return joints
+
+
+def pack_settings(settings: AllocatorSettings) -> Any:
+    """The :data:`SETTINGS` record of ``settings`` (per-target fields filled by the solve), as
+    a one-record array."""
+    array = records(SETTINGS, 1)
+    s = array[0]
+    s["symmetric_weight"] = settings.symmetric_weight
+    s["softness_weight"] = settings.softness_weight
+    s["proximal_weight"] = settings.proximal_weight
+    s["torque_weight"] = math.nan  # no target loaded yet
+    s["shrink"] = settings.shrink
+    s["pivot_min"] = settings.pivot_min
+    s["pivot_max"] = settings.pivot_max
+    return array
+
+
+def pack_qp(lay: Layout, settings: AllocatorSettings) -> Any:
+    """OSQP's buffers (a one-record array) with the values no solve changes: A's ±1 entries,
+    the torque box and the absent lower bounds of the tangent rows."""
+    n = lay.n
+    qp = records(qp_dtype(n), 1)
+    block = compliance_block(n)
+    qp["pair_row"][0] = lay.p_rows[:block]
+    qp["pair_column"][0] = lay.p_columns[:block]
+    qp["ax"][0] = lay.a_values()
+    qp["l"][0] = -INFINITY
+    qp["l"][0, n : 2 * n] = -settings.shrink  # nominal torque, same headroom as the envelope
+    qp["u"][0, n : 2 * n] = settings.shrink
+    return qp
+
+
+__all__ = [
+    "JOINT",
+    "SETTINGS",
+    "command_dtype",
+    "compliance_block",
+    "pack_joints",
+    "pack_qp",
+    "pack_settings",
+    "qp_dtype",
+]
