@@ -35,7 +35,7 @@ class Solution:
         status: OSQP's status name (``"solved"``, ``"maximum iterations reached"``, ...) or
             ``"error: <exception type or exit code>"`` (nothing was solved).
         found: The status is an accepted one (:data:`ACCEPTED_STATUS`).
-        x: The primal solution (a copy), or None if OSQP raised.
+        x: The primal solution (an array of its own), or None if nothing was solved.
         iterations: OSQP iterations.
         obj_val: OSQP's objective value ``1/2 x^T P x + q^T x`` [-].
         setup_time: OSQP's own set-up time [s] (0 unless this solve set OSQP up).
@@ -116,7 +116,7 @@ class OSQPSolver:
         return Solution(
             status,
             found,
-            np.array(engine.solution.x),
+            engine.solution.x,  # a new array on every access
             int(info.iter),
             float(info.obj_val),
             setup_time,
