@@ -15,9 +15,8 @@ Data, by name: ``joints`` (:data:`~exo_vsa.allocation.records.JOINT`, one record
 qp_dtype`) and ``out`` (:func:`~exo_vsa.allocation.records.command_dtype`). The entry points
 take the single records as one-record arrays (``settings``, ``buffers``, ``command``): numba
 types an array argument from a cache, a bare record (``np.void``) afresh on every call (about
-4 us each, measured). The laws (pivot,
-stiffness, envelope) are :mod:`exo_vsa.actuator.laws`. The decision vector is
-``x = (c_1/c_prev,1 .. c_n/c_prev,n, tau_1/tau_nom,1 .. tau_n/tau_nom,n)``.
+4 us each, measured). The laws (pivot, stiffness, envelope) are :mod:`exo_vsa.actuator.laws`.
+The decision vector is ``x = (c_1/c_prev,1 .. c_n/c_prev,n, tau_1/tau_nom,1 .. tau_n/tau_nom,n)``.
 """
 
 from __future__ import annotations
