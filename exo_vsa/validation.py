@@ -38,16 +38,18 @@ def check_finite_fields(
         ParameterError: Naming the first offending field.
     """
     selected = [f.name for f in fields(instance)] if names is None else list(names)
-    for name in selected:
+    strict = set(positive)
+    for name in [*selected, *(p for p in positive if p not in selected)]:
         value = getattr(instance, name)
-        if not is_real(value) or not math.isfinite(value) or value < minimum:
-            valid = (
-                "a finite real number" if minimum == -math.inf else f"a finite value >= {minimum}"
+        finite = is_real(value) and math.isfinite(value)
+        if name in strict:
+            if not (finite and value > 0.0):
+                raise ParameterError(name, value, "a finite value > 0")
+        elif not finite or value < minimum:
+            bound = f"a finite value >= {minimum}"
+            raise ParameterError(
+                name, value, "a finite real number" if minimum == -math.inf else bound
             )
-            raise ParameterError(name, value, valid)
-    for name in positive:
-        if not getattr(instance, name) > 0.0:
-            raise ParameterError(name, getattr(instance, name), "a value > 0")
 
 
 def checked(name: str, value: ArrayLike, low: float, high: float, unit: str) -> np.ndarray:
