@@ -24,42 +24,36 @@ from typing import Any
 import numpy as np
 
 from exo_vsa.exceptions import MissingExtraError
+from exo_vsa.sim.recorder import COLUMNS
 from exo_vsa.units import jsonable
 
-#: Unit of each per-joint (or per-dof) log array, as written in column names.
-JOINT_UNITS = {
-    "q": "rad",
-    "v": "rad_per_s",
-    "a": "rad_per_s2",
-    "q_ref": "rad",
-    "q_eq": "rad",
-    "torque_ff": "Nm",
-    "stiffness": "Nm_per_rad",
-    "pivot": "m",
-    "deflection": "rad",
-    "spring_torque": "Nm",
-    "patient_torque": "Nm",
-    "limit_torque": "Nm",
-    "external_torque": "Nm",
-    "interaction_torque": "Nm",
-    "hard_stop": "flag",
-    "limit_contact": "flag",
-    "envelope_cut": "flag",
-    "rejected": "flag",
-    "torque_cut": "flag",
+#: Unit spellings in column names, from the recorder's SI units (:data:`COLUMNS`).
+_SUFFIX = {
+    "N·m": "Nm",
+    "N·m/rad": "Nm_per_rad",
+    "N·m·s/rad": "Nms_per_rad",
+    "rad/s": "rad_per_s",
+    "rad/s^2": "rad_per_s2",
+    "N/m": "N_per_m",
+    "-": "flag",
 }
-#: Per-motor arrays (M1 columns of every joint, then M2) and their unit.
-MOTOR_UNITS = {"current": "A", "motor_speed": "rad_per_s"}
-#: Hand-frame vectors (x, y, z in the world) and their unit.
-VECTOR_UNITS = {"hand_position": "m", "hand_ref": "m"}
-#: Scalars per tick and their unit.
-SCALAR_UNITS = {
-    "t": "s",
-    "allocator_status": "code",
-    "allocator_time": "s",
-    "tick_time": "s",
+#: Arrays a log holds beyond the recorder's columns (derived after the run, or merged).
+_DERIVED = {
+    "hand_position": ("hand", "m"),
+    "interaction_torque": ("joint", "Nm"),
+    "current": ("motor", "A"),
+    "motor_speed": ("motor", "rad_per_s"),
+    "allocator_status": ("tick", "code"),
 }
 _AXES = "xyz"
+
+
+def declared_units() -> dict[str, tuple[str, str]]:
+    """Log array name -> (shape kind, unit in column names): the recorder's declared columns
+    (:data:`exo_vsa.sim.recorder.COLUMNS`, one source of truth) and the derived arrays."""
+    units = {c.name: (c.shape, _SUFFIX.get(c.unit, c.unit)) for c in COLUMNS}
+    units.update(_DERIVED)
+    return units
 
 
 def column_units(log: Any) -> dict[str, tuple[np.ndarray, str]]:
@@ -74,23 +68,25 @@ def column_units(log: Any) -> dict[str, tuple[np.ndarray, str]]:
         for i, label in enumerate(labels):
             out[f"{name}_{label}_{unit}"] = (array[:, i], unit)
 
+    units = declared_units()
     ordered = sorted(log.arrays.items(), key=lambda item: item[0] != "t")  # time first
     for name, value in ordered:
         array = np.asarray(value)
-        if name in SCALAR_UNITS:
-            out[f"{name}_{SCALAR_UNITS[name]}"] = (array, SCALAR_UNITS[name])
-        elif name in JOINT_UNITS:
+        shape, unit = units.get(name, ("", ""))
+        if shape == "tick":
+            out[f"{name}_{unit}"] = (array, unit)
+        elif shape in ("joint", "dof"):
             width = array.shape[1]
             labels = joints if width == len(joints) else [f"dof{i}" for i in range(width)]
-            split(name, JOINT_UNITS[name], array, labels)
-        elif name in MOTOR_UNITS:
-            split(name, MOTOR_UNITS[name], array, [f"m{m}_{j}" for m in (1, 2) for j in joints])
-        elif name in VECTOR_UNITS:
-            split(name, VECTOR_UNITS[name], array, list(_AXES))
-        elif name == "cartesian_stiffness":
+            split(name, unit, array, labels)
+        elif shape == "motor":
+            split(name, unit, array, [f"m{m}_{j}" for m in (1, 2) for j in joints])
+        elif shape == "hand":
+            split(name, unit, array, list(_AXES))
+        elif shape == "matrix":
             for r, row in enumerate(_AXES):
                 for c, col in enumerate(_AXES):
-                    out[f"{name}_{row}{col}_N_per_m"] = (array[:, r, c], "N_per_m")
+                    out[f"{name}_{row}{col}_{unit}"] = (array[:, r, c], unit)
         elif array.ndim == 1:
             out[name] = (array, "")
         else:

@@ -85,3 +85,20 @@ def test_every_actuator_field_comes_from_the_parameters():
     zero = [name for name in field_names(ACTUATOR) if base[name] == 0 and name != "law"]
     # the only fields that are zero by default are zero in the parameters too
     assert set(zero) <= {"pivot_ki"}
+
+
+def test_no_record_field_hides_behind_a_numpy_attribute():
+    """No field of any record dtype the kernels read is named like a numpy record attribute
+    (``flags``, ``shape``, ``diagonal``...): with the JIT off, attribute access would return
+    numpy's attribute instead of the field."""
+    from exo_vsa.actuator.records import PLANT_STATE
+    from exo_vsa.allocation import records as allocation_records
+    from exo_vsa.patients.kernels import PASSIVE_JOINT, VOLUNTARY_JOINT
+    from exo_vsa.sim.recorder import row_dtype
+
+    dtypes = [ACTUATOR, CONTROLLER_STATE, PLANT_STATE, kernel.JOINT, kernel.SETTINGS]
+    dtypes += [kernel.links_dtype(4, 4), row_dtype(4, 4), PASSIVE_JOINT, VOLUNTARY_JOINT]
+    dtypes += [v for v in vars(allocation_records).values() if isinstance(v, np.dtype)]
+    numpy_names = set(dir(np.record))
+    clashes = {name for dtype in dtypes for name in field_names(dtype)} & numpy_names
+    assert not clashes

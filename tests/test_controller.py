@@ -227,3 +227,25 @@ def test_impedance_deflection_kept_inside_the_spring_travel():
     )
     assert trace.envelope_cut[-1] and not trace.contact.any()
     assert np.abs(trace.deflection).max() <= float(vsm.max_deflection(P, 0.045))
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf, 1e308])
+@pytest.mark.parametrize("which", range(4))
+def test_bad_measurements_are_flagged_and_change_nothing(bad, which):
+    """A NaN, infinite or absurd measurement gives zero currents, sets sensor_fault, and leaves
+    the controller's state as it was (the next valid reading resumes control)."""
+    ctrl = CascadePI()
+    good = [12.0, -3.0, 0.01, 0.0]  # phi_1, phi_2 [rad], q_out [rad], v_out [rad/s]
+    ctrl.update(150.0, 2.0, *good)
+    before = ctrl.state.copy()
+    reading = list(good)
+    reading[which] = bad
+    current_1, current_2, status = ctrl.update(150.0, 2.0, *reading)
+    assert (current_1, current_2) == (0.0, 0.0) and status.sensor_fault
+    for name in before.dtype.names:
+        if name != "status_flags":
+            assert ctrl.state[name] == before[name] or (
+                math.isnan(ctrl.state[name]) and math.isnan(before[name])
+            ), name
+    current_1, current_2, status = ctrl.update(150.0, 2.0, *good)
+    assert not status.sensor_fault and math.isfinite(current_1) and math.isfinite(current_2)

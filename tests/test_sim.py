@@ -446,3 +446,54 @@ def test_spring_step_energy_error_converges_as_h_squared():
         _, energy, _ = _lossless_ring(3000.0, dt)
         errors.append(abs(energy[-1] - energy[0]) / energy[0])
     assert errors[0] / errors[1] > 3.0 and errors[1] / errors[2] > 3.0, errors
+
+
+class NaNAtElbow(PatientModel):
+    """A patient model that returns NaN at the elbow from ``start`` [s] on."""
+
+    def __init__(self, start=0.0):
+        self.start = start
+
+    def reset(self, exo):
+        self.out = np.zeros(len(exo.joint_names))
+
+    def torque(self, t, q, v):
+        self.out[:] = 0.0
+        if t >= self.start:
+            self.out[3] = math.nan
+        return self.out
+
+
+def test_a_nan_is_named_where_it_starts(exo):
+    """A NaN patient torque at the elbow is reported at the elbow (not at the first joint it
+    reached through the mass matrix), with its time."""
+    with pytest.raises(SimulationError) as caught:
+        simulate(exo, Hold(300.0), duration=0.2, patient=NaNAtElbow(0.05))
+    assert caught.value.joint == exo.joint_names[3] and caught.value.time == pytest.approx(0.05)
+
+
+def test_an_error_on_the_first_tick_keeps_a_typed_error_and_an_empty_log(exo):
+    """A SimulationError on tick 0 is raised as such, with an empty log whose metrics exist
+    (no untyped error from statistics of nothing)."""
+    with pytest.raises(SimulationError) as caught:
+        simulate(exo, Hold(300.0), duration=0.1, patient=NaNAtElbow(0.0))
+    log = caught.value.log
+    assert len(log) == 0 and log.metrics["stiffness_max_Nm_per_rad"] == [None] * 4
+
+
+def test_long_runs_keep_memory_bounded_by_decimation(exo):
+    """With a bound of 64 rows, a 0.5 s run keeps at most 64 evenly spaced samples covering
+    the whole run (the stride doubles), and the log says so."""
+    sim = Simulator(exo, Hold(300.0), duration=0.5)
+    sim.recorder = type(sim.recorder)(sim.n, exo.model.nv, 10, max_rows=64)
+    log = sim.run(0.5)
+    assert len(log) <= 64 and log.metrics["log_stride"] == 8
+    assert np.allclose(np.diff(log.t), 8e-3) and log.t[0] == 0.0 and log.t[-1] > 0.49
+    assert sim.recorder.rows.nbytes <= 65 * sim.recorder.dtype.itemsize
+
+
+def test_settings_refuse_the_rigid_end_and_accept_numpy_scalars(exo):
+    """initial_pivot at the rigid end is a typed error naming it; numpy scalars are numbers."""
+    with pytest.raises(ParameterError, match="initial_pivot"):
+        Simulator(exo, Hold(300.0), settings=SimSettings(initial_pivot=0.06), duration=0.1)
+    assert SimSettings(dt=np.float32(1e-3), control_period=np.float64(1e-3)).dt == np.float32(1e-3)

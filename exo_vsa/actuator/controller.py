@@ -36,6 +36,12 @@ Bad commands. :meth:`CascadePI.check_command` raises :class:`~exo_vsa.exceptions
 ``status.rejected``. Commands outside the envelope (torque above what the spring can hold at the
 commanded stiffness, or deflection set points beyond the measured pivot's travel) are brought
 inside and flagged ``status.envelope_cut``.
+
+Bad measurements. A NaN, infinite or implausible encoder or rate reading (beyond
+``kernels.MEASUREMENT_BOUND``, 1e7 rad or rad/s) never reaches the integrators, the rate
+estimates or the references: that tick commands zero currents (the motors coast; the physical
+spring alone acts on the link) and sets ``status.sensor_fault``. The next valid reading
+resumes control.
 """
 
 from __future__ import annotations
@@ -118,6 +124,9 @@ class ControlStatus:
         rigid: The rigid mode was active.
         deflection_active: The deflection loop renders torque (False in the rigid mode and below
             ``gains.min_stiffness``, where it only keeps the deflection at zero).
+        sensor_fault: A measurement was NaN, infinite or implausible (beyond
+            ``kernels.MEASUREMENT_BOUND``): the tick commanded zero currents and changed no
+            state.
     """
 
     current_saturated: bool = False
@@ -126,6 +135,7 @@ class ControlStatus:
     rejected: bool = False
     rigid: bool = False
     deflection_active: bool = False
+    sensor_fault: bool = False
 
 
 class CascadePI:
@@ -168,7 +178,7 @@ class CascadePI:
     def status(self) -> ControlStatus:
         """:class:`ControlStatus` of the last tick (also when the simulator's compiled bank
         ran it)."""
-        return status_from_flags(int(self.state["flags"]))
+        return status_from_flags(int(self.state["status_flags"]))
 
     @property
     def rate_references(self) -> tuple[float, float, float, float]:
@@ -301,4 +311,5 @@ def status_from_flags(flags: int) -> ControlStatus:
         bool(flags & kn.FLAG_REJECTED),
         bool(flags & kn.FLAG_RIGID),
         bool(flags & kn.FLAG_DEFLECTION_ACTIVE),
+        bool(flags & kn.FLAG_SENSOR_FAULT),
     )

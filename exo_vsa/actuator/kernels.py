@@ -32,6 +32,11 @@ FLAG_ENVELOPE_CUT = 4
 FLAG_REJECTED = 8
 FLAG_RIGID = 16
 FLAG_DEFLECTION_ACTIVE = 32
+FLAG_SENSOR_FAULT = 64
+
+#: Largest plausible measurement magnitude [rad, rad/s]: a motor rotor turns at most ~1e3
+#: rad/s and the run lasts hours at most, so anything beyond 1e7 is a fault (1e308 included).
+MEASUREMENT_BOUND = 1e7
 
 
 # ====================================================================== set points
@@ -93,6 +98,11 @@ def cascade_tick(  # noqa: ANN201
     stiffness, torque, equilibrium, impedance, flags = _accept(
         s, stiffness, torque, equilibrium, impedance
     )
+    if not _plausible(phi_1, phi_2, q_out, v_out):
+        # a NaN, inf or absurd reading: no integrator, estimate or reference may absorb it;
+        # the motors are unpowered this tick (the physical spring alone acts) and it is flagged
+        s.status_flags = flags | FLAG_SENSOR_FAULT
+        return 0.0, 0.0, s.status_flags
     # measurements -> generalised coordinates (DTM kinematics) and filtered motor rates
     theta_ring = phi_1 / a.ratio_ring
     theta_sun = phi_2 / a.ratio_sun
@@ -139,7 +149,7 @@ def cascade_tick(  # noqa: ANN201
     )
     if saturated_1 or saturated_2:
         flags |= FLAG_CURRENT_SATURATED
-    s.flags = flags
+    s.status_flags = flags
     return current_1, current_2, flags
 
 
@@ -160,6 +170,13 @@ def _accept(s, stiffness: float, torque: float, equilibrium: float, impedance: b
         s.last_impedance != 0.0,
         FLAG_REJECTED,
     )
+
+
+@njit(cache=True)
+def _plausible(phi_1: float, phi_2: float, q_out: float, v_out: float) -> bool:
+    """Whether every measurement is finite and within :data:`MEASUREMENT_BOUND`."""
+    bound = MEASUREMENT_BOUND
+    return abs(phi_1) < bound and abs(phi_2) < bound and abs(q_out) < bound and abs(v_out) < bound
 
 
 @njit(cache=True)
@@ -457,6 +474,7 @@ __all__ = [
     "FLAG_ENVELOPE_CUT",
     "FLAG_REJECTED",
     "FLAG_RIGID",
+    "FLAG_SENSOR_FAULT",
     "FLAG_SPEED_SATURATED",
     "LAW_COUPLED",
     "LAW_DSO",

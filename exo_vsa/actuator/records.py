@@ -111,7 +111,7 @@ CONTROLLER_STATE = record_dtype(
         ("rate_pivot_ref", _F),
         ("w1_ref", _F),
         ("w2_ref", _F),
-        ("flags", "i8"),  # last tick's FLAG_* bits
+        ("status_flags", "i8"),  # last tick's FLAG_* bits (not "flags": numpy records have one)
     ]
 )
 

@@ -68,7 +68,7 @@ class ActuatorBank:
 
     def status(self, i: int) -> ControlStatus:
         """Joint ``i``'s controller status after the last tick."""
-        return status_from_flags(int(self.controllers[i]["flags"]))
+        return status_from_flags(int(self.controllers[i]["status_flags"]))
 
     def preload(self, i: int, current_1: float, current_2: float) -> None:
         """Start joint ``i``'s inner velocity integrators at these currents [A]."""

@@ -87,9 +87,18 @@ def _quantise(angle: float, resolution: float) -> float:
 
 
 @njit(cache=True)
-def control(
-    bank, joints, links, q_eq, torque_ff, patient, settings, rows, tick: int, sense: bool
-) -> None:  # noqa: ANN001, E501
+def control(  # noqa: ANN201
+    bank,  # noqa: ANN001
+    joints,  # noqa: ANN001
+    links,  # noqa: ANN001
+    q_eq,  # noqa: ANN001
+    torque_ff,  # noqa: ANN001
+    patient,  # noqa: ANN001
+    settings,  # noqa: ANN001
+    rows,  # noqa: ANN001
+    tick: int,
+    sense: bool,
+):
     """Sense, bound the feed-forward, run every cascade PI (on control ticks, ``sense``; the
     currents are held in between, as the hardware's zero-order hold) and actuator derivative,
     and the range-of-motion stops; writes ``links.tau`` (patient + stops) and the commands,
@@ -106,12 +115,18 @@ def control(
         tick: This tick's index.
         sense: A control tick: read the encoders and run the cascade PIs.
 
+    Returns:
+        -1, or the first joint whose patient torque is not finite (a NaN there would reach
+        every joint through the mass matrix: it is named where it starts).
+
     Arrays of records, not records, cross the boundary: numba types a record argument anew on
     every call (7 us for a log row), an array in 0.3 us.
     """
     links, settings, row = links[0], settings[0], rows[tick]
     links.tau[:] = 0.0
     for i in range(joints.shape[0]):
+        if not math.isfinite(patient[i]):
+            return i
         j = joints[i]
         qi, vi = links.q[j.q_index], links.v[j.v_index]
         # the allocator's envelope decision holds between solves: the feed-forward is bounded
@@ -131,6 +146,7 @@ def control(
         row.limit_contact[i] = 1.0 if stop != 0.0 else 0.0
         row.external_torque[i] = 0.0
         links.tau[j.v_index] = patient[i] + stop
+    return -1
 
 
 @njit(cache=True)
@@ -147,7 +163,7 @@ def _actuate(bank, j, i, qi, vi, q_eq, ff, settings, row, sense) -> None:  # noq
         j.current_1, j.current_2, _ = kn.cascade_tick(
             a, s, j.stiffness, ff, q_eq, True, phi_1, phi_2, q_meas, vi
         )
-    current_1, current_2, flags = j.current_1, j.current_2, s.flags
+    current_1, current_2, flags = j.current_1, j.current_2, s.status_flags
     acc_pos, acc_pivot, torque_link, contact, k_spring, c_spring = kn.plant_derivative(
         a,
         plant.theta_pos,
@@ -174,6 +190,7 @@ def _actuate(bank, j, i, qi, vi, q_eq, ff, settings, row, sense) -> None:  # noq
     row.hard_stop[i] = 1.0 if contact else 0.0
     row.envelope_cut[i] = 1.0 if flags & kn.FLAG_ENVELOPE_CUT else 0.0
     row.rejected[i] = 1.0 if flags & kn.FLAG_REJECTED else 0.0
+    row.sensor_fault[i] = 1.0 if flags & kn.FLAG_SENSOR_FAULT else 0.0
 
 
 @njit(cache=True)
@@ -186,6 +203,7 @@ def _idle(row, i) -> None:  # noqa: ANN001
     row.hard_stop[i] = 0.0
     row.envelope_cut[i] = 0.0
     row.rejected[i] = 0.0
+    row.sensor_fault[i] = 0.0
 
 
 @njit(cache=True)

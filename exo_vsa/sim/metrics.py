@@ -18,7 +18,10 @@ Common metrics (``metrics.json``; SI unless the key names a unit):
 - ``stiffness_*``: per-joint mean, min, max [N·m/rad]
 - events: ``hard_stop_ticks``, ``limit_contact_ticks``, ``envelope_cut_ticks``,
   ``torque_cut_ticks`` (feed-forward limited to the allocated envelope),
-  ``rejected_command_ticks``; ``tick_median_us``, ``tick_p99_us``
+  ``rejected_command_ticks``, ``sensor_fault_ticks`` (a controller refused a measurement);
+  ``tick_median_us``, ``tick_p99_us``
+- ``log_stride``: ticks per logged sample (1 unless a long run was decimated to keep memory
+  bounded, :class:`~exo_vsa.sim.recorder.Recorder`; event counts are then sample counts)
 """
 
 from __future__ import annotations
@@ -55,7 +58,7 @@ def finish_log(sim: Simulator, wall_time: float | None, error: str | None) -> Si
         joint_names=tuple(exo.joint_names),
         hand_frame=exo.hand_frame,
         urdf_xml=getattr(exo, "urdf_xml", "") or "",
-        dt=sim.dt,
+        dt=sim.dt * sim.recorder.stride,  # the sample period (long runs are decimated)
         error=error,
     )
     log.metrics = common_metrics(log, sim, wall_time)
@@ -139,18 +142,28 @@ def common_metrics(log: SimLog, sim: Simulator, wall_time: float | None) -> dict
         "assistance_ratio": positive_exo / (positive_exo + positive_patient)
         if positive_exo + positive_patient > 0
         else None,
-        "stiffness_mean_Nm_per_rad": stiffness.mean(axis=0).tolist(),
-        "stiffness_min_Nm_per_rad": stiffness.min(axis=0).tolist(),
-        "stiffness_max_Nm_per_rad": stiffness.max(axis=0).tolist(),
+        "stiffness_mean_Nm_per_rad": _per_joint(np.mean, stiffness),
+        "stiffness_min_Nm_per_rad": _per_joint(np.min, stiffness),
+        "stiffness_max_Nm_per_rad": _per_joint(np.max, stiffness),
         "hard_stop_ticks": int(log.hard_stop.sum()),
         "limit_contact_ticks": int(log.limit_contact.sum()),
         "envelope_cut_ticks": int(log.envelope_cut.sum()),
         "torque_cut_ticks": int(log.torque_cut.sum()),
         "rejected_command_ticks": int(log.rejected.sum()),
+        "sensor_fault_ticks": int(log.sensor_fault.sum()) if "sensor_fault" in log.arrays else 0,
         "tick_median_us": float(np.median(ticks) * 1e6) if ticks.size else None,
         "tick_p99_us": float(np.percentile(ticks, 99) * 1e6) if ticks.size else None,
+        "log_stride": int(sim.recorder.stride),
         "error": log.error,
     }
+
+
+def _per_joint(statistic: Any, samples: np.ndarray) -> list[float | None]:
+    """``statistic`` over time of each joint's column (None for a run without samples, e.g. one
+    stopped on its first tick)."""
+    if len(samples) == 0:
+        return [None] * samples.shape[1]
+    return [float(x) for x in statistic(samples, axis=0)]
 
 
 def stop_deflections(actuators: Any, pivot: np.ndarray) -> np.ndarray:

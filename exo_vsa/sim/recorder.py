@@ -59,6 +59,7 @@ COLUMNS: tuple[Column, ...] = (
     Column("limit_contact", "joint", "-", "range-of-motion stop touched (0/1)"),
     Column("envelope_cut", "joint", "-", "the cascade PI brought a set point inside (0/1)"),
     Column("rejected", "joint", "-", "the cascade PI held its last command (0/1)"),
+    Column("sensor_fault", "joint", "-", "the cascade PI refused a measurement (0/1)"),
     Column("external_torque", "joint", "N·m", "J^T F of the task's external wrench"),
     Column("torque_cut", "joint", "-", "feed-forward limited to the allocated envelope (0/1)"),
     Column("q_ref", "joint", "rad", "the task's joint reference", math.nan),
@@ -79,23 +80,41 @@ def row_dtype(n: int, nv: int) -> np.dtype:
     return record_dtype([(c.name, "f8", shapes[c.shape]) for c in COLUMNS])
 
 
+#: Default bound on the rows a log keeps in memory (about 0.25 GB for the exo: 4 joints, 4
+#: dofs, ~1 kB a row; 262 s at 1 kHz before the first decimation).
+MAX_ROWS = 2**18
+
+
 class Recorder:
-    """Owns the log buffer of a run: grows it by doubling, hands out this tick's row.
+    """Owns the log buffer of a run: grows it by doubling up to ``max_rows``, then decimates,
+    and hands out each tick's row.
+
+    Memory stays bounded however long the run: once ``max_rows`` rows are full, every second
+    row is dropped and from then on every ``stride``-th tick is kept (``stride`` doubles each
+    time). The kept rows stay evenly spaced (``stride * dt``); ticks that are not kept are
+    written into a scratch row. Peaks between kept samples are not in the log: metrics of
+    decimated runs are computed from the samples (``metrics.json`` reports ``log_stride``).
 
     Args:
         n: Actuated joints.
         nv: Velocity dimension.
-        ticks: Planned ticks (the buffer grows beyond).
+        ticks: Planned ticks (the buffer is reserved for at most ``max_rows`` of them).
+        max_rows: Most rows kept in memory (>= 2).
 
     Attributes:
-        rows: The buffer (one record per tick; the compiled kernels write row ``k``).
+        rows: The buffer (one record per kept tick, plus the scratch row at the end; the
+            compiled kernels write the row :meth:`slot` returns).
+        stride: Ticks per kept row (1 until the first decimation).
         columns: Name -> the buffer's column (a view, renewed when the buffer grows), for the
             few values written from Python (references, allocator results, tick times).
     """
 
-    def __init__(self, n: int, nv: int, ticks: int) -> None:
+    def __init__(self, n: int, nv: int, ticks: int, max_rows: int = MAX_ROWS) -> None:
         self.dtype = row_dtype(n, nv)
-        self._adopt(self._blank(max(1, ticks)))
+        self.max_rows = max(2, int(max_rows))
+        self.stride = 1
+        self.kept = 0
+        self._adopt(self._blank(min(max(1, ticks), self.max_rows) + 1))
 
     def _adopt(self, rows: np.ndarray) -> None:
         self.rows = rows
@@ -108,17 +127,37 @@ class Recorder:
                 rows[column.name] = column.fill
         return rows
 
-    def reserve(self, tick: int) -> None:
-        """Make room for row ``tick`` (the buffer doubles when it is full)."""
-        if tick >= len(self.rows):
-            grown = self._blank(2 * len(self.rows))
-            grown[: len(self.rows)] = self.rows
-            self._adopt(grown)
+    def slot(self, tick: int) -> int:
+        """The row index tick ``tick`` writes into (ticks come in order, from 0): the next kept
+        row, or the scratch row (the last) for a tick decimation drops."""
+        if tick % self.stride:
+            return len(self.rows) - 1
+        index = tick // self.stride
+        capacity = len(self.rows) - 1
+        if index >= capacity:
+            if capacity < self.max_rows:
+                grown = self._blank(min(2 * capacity, self.max_rows) + 1)
+                grown[:capacity] = self.rows[:capacity]
+                self._adopt(grown)
+            else:
+                self._decimate()
+                return self.slot(tick)
+        self.kept = index + 1
+        return index
+
+    def _decimate(self) -> None:
+        """Keep every second row, double the stride, clear the freed rows."""
+        half = (self.kept + 1) // 2
+        self.rows[:half] = self.rows[: self.kept : 2]
+        self.rows[half:] = self._blank(len(self.rows) - half)
+        self.stride *= 2
+        self.kept = half
 
     def arrays(self, ticks: int) -> dict[str, np.ndarray]:
-        """Copies of the first ``ticks`` rows as named arrays (first axis: time), with the
-        merged columns of :data:`MERGED` and the Cartesian stiffness held between solves."""
-        rows = self.rows[:ticks]
+        """Copies of the rows of the first ``ticks`` completed ticks (the kept ones) as named
+        arrays (first axis: time), with the merged columns of :data:`MERGED` and the Cartesian
+        stiffness held between solves."""
+        rows = self.rows[: (ticks + self.stride - 1) // self.stride]
         out = {column.name: np.array(rows[column.name]) for column in COLUMNS}
         for merged, parts in MERGED.items():
             out[merged] = np.concatenate([out.pop(part) for part in parts], axis=1)
@@ -136,4 +175,4 @@ def _forward_fill(samples: np.ndarray) -> np.ndarray:
     return filled
 
 
-__all__ = ["COLUMNS", "MERGED", "Column", "Recorder", "row_dtype"]
+__all__ = ["COLUMNS", "MAX_ROWS", "MERGED", "Column", "Recorder", "row_dtype"]

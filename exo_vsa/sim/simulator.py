@@ -137,7 +137,7 @@ class SimSettings:
         if self.motor_encoder_resolution is not None:
             check_finite_fields(self, 0.0, ("motor_encoder_resolution",))
         ratio = self.control_period / self.dt
-        if not (ratio >= 1.0 - 1e-9 and abs(ratio - round(ratio)) < 1e-6):
+        if not (ratio >= 1.0 - 1e-6 and abs(ratio - round(ratio)) < 1e-6 * ratio):
             raise ParameterError(
                 "control_period", self.control_period, f"an integer multiple of dt = {self.dt} s"
             )
@@ -355,14 +355,14 @@ class Simulator:
         timer, recorder = self.timer, self.recorder
         timer.start()
         k, t = self.tick, self.t
-        recorder.reserve(k)
+        row = recorder.slot(k)
         if k % self.allocate_every == 0:
-            self._allocate(t, k)
+            self._allocate(t, row)
         timer.lap(0)
         sense = k % self.control_every == 0
-        q_eq, torque_ff, patient = self._commands(t, k, sense)
+        q_eq, torque_ff, patient = self._commands(t, row, sense)
         timer.lap(1)
-        kernel.control(
+        bad_patient = kernel.control(
             self.bank.arrays,
             self.joints,
             self.links,
@@ -371,37 +371,41 @@ class Simulator:
             patient,
             self.kernel_settings,
             recorder.rows,
-            k,
+            row,
             sense,
         )
-        self._external_wrench(t, k)
+        if bad_patient >= 0:
+            self._patient_fault(bad_patient, t, patient)
+        self._external_wrench(t, row)
         timer.lap(2)
-        self._integrate(t, k)
+        self._integrate(t, row)
         timer.lap(3)
-        recorder.columns["tick_time"][k] = timer.tick
+        recorder.columns["tick_time"][row] = timer.tick
         self.tick, self.t = k + 1, (k + 1) * self.dt
         if self.on_tick is not None:
             self._notify(self.on_tick)
 
-    def _allocate(self, t: float, k: int) -> None:
+    def _allocate(self, t: float, row: int) -> None:
         """One allocator solve; an invalid task target is held and recorded, never raised."""
         try:
             target = self.task.target(t, self._q, self._v)
             allocation = self.allocator.solve(self._q, target)
         except ExoVsaError:
             self.rejected_targets += 1
-            self.recorder.columns["allocator_status"][k] = 0.0
+            self.recorder.columns["allocator_status"][row] = 0.0
             return
         self.allocation = allocation
         self.joints["stiffness"] = allocation.stiffness
         self.joints["torque_limit"] = self.allocator.torque_limit(allocation)
         self.failures += int(allocation.fallback)
         columns = self.recorder.columns
-        columns["allocator_status"][k] = 0.0 if allocation.fallback else 1.0
-        columns["allocator_time"][k] = allocation.solve_time
-        columns["cartesian_stiffness"][k] = allocation.cartesian_stiffness
+        columns["allocator_status"][row] = 0.0 if allocation.fallback else 1.0
+        columns["allocator_time"][row] = allocation.solve_time
+        columns["cartesian_stiffness"][row] = allocation.cartesian_stiffness
 
-    def _commands(self, t: float, k: int, sense: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _commands(
+        self, t: float, row: int, sense: bool
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The task's ``(q_eq, tau_ff)`` (on control ticks; held in between), its references
         (recorded) and the patient's torques, checked before the compiled loop reads them (it
         does not bounds-check)."""
@@ -411,9 +415,9 @@ class Simulator:
         q_eq, torque_ff = self._held
         q_ref, hand_ref = self.task.reference(t)
         if q_ref is not None:
-            self.recorder.columns["q_ref"][k] = q_ref
+            self.recorder.columns["q_ref"][row] = q_ref
         if hand_ref is not None:
-            self.recorder.columns["hand_ref"][k] = hand_ref
+            self.recorder.columns["hand_ref"][row] = hand_ref
         patient = self.patient.torque(t, q, v)
         inputs = (
             np.asarray(q_eq, dtype=float),
@@ -426,7 +430,7 @@ class Simulator:
                 raise ParameterError(name, value.shape, f"shape {shape}, one per joint")
         return inputs
 
-    def _external_wrench(self, t: float, k: int) -> None:
+    def _external_wrench(self, t: float, row: int) -> None:
         """The task's wrench at the hand as joint torques ``J^T F`` (added to the others)."""
         wrench = self.task.external_wrench(t, self._q, self._v)
         if wrench is None:
@@ -436,9 +440,9 @@ class Simulator:
         )
         external = jac.T @ wrench
         self._tau += external
-        self.recorder.columns["external_torque"][k] = external[self._v_index]
+        self.recorder.columns["external_torque"][row] = external[self._v_index]
 
-    def _integrate(self, t: float, k: int) -> None:
+    def _integrate(self, t: float, row: int) -> None:
         """The implicit spring solve, the explicit midpoint of the links and the actuators'
         update (module docstring); checks for NaN and divergence."""
         model, data, h = self.model, self.data, self.dt
@@ -461,10 +465,19 @@ class Simulator:
             self.kernel_settings,
             t,
             self.recorder.rows,
-            k,
+            row,
         )
         if diverged >= 0:
             self._diverged(diverged, t + h)
+
+    def _patient_fault(self, joint: int, t: float, patient: np.ndarray) -> None:
+        name = self.exo.joint_names[joint]
+        raise SimulationError(
+            f"joint {name!r}: the patient model's torque is {float(patient[joint])!r} at "
+            f"t = {t:.4f} s ({type(self.patient).__name__})",
+            joint=name,
+            time=t,
+        )
 
     def _check_springs(self, failed: int, t: float) -> None:
         if failed >= 0:
