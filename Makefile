@@ -52,6 +52,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/allocator.py
 	$(BIN)/python bench/tick.py
 	$(BIN)/python bench/viz.py
+	$(BIN)/python bench/memory.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache .mypy_cache .ruff_cache

@@ -468,6 +468,10 @@ def spring_gradient(a, stiffness: float, contact: bool):  # noqa: ANN001, ANN201
     return stiffness, damping
 
 
+#: ``(value brought inside [-bound, bound], whether it was outside)`` (compiled; the
+#: simulator's bank uses it too).
+clamp = _clamp
+
 __all__ = [
     "FLAG_CURRENT_SATURATED",
     "FLAG_DEFLECTION_ACTIVE",
@@ -479,6 +483,7 @@ __all__ = [
     "LAW_COUPLED",
     "LAW_DSO",
     "cascade_tick",
+    "clamp",
     "contact_deflection",
     "deflection_target",
     "pivot_target",

@@ -131,7 +131,7 @@ def control(  # noqa: ANN201
         qi, vi = links.q[j.q_index], links.v[j.v_index]
         # the allocator's envelope decision holds between solves: the feed-forward is bounded
         # by the torque the allocated stiffness can hold (envelope_use), flagged if cut
-        ff, cut = _clamp(torque_ff[i], j.torque_limit)
+        ff, cut = kn.clamp(torque_ff[i], j.torque_limit)
         row.torque_cut[i] = 1.0 if cut else 0.0
         row.q_eq[i] = q_eq[i]
         row.torque_ff[i] = ff
@@ -217,16 +217,6 @@ def _stop_torque(j, qi: float, vi: float, settings) -> float:  # noqa: ANN001
     if qi > j.upper:
         return settings.limit_stiffness * (j.upper - qi) - settings.limit_damping * max(vi, 0.0)
     return 0.0
-
-
-@njit(cache=True)
-def _clamp(value: float, bound: float):  # noqa: ANN202
-    """``(value brought inside [-bound, bound], whether it was outside)``."""
-    if value > bound:
-        return bound, True
-    if value < -bound:
-        return -bound, True
-    return value, False
 
 
 @njit(cache=True)
