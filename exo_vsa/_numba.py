@@ -88,6 +88,13 @@ if _ExoVsaCacheLocator not in caching.CacheImpl._locator_classes:
 njit = numba.njit
 
 
+def cache_is_warm() -> bool:
+    """Whether the kernels' cache folder for the current sources holds compiled kernels (a
+    first run after an install or an edit compiles them: several seconds, once)."""
+    folder = cache_dir()
+    return folder.is_dir() and any(folder.rglob("*.nbi"))
+
+
 def record_dtype(fields: list[tuple[Any, ...]]) -> np.dtype:
     """An aligned structured dtype from ``(name, type[, shape])`` entries."""
     return np.dtype(fields, align=True)
@@ -115,6 +122,7 @@ def field_names(dtype: np.dtype) -> tuple[str, ...]:
 __all__ = [
     "KERNEL_SOURCES",
     "cache_dir",
+    "cache_is_warm",
     "field_names",
     "jit_disabled",
     "njit",

@@ -93,6 +93,11 @@ def run(args: argparse.Namespace) -> int:
 
         viewer = start_live_viewer(exo.urdf_xml, hand_frame=exo.hand_frame)
     settings = SimSettings(realtime=viewer is not None)
+    from exo_vsa._numba import cache_is_warm
+
+    cold = not cache_is_warm()
+    if cold:
+        print("compiling exo_vsa's kernels (once: they are cached)...", file=sys.stderr)
     try:
         duration = task.default_duration if args.duration is None else args.duration
         on_tick = None if viewer is None else viewer.on_state
@@ -101,6 +106,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if viewer is not None:
             viewer.close()
+    if cold:
+        print(f"compiled the kernels in {log.metrics['first_tick_s']:.1f} s", file=sys.stderr)
     plots = plot_run(log, out, exo)
     if args.json:
         print(json.dumps(jsonable(log.metrics), indent=2, allow_nan=False))

@@ -2,7 +2,9 @@
 
 Common metrics (``metrics.json``; SI unless the key names a unit):
 
-- ``task``, ``duration_s``, ``real_time_factor`` (simulated time / wall time)
+- ``task``, ``duration_s``, ``real_time_factor`` (simulated time / wall time of the stepping
+  loop, tick 0 left out: it compiles or loads the kernels), ``first_tick_s`` (that tick's wall
+  time), ``setup_s`` (the simulator's construction: the task's set-up, e.g. its IK reference)
 - ``tracking_rms_joint_rad``: RMS over time and joints of ``q - q_ref`` (null without a
   reference); ``tracking_rms_hand_m``: RMS distance of the hand to ``hand_ref``
 - ``interaction_torque_peak_Nm`` / ``interaction_torque_rms_Nm``: torque the exoskeleton applies
@@ -126,7 +128,9 @@ def common_metrics(log: SimLog, sim: Simulator, wall_time: float | None) -> dict
     return {
         "task": log.task,
         "duration_s": duration,
-        "real_time_factor": duration / wall_time if wall_time else None,
+        "real_time_factor": _real_time_factor(sim, duration, wall_time),
+        "first_tick_s": sim.first_tick_time,
+        "setup_s": sim.setup_time,
         "tracking_rms_joint_rad": tracking_joint,
         "tracking_rms_hand_m": tracking_hand,
         "interaction_torque_peak_Nm": float(np.abs(finite).max()) if finite.size else None,
@@ -156,6 +160,17 @@ def common_metrics(log: SimLog, sim: Simulator, wall_time: float | None) -> dict
         "log_stride": int(sim.recorder.stride),
         "error": log.error,
     }
+
+
+def _real_time_factor(sim: Simulator, duration: float, wall_time: float | None) -> float | None:
+    """Simulated time over the stepping loop's wall time, without tick 0 (compile or cache
+    load of the kernels, first allocator solve; ``first_tick_s``)."""
+    if not wall_time:
+        return None
+    first = sim.first_tick_time or 0.0
+    loop = wall_time - first
+    simulated = duration - (sim.dt if sim.first_tick_time is not None else 0.0)
+    return simulated / loop if loop > 0.0 and simulated > 0.0 else None
 
 
 def _per_joint(statistic: Any, samples: np.ndarray) -> list[float | None]:

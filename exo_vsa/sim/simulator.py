@@ -218,6 +218,7 @@ class Simulator:
     ) -> None:
         if not (math.isfinite(duration) and duration > 0.0):
             raise ParameterError("duration", duration, "a finite value > 0 s")
+        started = time.perf_counter()
         self.exo, self.task = exo, task
         self.settings = s = settings or SimSettings()
         self.on_tick = on_tick
@@ -267,6 +268,11 @@ class Simulator:
         self._held: tuple[Any, Any] | None = None
         self._dof_names = _dof_names(model)
         self._start_in_equilibrium()
+        #: Wall time of the construction [s] (the task's set-up, e.g. its IK reference).
+        self.setup_time = time.perf_counter() - started
+        #: Wall time of tick 0 [s]: it compiles (or loads from the cache) every kernel and
+        #: runs the first allocator solve; ``real_time_factor`` leaves it out.
+        self.first_tick_time: float | None = None
 
     # ------------------------------------------------------------------------------ state
     @property
@@ -381,6 +387,8 @@ class Simulator:
         self._integrate(t, row)
         timer.lap(3)
         recorder.columns["tick_time"][row] = timer.tick
+        if k == 0:
+            self.first_tick_time = timer.tick
         self.tick, self.t = k + 1, (k + 1) * self.dt
         if self.on_tick is not None:
             self._notify(self.on_tick)
