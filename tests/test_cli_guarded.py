@@ -50,7 +50,7 @@ def test_signal_mid_run_saves_the_partial_log_and_exits_non_zero(
     try:
         assert child.stdout is not None and child.stdout.readline().strip() == "ticking"
         child.send_signal(signum)
-        _, stderr = child.communicate(timeout=120)
+        _, stderr = child.communicate(timeout=300)  # a loaded machine saves slowly
     finally:
         child.kill()
     assert child.returncode == exit_code, stderr

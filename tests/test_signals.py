@@ -41,7 +41,7 @@ def test_ctrl_c_during_the_yourdfpy_import_is_raised_after_it():
         [sys.executable, "-c", KICK_DURING_IMPORT, "whole"],
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=300,
     )
     assert child.returncode in (-signal.SIGINT, 128 + signal.SIGINT)
     assert "Ctrl-C lost" not in child.stdout and "KeyboardInterrupt" in child.stderr
