@@ -132,7 +132,9 @@ def mujoco_peer(duration: float) -> dict | None:
         t = k * h
         q_links[:], v_links[:], v_mid[:] = data.qpos, data.qvel, data.qvel
         q_eq, torque_ff = task.command(t, q_links, v_links)
-        kernel.control(bank, joints, links, q_eq, torque_ff, zeros, sim.kernel_settings, rows, 0)
+        kernel.control(
+            bank, joints, links, q_eq, torque_ff, zeros, sim.kernel_settings, rows, 0, True
+        )
         joints["spring"] = joints["torque"]  # explicit springs
         data.qfrc_applied[:] = tau + joints["torque"]
         before = clock()
