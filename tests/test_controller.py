@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from exo_vsa.actuator import dtm, vsm
+from exo_vsa.actuator import dtm, kernels, vsm
 from exo_vsa.actuator.controller import CascadeGains, CascadePI
 from exo_vsa.actuator.dynamics import DSOVSA, DynamicsParams, series_stiffness
 from exo_vsa.actuator.params import DSOVSAParams
@@ -16,14 +16,16 @@ from exo_vsa.experiments.harness import run
 
 P = DSOVSAParams()
 D = DynamicsParams()
+#: Without issue 13's losses and limits (gear losses, backlash, voltage limits).
+IDEAL = D.without_losses()
 
 
 def angle(pivot):
     return math.acos(1.0 - pivot / P.internal_gear_radius)
 
 
-def at(pivot):
-    return DSOVSA(state=[0.0, angle(pivot), 0.0, 0.0])
+def at(pivot, dynamics=D):
+    return DSOVSA(dynamics=dynamics, state=[0.0, angle(pivot), 0.0, 0.0])
 
 
 def k(pivot):
@@ -94,7 +96,7 @@ def test_pure_torque_command_leaves_pivot_still():
 
 def test_torque_sign_convention():
     """A positive torque command pushes the link positive: theta_pos leads the output."""
-    trace = run(at(0.045), CascadePI(), lambda t: (k(0.045), 5.0, 0.0), 1.0)
+    trace = run(at(0.045, IDEAL), CascadePI(P, IDEAL), lambda t: (k(0.045), 5.0, 0.0), 1.0)
     assert trace.torque[-1] == pytest.approx(5.0, rel=0.01)
     assert trace.deflection[-1] < 0.0  # theta_tau = q_out - theta_pos < 0
 
@@ -114,20 +116,27 @@ def test_stiffness_step_settles():
     assert np.abs(trace.torque).max() < 0.1
 
 
-def test_load_share_is_two_to_one():
-    """Holding 7 N·m at constant stiffness, the ring gear carries twice the sun's torque."""
-    trace = run(at(0.045), CascadePI(), lambda t: (k(0.045), 7.0, 0.0), 1.0)
-    ratio = np.mean(trace.ring_torque[-200:]) / np.mean(trace.sun_torque[-200:])
-    assert ratio == pytest.approx(2.0, rel=0.02)
-    # the two drive torques add up to the torque on the link (statics of the carrier)
-    assert np.mean(trace.ring_torque[-200:] + trace.sun_torque[-200:]) == pytest.approx(
-        np.mean(trace.torque[-200:]), rel=0.02
-    )
+def test_load_share_is_two_to_one_plus_the_pivot_hold():
+    """Holding 7 N·m at constant stiffness the drive torques satisfy the carrier and pivot
+    statics: ring + sun = link torque, (r/R) ring - sun = -back-drive; without the back-drive
+    that is the 2:1 share, with it the ring carries the pivot's holding torque too."""
+    act = at(0.045, IDEAL)
+    trace = run(act, CascadePI(P, IDEAL), lambda t: (k(0.045), 7.0, 0.0), 1.0)
+    ring, sun = np.mean(trace.ring_torque[-200:]), np.mean(trace.sun_torque[-200:])
+    link = np.mean(trace.torque[-200:])
+    s = act.state
+    back_drive = kernels.spring(act.constants, s[0], s[1], s[2], 0.0, 0.0)[1]
+    rho = P.sun_radius / P.ring_radius
+    assert back_drive < -0.1  # toward soft, and not negligible
+    assert ring + sun == pytest.approx(link, rel=0.02)
+    assert rho * ring - sun == pytest.approx(-back_drive, rel=0.05)
 
 
 def test_rigid_mode_by_infinite_stiffness():
     """stiffness = inf drives the pivot to l_t and position-controls theta_pos."""
-    trace = run(at(0.0), CascadePI(), lambda t: (math.inf, 0.0, 2e-4), 1.5, impedance=True)
+    trace = run(
+        at(0.0, IDEAL), CascadePI(P, IDEAL), lambda t: (math.inf, 0.0, 2e-4), 1.5, impedance=True
+    )
     assert trace.pivot[-1] == pytest.approx(P.stroke, abs=1e-6)
     # output held at 0, theta_pos at q_eq = 0.2 mrad through k_struct: 20 N·m on the link
     assert np.mean(trace.torque[-200:]) == pytest.approx(D.structural_stiffness * 2e-4, rel=0.05)
@@ -227,3 +236,19 @@ def test_impedance_deflection_kept_inside_the_spring_travel():
     )
     assert trace.envelope_cut[-1] and not trace.contact.any()
     assert np.abs(trace.deflection).max() <= float(vsm.max_deflection(P, 0.045))
+
+
+def test_stiffness_holds_at_the_envelope():
+    """At 45 mm and 90 % of the envelope torque the load back-drives the pivot (> 5 N·m
+    toward soft); the loops hold it: pivot within 0.01 mm of its set point after settling,
+    the torque delivered within the backlash's share."""
+    pivot = 0.045
+    torque = 0.9 * float(vsm.max_torque(P, pivot))
+    act = at(pivot)
+    trace = run(act, CascadePI(), lambda t: (k(pivot), torque if t > 0.1 else 0.0, 0.0), 1.5)
+    s = act.state
+    back_drive = kernels.spring(act.constants, s[0], s[1], s[2], 0.0, 0.0)[1]
+    assert back_drive < -5.0
+    assert np.abs(trace.pivot[-300:] - pivot).max() < 1e-5
+    lost = k(pivot) * 0.5 * D.backlash  # the dead zone the controller does not compensate
+    assert np.mean(trace.torque[-300:]) == pytest.approx(torque, abs=lost + 0.02 * torque)

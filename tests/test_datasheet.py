@@ -26,7 +26,7 @@ def test_cli_json_is_valid_json(capsys):
     text = capsys.readouterr().out
     data = json.loads(text, parse_constant=lambda name: pytest.fail(f"bare {name}"))
     assert data["stiffness_max_Nm_per_rad"] is None
-    # the dynamic column of Table II, simulated: the paper's 0.82 s full stroke
+    # the dynamic column of Table II, simulated: the 0 -> 60 mm step's 90 % rise, 0.82 s
     assert data["stiffness_variation_time_s"] == pytest.approx(0.82, rel=0.03)
     assert data["stiffness_at_30mm_Nm_per_deg"] == pytest.approx(0.321, rel=5e-3)
 

@@ -70,15 +70,35 @@ def test_reproduced_values_match_the_paper(reproduced):
         assert 0.0 < entry["step_rise_time_s"] < 0.5
         assert 0.0 < entry["step_fall_time_s"] < 0.5
         assert entry["sine_rms_error_Nm"] < 0.7  # 10 % of the 7 N·m amplitude
-    assert 0.0 < m["stiffness_regulation"]["step_rise_time_s"] < 0.82
+    regulation = m["stiffness_regulation"]
+    assert regulation["step_rise_time_s"] == pytest.approx(0.82, rel=0.03)
+    assert regulation["sine_rms_error_mm"] < 1.0  # 2.6 mm before the feed-forward (issue 13)
 
 
-def test_stroke_takes_the_papers_stiffness_variation_time():
-    """The closed-loop 0 -> 60 mm stroke takes 0.82 s (Table I) within 3 %."""
+def test_step_rise_is_the_papers_stiffness_variation_time():
+    """The closed-loop 0 -> 60 mm step's 90 % rise time is 0.82 s (Table I) within 3 %, the
+    internal gear stays still and the pivot reaches the travel end without slamming it."""
     _, series = paper.stiffness_regulation(duration=1.0)
-    assert series["stroke_time_s"] == pytest.approx(0.82, rel=0.03)
     step = series["step"]
+    rise = paper.crossing_time(step.time, step.pivot, 0.1, 0.9 * 0.060)
+    assert rise == pytest.approx(0.82, rel=0.03)
     assert abs(step.theta_pos).max() < 1e-4  # a pure stiffness change: theta_pos still
+    assert step.pivot.max() <= 0.060 + 1e-9
+    assert not step.contact.any()
+
+
+def test_stroke_sine_is_tracked():
+    """The 0.5 Hz, 30 mm stroke sine (pivot gear at pi rad/s) is tracked with the pivot
+    feed-forward: < 1 mm RMS (2.6 mm without), and it is the feed-forward that does it."""
+    from dataclasses import replace
+
+    from exo_vsa.actuator.controller import CascadeGains
+
+    metrics, _ = paper.stiffness_regulation(duration=3.0)
+    assert metrics["stiffness_regulation"]["sine_rms_error_mm"] < 1.0
+    off = replace(CascadeGains(), pivot_feedforward=0.0)
+    metrics_off, _ = paper.stiffness_regulation(duration=3.0, gains=off)
+    assert metrics_off["stiffness_regulation"]["sine_rms_error_mm"] > 2.0
 
 
 def test_crossing_time_definition():

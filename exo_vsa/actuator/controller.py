@@ -59,13 +59,24 @@ class CascadeGains:
     Attributes:
         rate: Control rate [Hz]. Default 1 kHz (reference section 4).
         pivot_kp: Pivot loop proportional gain [1/s].
-        pivot_ki: Pivot loop integral gain [1/s^2]. Default 0: the pivot is not back-driven
-            (no steady load), so the P term has no steady error, and an integrator overshoots
-            into the travel end at the rigid end (an impact that saturates both motors).
-        pivot_rate_limit: Pivot rate reference limit [rad/s]. Calibrated: with
-            ``pivot_acceleration`` it makes the closed-loop 0 -> 60 mm stroke take the paper's
-            0.82 s (Table I; measured to l_t - 0.05 mm). The motors' speed limits alone would
-            allow 4.5 rad/s (both turn at 50x the pivot rate).
+        pivot_ki: Pivot loop integral gain [1/s^2]. The load back-drives the pivot toward
+            soft (``-dE/dtheta_pivot``, 5.9-7.8 N·m at the envelope between 30 and 50 mm,
+            :mod:`exo_vsa.actuator.dynamics`). Retuned for it: the inner velocity loops'
+            integrators already carry that holding torque (a zero rate reference needs a zero
+            pivot error), so the outer integrator changes nothing measurable (0 to 300 1/s^2:
+            pivot error at 90 % of the 45 mm envelope, step or 1 Hz sine, within 0.001 mm of
+            each other); 0 is kept, which also keeps the rigid-end approach free of integrator
+            overshoot.
+        pivot_feedforward: Weight of the pivot set point's rate in the pivot rate reference
+            [-] (:func:`exo_vsa.actuator.kernels.cascade_tick`): 1 follows a moving stiffness
+            command without the P loop's lag (0.5 Hz stroke sine: 0.79 mm RMS instead of
+            2.6 mm); 0: off.
+        pivot_rate_limit: Limit on the pivot loop's feedback rate [rad/s] (the feed-forward
+            comes on top; the motors' speed limits bound the sum, 4.5 rad/s). Calibrated: with
+            ``pivot_acceleration`` it makes the 90 % rise time of the closed-loop 0 -> 60 mm
+            step the paper's 0.82 s (Table I, the figure its stiffness-regulation experiment
+            reports); the 0.5 Hz stroke sine (pi rad/s of pivot gear rate) is carried by the
+            feed-forward.
         deflection_kp: Deflection (and rigid-mode position) loop proportional gain [1/s].
         deflection_ki: Its integral gain [1/s^2].
         velocity_bandwidth: Inner motor-velocity loop bandwidth [rad/s]; the proportional gain
@@ -86,12 +97,13 @@ class CascadeGains:
     rate: float = 1000.0
     pivot_kp: float = 25.0
     pivot_ki: float = 0.0
+    pivot_feedforward: float = 1.0
     deflection_kp: float = 60.0
     deflection_ki: float = 20.0
     velocity_bandwidth: float = 300.0
     velocity_ti: float = 0.02
     pivot_acceleration: float = 60.0
-    pivot_rate_limit: float = 3.95
+    pivot_rate_limit: float = 3.14
     position_deceleration: float = 40.0
     min_stiffness: float = 0.05
     envelope_margin: float = 0.98

@@ -9,10 +9,25 @@ inverse DTM kinematics, ``phi_1 = n1 (theta_pos + (r/R) theta_pivot)``,
 Equations of motion (Lagrange, generalised coordinates ``(theta_pos, theta_pivot)``):
 ``M qdd = Q`` with ``M = J1 n1^2 [[1, rho], [rho, rho^2]] + J2 n2^2 [[1, -1], [-1, 1]]
 + diag(J_carrier, J_pivot)`` (rho = r/R), ``Q_pos = tau_r + tau_s - tau_link``,
-``Q_pivot = rho tau_r - tau_s - friction_pivot``, ``tau_r = n1 tau_M1``, ``tau_s = n2 tau_M2``
-(:func:`exo_vsa.actuator.dtm.generalized_torques`). The spring's reaction acts on
-``theta_pos`` only: the spring force is normal to the pivot's travel, so the load does not
-back-drive the pivot (reference section 3).
+``Q_pivot = rho tau_r - tau_s - friction_pivot + Q_spring``, ``tau_r = n1 tau_M1 - f_ring``,
+``tau_s = n2 tau_M2 - f_sun`` (:func:`exo_vsa.actuator.dtm.generalized_torques`).
+
+Pivot back-drive. The spring energy ``E = k(l_s) theta_tau^2 / 2`` depends on the pivot, so the
+load pushes the pivot toward soft with ``Q_spring = -dE/dtheta_pivot
+= -theta_tau^2 / 2 dk/dl_s R0 sin(theta_pivot)`` (:func:`exo_vsa.actuator.laws.pivot_force`):
+5.7-7.5 N·m at the envelope, 3-4x the pivot's Coulomb friction. The reference's "the spring
+force is normal to the pivot's travel" holds for the force, not for this energy gradient (the
+lever ratio changes as the pivot moves): holding a stiffness under load costs no work, but it
+needs a holding torque on the pivot.
+
+Losses. Each motor's driver saturates at the continuous current and at its supply voltage
+against the back-EMF (:func:`exo_vsa.actuator.laws.current_window`); each gear train passes
+``gear_efficiency`` of the motor's torque while it drives (the loss ``(1 - eta) |k_t i|
+tanh(omega/omega_s)`` opposes the rotor's motion, so it is a load-dependent friction, zero at
+rest and the same fraction when back-driven); the ring and sun gears carry Coulomb + viscous
+friction ``f_ring``, ``f_sun``. Backlash: the deflection path (internal gear, rack, output
+gear shaft) has a clearance ``backlash``, modelled as a dead zone on the deflection (Nordin &
+Gutman 2002): the spring sees ``dz(q_out - theta_pos)``.
 
 Sign convention: ``tau_link`` is the torque the actuator applies to the output link [N·m],
 ``tau_link = -k(l_s) (q_out - theta_pos)`` (pulls the link toward ``theta_pos``), i.e. the
@@ -45,7 +60,7 @@ accurate (< 0.1 % per cycle) for ``omega h < 0.5``, with
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from exo_vsa.actuator import kernels as kn
 from exo_vsa.actuator import laws
@@ -86,6 +101,18 @@ class DynamicsParams:
         friction_speed: Smoothing rate [rad/s] of the pivot's Coulomb friction (tanh).
         travel_stiffness: Pivot travel end stops (theta_pivot = 0, pi) [N·m/rad].
         travel_damping: Their damping [N·m·s/rad].
+        gear_efficiency: Power transmission ratio of each gear train (motor -> ring, motor ->
+            sun) while driving [-]. Paper: 97.8 %. 1.0: lossless.
+        ring_coulomb: Coulomb friction of the ring gear train at the ring [N·m]: ~1 % of the
+            train's continuous torque (37.1 N·m), the no-load torque class of a spur +
+            planetary stage. 0: off.
+        ring_viscous: Its viscous friction [N·m·s/rad]: another ~1 % at the nominal speed
+            (4.5 rad/s). 0: off.
+        sun_coulomb: Coulomb friction of the sun gear train at the sun [N·m] (1 % of 18.6 N·m).
+        sun_viscous: Its viscous friction [N·m·s/rad] (1 % at 4.5 rad/s).
+        backlash: Total clearance of the deflection path [rad] (dead zone of half this width
+            on the deflection). 0.05 deg (3 arcmin): a precision-class gear mesh, about half an
+            encoder count; the paper names the clearance but gives no figure. 0: off.
     """
 
     motor_1: MotorParams = field(default_factory=m1_dt50)
@@ -102,6 +129,12 @@ class DynamicsParams:
     friction_speed: float = 0.05
     travel_stiffness: float = 2.0e4
     travel_damping: float = 40.0
+    gear_efficiency: float = 0.978
+    ring_coulomb: float = 0.37
+    ring_viscous: float = 0.08
+    sun_coulomb: float = 0.19
+    sun_viscous: float = 0.04
+    backlash: float = math.radians(0.05)
 
     def __post_init__(self) -> None:
         check_finite_fields(
@@ -109,6 +142,24 @@ class DynamicsParams:
             minimum=0.0,
             names=[name for name in self.__dataclass_fields__ if not name.startswith("motor_")],
             positive=("carrier_inertia", "pivot_inertia", "structural_stiffness", "friction_speed"),
+        )
+        if not 0.0 < self.gear_efficiency <= 1.0:
+            raise ParameterError("gear_efficiency", self.gear_efficiency, "a value in (0, 1]")
+
+    def without_losses(self) -> DynamicsParams:
+        """A copy with issue 13's losses and limits switched off: lossless gears
+        (``gear_efficiency = 1``), no gear friction, no backlash, drivers without a voltage
+        limit (the motors' own friction and current limits stay)."""
+        return replace(
+            self,
+            motor_1=replace(self.motor_1, supply_voltage=math.inf),
+            motor_2=replace(self.motor_2, supply_voltage=math.inf),
+            gear_efficiency=1.0,
+            ring_coulomb=0.0,
+            ring_viscous=0.0,
+            sun_coulomb=0.0,
+            sun_viscous=0.0,
+            backlash=0.0,
         )
 
 

@@ -102,7 +102,7 @@ def cascade_tick(  # noqa: ANN201
     lever = laws.pivot_of_angle(a, theta_pivot)
     delta_meas = laws.series_stiffness(a, lever)
     pivot_d, torque, flags = _set_points(a, stiffness, torque, q_out - theta_pos, flags)
-    rate_pivot_d, pivot_clamped = _pivot_loop(a, s, pivot_d - theta_pivot)
+    rate_pivot_d, pivot_clamped = _pivot_loop(a, s, pivot_d, theta_pivot)
     rigid = stiffness == _INF
     pos_d, flags = _position_set_point(
         a, rigid, impedance, torque, equilibrium, q_out, lever, delta_meas, flags
@@ -131,11 +131,17 @@ def cascade_tick(  # noqa: ANN201
         if not position_clamped:
             s.int_pos += a.deflection_ki * error_pos * a.dt
     s.rate_pivot_prev = s.rate_pivot_ref
+    low_1, high_1 = laws.current_window(
+        a.m1_current_limit, a.m1_voltage, a.m1_resistance, a.m1_torque_constant, s.omega_1
+    )
+    low_2, high_2 = laws.current_window(
+        a.m2_current_limit, a.m2_voltage, a.m2_resistance, a.m2_torque_constant, s.omega_2
+    )
     current_1, saturated_1, s.int_v_1 = _velocity_loop(
-        s.int_v_1, a.kv_1, a.m1_current_limit, s.w1_ref - s.omega_1, a.dt, a.velocity_ti
+        s.int_v_1, a.kv_1, low_1, high_1, s.w1_ref - s.omega_1, a.dt, a.velocity_ti
     )
     current_2, saturated_2, s.int_v_2 = _velocity_loop(
-        s.int_v_2, a.kv_2, a.m2_current_limit, s.w2_ref - s.omega_2, a.dt, a.velocity_ti
+        s.int_v_2, a.kv_2, low_2, high_2, s.w2_ref - s.omega_2, a.dt, a.velocity_ti
     )
     if saturated_1 or saturated_2:
         flags |= FLAG_CURRENT_SATURATED
@@ -198,19 +204,35 @@ def _set_points(a, stiffness: float, torque: float, deflection: float, flags: in
 
 
 @njit(cache=True)
-def _pivot_loop(a, s, error: float):  # noqa: ANN001, ANN202
-    """Pivot PI with its rate limit and slew limit: ``(thetadot_pivot,d [rad/s], clamped)``.
+def _pivot_loop(a, s, pivot_d: float, theta_pivot: float):  # noqa: ANN001, ANN202
+    """Pivot PI with reference-rate feed-forward, a limit on the feedback's rate and a slew
+    limit: ``(thetadot_pivot,d [rad/s], feedback clamped)``.
 
-    The slew (pivot acceleration) limit keeps both motors inside their current limits while the
-    pivot accelerates, so the position loop keeps authority (no theta_pos drift)."""
-    unclamped = a.pivot_kp * error + s.int_pivot
-    rate, _ = _clamp(unclamped, a.pivot_rate_limit)
+    ``thetadot_pivot,d = w_ff d(theta_pivot,d)/dt + clamp(kp e + ki int e, pivot_rate_limit)``
+    (``w_ff`` = ``pivot_feedforward``). The set point's rate is its difference over one tick,
+    bounded by the pivot rate the motors' speed limits allow (a step is not a trajectory: its
+    one-tick spike is absorbed by the slew limit). The feed-forward carries a moving
+    reference (the 0.5 Hz stroke sine moves the pivot gear at pi rad/s) and the feedback's own
+    limit sets the step response (the 0 -> 60 mm step's 90 % rise time, Table I's 0.82 s);
+    the allocation still scales both motors into their speed limits. The slew (pivot
+    acceleration) limit keeps both motors inside their current limits while the pivot
+    accelerates, so the position loop keeps authority (no theta_pos drift)."""
+    feedforward = 0.0
+    if s.has_pivot_set != 0.0:
+        feedforward = (pivot_d - s.pivot_set_prev) / a.dt
+        top_1 = a.max_speed_1 / abs(a.ratio_ring * a.rho)
+        top_2 = a.max_speed_2 / abs(a.ratio_sun)
+        feedforward, _ = _clamp(feedforward, top_1 if top_1 < top_2 else top_2)
+    s.pivot_set_prev, s.has_pivot_set = pivot_d, 1.0
+    unclamped = a.pivot_kp * (pivot_d - theta_pivot) + s.int_pivot
+    feedback, clamped = _clamp(unclamped, a.pivot_rate_limit)
+    rate = a.pivot_feedforward * feedforward + feedback
     previous, slew = s.rate_pivot_prev, a.pivot_slew
     if rate > previous + slew:
-        rate = previous + slew
+        rate, clamped = previous + slew, True
     elif rate < previous - slew:
-        rate = previous - slew
-    return rate, rate != unclamped
+        rate, clamped = previous - slew, True
+    return rate, clamped
 
 
 @njit(cache=True)
@@ -283,15 +305,19 @@ def _clamp(value: float, bound: float):  # noqa: ANN202
 
 
 @njit(cache=True)
-def _velocity_loop(integral: float, kp: float, limit: float, error: float, dt: float, ti: float):  # noqa: ANN202
-    """Inner PI of one motor: ``(current [A], saturated, new integral [A])``; the integrator
-    freezes while the output is saturated in the error's direction."""
+def _velocity_loop(  # noqa: ANN202
+    integral: float, kp: float, low: float, high: float, error: float, dt: float, ti: float
+):
+    """Inner PI of one motor: ``(current [A], saturated, new integral [A])`` with the current
+    inside the driver's window ``[low, high]`` [A] (continuous current and voltage against the
+    estimated back-EMF, :func:`laws.current_window`); the integrator freezes while the output is
+    saturated in the error's direction."""
     current = kp * error + integral
     step = kp * error * dt / ti
-    if current > limit:
-        return limit, True, (integral + step if error < 0.0 else integral)
-    if current < -limit:
-        return -limit, True, (integral + step if error > 0.0 else integral)
+    if current > high:
+        return high, True, (integral + step if error < 0.0 else integral)
+    if current < low:
+        return low, True, (integral + step if error > 0.0 else integral)
     return current, False, integral + step
 
 
@@ -307,7 +333,13 @@ def contact_deflection(a, lever: float) -> float:  # noqa: ANN001
 
 @njit(cache=True)
 def spring(a, theta_pos: float, angle: float, rate_pos: float, q_out: float, v_out: float):  # noqa: ANN001, ANN201
-    """The spring, its damping and the deflection hard stop.
+    """The spring, its damping, the backlash and the deflection hard stop.
+
+    The spring acts on the dead-zoned deflection ``dz(q_out - theta_pos)`` (backlash,
+    :func:`laws.dead_zone`): DSO-VSA ``k dz`` (reference section 3), HVSA
+    ``k sin(dz) cos(dz)`` (:mod:`exo_vsa.actuator.coupled`). Its energy
+    ``E = k(l_s) g(dz) / 2`` (``g = dz^2``, resp. ``sin^2 dz``) back-drives the pivot with
+    ``-dE/dtheta_pivot`` (:func:`laws.pivot_force`).
 
     Args:
         a: Actuator constants (:data:`~exo_vsa.actuator.records.ACTUATOR`).
@@ -317,19 +349,23 @@ def spring(a, theta_pos: float, angle: float, rate_pos: float, q_out: float, v_o
 
     Returns:
         ``(torque_on_link [N·m], force_on_theta_pivot [N·m], contact, stiffness [N·m/rad])``
-        with ``stiffness`` the series stiffness at the pivot (hard stop excluded).
+        with ``stiffness`` the series stiffness at the pivot (hard stop excluded; the dead
+        zone's zero slope inside the clearance is not reported: an implicit solve uses the
+        engaged stiffness, an upper bound).
     """
     lever = laws.pivot_of_angle(a, angle)
     stiffness = laws.series_stiffness(a, lever)
     deflection = q_out - theta_pos
+    engaged = laws.dead_zone(deflection, a.backlash_half)
     rate = v_out - rate_pos
-    pivot_force = 0.0
     if a.law == LAW_COUPLED:
-        sine = math.sin(deflection)
-        elastic = stiffness * (sine * math.cos(deflection) + a.damping_time * rate)
-        pivot_force = _coupled_pivot_force(a, lever, angle, sine)
+        sine = math.sin(engaged)
+        elastic = stiffness * (sine * math.cos(engaged) + a.damping_time * rate)
+        shape = sine * sine
     else:
-        elastic = stiffness * (deflection + a.damping_time * rate)
+        elastic = stiffness * (engaged + a.damping_time * rate)
+        shape = engaged * engaged
+    pivot_force = laws.pivot_force(a, angle, shape) if stiffness != _INF else 0.0
     elastic += a.deflection_damping * rate
     limit = contact_deflection(a, lever)
     contact = False
@@ -343,35 +379,36 @@ def spring(a, theta_pos: float, angle: float, rate_pos: float, q_out: float, v_o
 
 
 @njit(cache=True)
-def _coupled_pivot_force(a, lever: float, angle: float, sine: float) -> float:  # noqa: ANN001
-    """``-dE/dtheta_pivot`` [N·m] of the coupled law's ``E = k(l_s) sin^2(phi) / 2``: the load
-    back-drives the pivot. ``dk/dl_s`` by the quotient rule of :func:`laws.in_series` over the
-    stiffness law, ``dl_s/dtheta = R0 sin(theta)``."""
-    law = laws.stiffness(a, lever)
-    if law == _INF:
-        return 0.0  # the series stiffness is flat at the rigid end (k -> k_struct)
-    structure = a.structural_stiffness
-    slope_law = 2.0 * law * a.stroke / (lever * (a.stroke - lever)) if lever > 0.0 else 0.0
-    total = law + structure
-    slope = structure * structure * slope_law / (total * total)
-    clamped = 0.0 if angle < 0.0 else (_PI if angle > _PI else angle)
-    return -slope * 0.5 * sine * sine * a.gear_radius * math.sin(clamped)
-
-
-@njit(cache=True)
 def _motor_torque(  # noqa: ANN202
     current: float,
     omega: float,
     limit: float,
     torque_constant: float,
+    voltage: float,
+    resistance: float,
     viscous: float,
     coulomb: float,
     friction_speed: float,
+    efficiency: float,
 ):
-    """Shaft torque of one motor [N·m]: the driver saturates the current [A] at ``limit``,
-    minus viscous and (tanh-smoothed) Coulomb friction at rotor rate ``omega`` [rad/s]."""
-    current = _clamp(current, limit)[0]
-    return torque_constant * current - viscous * omega - coulomb * math.tanh(omega / friction_speed)
+    """Torque one motor passes into its gear train [N·m, motor side]: the driver saturates the
+    current [A] to :func:`laws.current_window` at rotor rate ``omega`` [rad/s]; minus viscous
+    and (tanh-smoothed) Coulomb friction, minus the train's load-dependent loss
+    ``(1 - efficiency) |k_t i| tanh(omega / friction_speed)`` (``efficiency`` of the power
+    passes while driving, :class:`~exo_vsa.actuator.dynamics.DynamicsParams`)."""
+    low, high = laws.current_window(limit, voltage, resistance, torque_constant, omega)
+    current = low if current < low else (high if current > high else current)
+    drive = torque_constant * current
+    smooth = math.tanh(omega / friction_speed)
+    loss = (1.0 - efficiency) * abs(drive) * smooth
+    return drive - viscous * omega - coulomb * smooth - loss
+
+
+@njit(cache=True)
+def _gear_friction(viscous: float, coulomb: float, rate: float, friction_speed: float) -> float:
+    """Friction [N·m] of a gear turning at ``rate`` [rad/s]: viscous + tanh-smoothed
+    Coulomb."""
+    return viscous * rate + coulomb * math.tanh(rate / friction_speed)
 
 
 @njit(cache=True)
@@ -399,26 +436,36 @@ def plant_derivative(  # noqa: ANN201
         stiffness [N·m/rad], damping [N·m·s/rad])``: the last two are
         ``-d torque / d q_out`` and ``-d torque / d v_out`` (hard stop included if engaged).
     """
-    omega_1 = a.ratio_ring * (rate_pos + a.rho * rate_pivot)
-    omega_2 = a.ratio_sun * (rate_pos - rate_pivot)
+    rate_ring = rate_pos + a.rho * rate_pivot
+    rate_sun = rate_pos - rate_pivot
+    omega_1 = a.ratio_ring * rate_ring
+    omega_2 = a.ratio_sun * rate_sun
     tau_ring = a.ratio_ring * _motor_torque(
         current_1,
         omega_1,
         a.m1_current_limit,
         a.m1_torque_constant,
+        a.m1_voltage,
+        a.m1_resistance,
         a.m1_viscous,
         a.m1_coulomb,
         a.m1_friction_speed,
+        a.gear_efficiency,
     )
+    tau_ring -= _gear_friction(a.ring_viscous, a.ring_coulomb, rate_ring, a.friction_speed)
     tau_sun = a.ratio_sun * _motor_torque(
         current_2,
         omega_2,
         a.m2_current_limit,
         a.m2_torque_constant,
+        a.m2_voltage,
+        a.m2_resistance,
         a.m2_viscous,
         a.m2_coulomb,
         a.m2_friction_speed,
+        a.gear_efficiency,
     )
+    tau_sun -= _gear_friction(a.sun_viscous, a.sun_coulomb, rate_sun, a.friction_speed)
     torque_link, pivot_force, contact, stiffness = spring(
         a, theta_pos, angle, rate_pos, q_out, v_out
     )

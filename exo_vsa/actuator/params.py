@@ -39,8 +39,8 @@ class DSOVSAParams:
             Paper Table I: 55.7 N·m.
         nominal_speed: Output speed at constant stiffness with the motors at rated speed
             [rad/s]. Paper Table I: 43 rpm.
-        stiffness_variation_time: Time for a full 0 -> 60 mm pivot stroke [s]. Paper Table I:
-            0.82 s.
+        stiffness_variation_time: 90 % rise time of the 0 -> 60 mm pivot step [s] (the figure
+            the paper's stiffness-regulation experiment reports). Paper Table I: 0.82 s.
         encoder_resolution: Motor-side encoder resolution [rad/pulse]. Paper: 0.088 deg.
     """
 

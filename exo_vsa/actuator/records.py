@@ -46,6 +46,8 @@ ACTUATOR = record_dtype(
         ("output_radius", _F),  # r_tau [m]
         ("deflection_mech", _F),  # theta_mech [rad]
         ("nominal_torque", _F),  # [N·m]
+        ("arm_min", _F),  # HVSA arm at l_s = 0 [m] (0: the DSO-VSA)
+        ("arm_max", _F),  # HVSA arm at l_s = l_t [m]
         # dynamics (DynamicsParams)
         ("structural_stiffness", _F),  # k_struct [N·m/rad]
         ("m1_current_limit", _F),  # [A]
@@ -53,11 +55,21 @@ ACTUATOR = record_dtype(
         ("m1_viscous", _F),  # [N·m·s/rad]
         ("m1_coulomb", _F),  # [N·m]
         ("m1_friction_speed", _F),  # [rad/s]
+        ("m1_voltage", _F),  # driver supply [V] (inf: no voltage limit)
+        ("m1_resistance", _F),  # winding resistance [Ohm]
         ("m2_current_limit", _F),
         ("m2_torque_constant", _F),
+        ("m2_voltage", _F),
+        ("m2_resistance", _F),
         ("m2_viscous", _F),
         ("m2_coulomb", _F),
         ("m2_friction_speed", _F),
+        ("gear_efficiency", _F),  # power transmission ratio of each gear train [-]
+        ("ring_viscous", _F),  # gear friction at the ring [N·m·s/rad]
+        ("ring_coulomb", _F),  # [N·m]
+        ("sun_viscous", _F),  # gear friction at the sun [N·m·s/rad]
+        ("sun_coulomb", _F),  # [N·m]
+        ("backlash_half", _F),  # half the clearance of the deflection path [rad]
         ("damping_time", _F),  # [s]
         ("deflection_damping", _F),  # [N·m·s/rad]
         ("stop_stiffness", _F),  # [N·m/rad]
@@ -75,6 +87,7 @@ ACTUATOR = record_dtype(
         ("rate_blend", _F),  # dt / (dt + rate_filter) [-]
         ("pivot_kp", _F),  # [1/s]
         ("pivot_ki", _F),  # [1/s^2]
+        ("pivot_feedforward", _F),  # weight of the set point's rate [-] (0: off)
         ("pivot_rate_limit", _F),  # [rad/s]
         ("pivot_slew", _F),  # pivot rate reference slew per tick [rad/s]
         ("min_stiffness", _F),  # [N·m/rad]
@@ -96,6 +109,8 @@ CONTROLLER_STATE = record_dtype(
         ("int_pivot", _F),  # pivot loop integrator [rad/s]
         ("int_pos", _F),  # deflection / position loop integrator [rad/s]
         ("rate_pivot_prev", _F),  # last pivot rate reference [rad/s]
+        ("pivot_set_prev", _F),  # last pivot set point [rad] (reference-rate feed-forward)
+        ("has_pivot_set", _F),  # 1 once a pivot set point was seen
         ("int_v_1", _F),  # inner velocity loop integrators [A]
         ("int_v_2", _F),
         ("prev_phi_1", _F),  # last encoder readings [rad]
@@ -187,17 +202,29 @@ def pack_actuator(
         "output_radius": p.output_radius,
         "deflection_mech": p.max_deflection_mech,
         "nominal_torque": p.nominal_torque,
+        "arm_min": getattr(p, "arm_min", 0.0),  # HVSAParams only
+        "arm_max": getattr(p, "arm_max", 0.0),
         "structural_stiffness": d.structural_stiffness,
         "m1_current_limit": m1.continuous_current,
         "m1_torque_constant": m1.torque_constant,
         "m1_viscous": m1.viscous_friction,
         "m1_coulomb": m1.coulomb_friction,
         "m1_friction_speed": m1.friction_speed,
+        "m1_voltage": m1.supply_voltage,
+        "m1_resistance": m1.resistance,
         "m2_current_limit": m2.continuous_current,
         "m2_torque_constant": m2.torque_constant,
         "m2_viscous": m2.viscous_friction,
         "m2_coulomb": m2.coulomb_friction,
         "m2_friction_speed": m2.friction_speed,
+        "m2_voltage": m2.supply_voltage,
+        "m2_resistance": m2.resistance,
+        "gear_efficiency": d.gear_efficiency,
+        "ring_viscous": d.ring_viscous,
+        "ring_coulomb": d.ring_coulomb,
+        "sun_viscous": d.sun_viscous,
+        "sun_coulomb": d.sun_coulomb,
+        "backlash_half": 0.5 * d.backlash,
         "damping_time": d.damping_time,
         "deflection_damping": d.deflection_damping,
         "stop_stiffness": d.stop_stiffness,
@@ -214,6 +241,7 @@ def pack_actuator(
         "rate_blend": dt / (dt + g.rate_filter),
         "pivot_kp": g.pivot_kp,
         "pivot_ki": g.pivot_ki,
+        "pivot_feedforward": g.pivot_feedforward,
         "pivot_rate_limit": g.pivot_rate_limit,
         "pivot_slew": g.pivot_acceleration * dt,
         "min_stiffness": g.min_stiffness,

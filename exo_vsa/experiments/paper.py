@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from exo_vsa.actuator import vsm
-from exo_vsa.actuator.controller import CascadePI
+from exo_vsa.actuator.controller import CascadeGains, CascadePI
 from exo_vsa.actuator.coupled import CoupledCascadePI, CoupledVSA
 from exo_vsa.actuator.dynamics import DSOVSA, DynamicsParams, series_stiffness
 from exo_vsa.actuator.params import DSOVSAParams
@@ -128,10 +128,13 @@ def calibration(params: DSOVSAParams | None = None, sweep_time: float = 1.0) -> 
     return {"calibration": metrics, "stiffness_law": law}, series
 
 
-def stiffness_regulation(params: DSOVSAParams | None = None, duration: float = 5.0) -> Result:
+def stiffness_regulation(
+    params: DSOVSAParams | None = None, duration: float = 5.0, gains: CascadeGains | None = None
+) -> Result:
     """Zero torque demand, output held: l_s = 30 + 30 sin(pi t) mm (0.5 Hz; the peaks are the
     rigid mode) -> RMS pivot error over t >= 1 s; and a 0 -> 60 mm step at t = 0.1 s (the end
-    is the rigid mode) -> 90 % rise time and the stroke time (to l_t - 0.05 mm)."""
+    is the rigid mode) -> 90 % rise time and the stroke time (to l_t - 0.05 mm). ``gains``:
+    the cascade's (default :class:`CascadeGains`)."""
     p = params or DSOVSAParams()
     dyn = DynamicsParams()
     half = 0.5 * p.stroke
@@ -143,11 +146,11 @@ def stiffness_regulation(params: DSOVSAParams | None = None, duration: float = 5
         lever = min(max(target(t), 0.0), p.stroke)
         return series_stiffness(p, dyn, lever), 0.0, 0.0
 
-    sine = run(_at(p, half), CascadePI(p, dyn), command, duration)
+    sine = run(_at(p, half), CascadePI(p, dyn, gains), command, duration)
     reference = np.array([target(t - 1e-3) for t in sine.time])
     mask = sine.time >= 1.0
     rms = float(np.sqrt(np.mean((sine.pivot[mask] - reference[mask]) ** 2)))
-    step, start = _stroke_step(p, dyn)
+    step, start = _stroke_step(p, dyn, gains)
     rise = crossing_time(step.time, step.pivot, start, 0.9 * p.stroke)
     stroke = crossing_time(step.time, step.pivot, start, p.stroke - 5e-5)
     metrics = {"sine_rms_error_mm": to_mm(rms), "step_rise_time_s": rise}
@@ -155,12 +158,14 @@ def stiffness_regulation(params: DSOVSAParams | None = None, duration: float = 5
     return {"stiffness_regulation": metrics}, series
 
 
-def _stroke_step(p: DSOVSAParams, dyn: DynamicsParams) -> tuple[Any, float]:
+def _stroke_step(
+    p: DSOVSAParams, dyn: DynamicsParams, gains: CascadeGains | None = None
+) -> tuple[Any, float]:
     """A 0 -> 60 mm pivot step at t = 0.1 s (its end is the rigid mode), output held."""
     start = 0.1
     step = run(
         _at(p, 0.0),
-        CascadePI(p, dyn),
+        CascadePI(p, dyn, gains),
         lambda t: (math.inf if t >= start else 0.0, 0.0, 0.0),
         1.5,
     )
@@ -168,11 +173,11 @@ def _stroke_step(p: DSOVSAParams, dyn: DynamicsParams) -> tuple[Any, float]:
 
 
 def stiffness_variation_time(params: DSOVSAParams | None = None) -> float:
-    """Simulated full-stroke time [s]: pivot 0 -> l_t - 0.05 mm under the cascade PI (the
-    paper's 0.82 s, Table I)."""
+    """Simulated stiffness variation time [s]: the 90 % rise time of the 0 -> 60 mm pivot step
+    under the cascade PI (the paper's 0.82 s, Table I)."""
     p = params or DSOVSAParams()
     step, start = _stroke_step(p, DynamicsParams())
-    return crossing_time(step.time, step.pivot, start, p.stroke - 5e-5)
+    return crossing_time(step.time, step.pivot, start, 0.9 * p.stroke)
 
 
 def torque_control(params: DSOVSAParams | None = None, duration: float = 4.0) -> Result:
