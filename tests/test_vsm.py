@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from exo_vsa.actuator import DSOVSAParams, vsm
@@ -120,6 +120,7 @@ def test_bad_angle_and_deflection_raise():
         vsm.elastic_energy(P, 0.045, math.nan)
 
 
+@settings(deadline=None)  # the first example compiles the laws (numba), not a timing property
 @given(st.floats(min_value=1e-3, max_value=55.0))
 def test_stiffness_for_torque_inverts_the_envelope(torque):
     """max_torque at the pivot of stiffness_for_torque(tau) is tau (the envelope's inverse)."""

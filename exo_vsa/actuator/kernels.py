@@ -208,8 +208,9 @@ def _pivot_loop(a, s, pivot_d: float, theta_pivot: float):  # noqa: ANN001, ANN2
     """Pivot PI with reference-rate feed-forward, a limit on the feedback's rate and a slew
     limit: ``(thetadot_pivot,d [rad/s], feedback clamped)``.
 
-    ``thetadot_pivot,d = w_ff d(theta_pivot,d)/dt + clamp(kp e + ki int e, pivot_rate_limit)``
-    (``w_ff`` = ``pivot_feedforward``). The set point's rate is its difference over one tick,
+    ``thetadot_pivot,d = w_ff d(theta_pivot,d)/dt + clamp(kp e + ki int e, min(pivot_rate_limit,
+    sqrt(2 a_pivot |e|)))`` (``w_ff`` = ``pivot_feedforward``, ``a_pivot`` the
+    ``pivot_acceleration``). The set point's rate is its difference over one tick,
     bounded by the pivot rate the motors' speed limits allow (a step is not a trajectory: its
     one-tick spike is absorbed by the slew limit). The feed-forward carries a moving
     reference (the 0.5 Hz stroke sine moves the pivot gear at pi rad/s) and the feedback's own
@@ -224,8 +225,14 @@ def _pivot_loop(a, s, pivot_d: float, theta_pivot: float):  # noqa: ANN001, ANN2
         top_2 = a.max_speed_2 / abs(a.ratio_sun)
         feedforward, _ = _clamp(feedforward, top_1 if top_1 < top_2 else top_2)
     s.pivot_set_prev, s.has_pivot_set = pivot_d, 1.0
-    unclamped = a.pivot_kp * (pivot_d - theta_pivot) + s.int_pivot
-    feedback, clamped = _clamp(unclamped, a.pivot_rate_limit)
+    error = pivot_d - theta_pivot
+    unclamped = a.pivot_kp * error + s.int_pivot
+    # braking-distance limit (as the position loop's): the feedback's approach rate is capped
+    # at sqrt(2 a |e|) so the pivot can stop at its set point (or a travel end) at the
+    # acceleration the slew limit allows, instead of in the travel stop
+    braking = math.sqrt(a.pivot_braking * abs(error))
+    limit = a.pivot_rate_limit if a.pivot_rate_limit < braking else braking
+    feedback, clamped = _clamp(unclamped, limit)
     rate = a.pivot_feedforward * feedforward + feedback
     previous, slew = s.rate_pivot_prev, a.pivot_slew
     if rate > previous + slew:

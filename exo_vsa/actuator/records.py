@@ -90,6 +90,7 @@ ACTUATOR = record_dtype(
         ("pivot_feedforward", _F),  # weight of the set point's rate [-] (0: off)
         ("pivot_rate_limit", _F),  # [rad/s]
         ("pivot_slew", _F),  # pivot rate reference slew per tick [rad/s]
+        ("pivot_braking", _F),  # 2 * pivot_acceleration [rad/s^2]
         ("min_stiffness", _F),  # [N·m/rad]
         ("envelope_margin", _F),  # [-]
         ("deflection_kp", _F),  # [1/s]
@@ -244,6 +245,7 @@ def pack_actuator(
         "pivot_feedforward": g.pivot_feedforward,
         "pivot_rate_limit": g.pivot_rate_limit,
         "pivot_slew": g.pivot_acceleration * dt,
+        "pivot_braking": 2.0 * g.pivot_acceleration,
         "min_stiffness": g.min_stiffness,
         "envelope_margin": g.envelope_margin,
         "deflection_kp": g.deflection_kp,

@@ -14,9 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from exo_vsa.actuator import vsm
+from exo_vsa.actuator import coupled, laws, vsm
 from exo_vsa.actuator.controller import CascadeGains, CascadePI
-from exo_vsa.actuator.coupled import CoupledCascadePI, CoupledVSA
+from exo_vsa.actuator.coupled import CoupledCascadePI, CoupledVSA, HVSAParams
 from exo_vsa.actuator.dynamics import DSOVSA, DynamicsParams, series_stiffness
 from exo_vsa.actuator.params import DSOVSAParams
 from exo_vsa.experiments.harness import Trace, run
@@ -30,7 +30,7 @@ def _pivot_angle(params: DSOVSAParams, pivot: float) -> float:
 
 
 def _at(params: DSOVSAParams, pivot: float, cls: type[DSOVSA] = DSOVSA) -> DSOVSA:
-    """An actuator at rest with its pivot at ``pivot`` [m]."""
+    """An actuator at rest with its pivot at ``pivot`` [m] (its class's default dynamics)."""
     return cls(params, state=[0.0, _pivot_angle(params, pivot), 0.0, 0.0])
 
 
@@ -216,22 +216,26 @@ def torque_control(params: DSOVSAParams | None = None, duration: float = 4.0) ->
 
 
 def decoupling(params: DSOVSAParams | None = None, duration: float = 3.0) -> Result:
-    """Constant stiffness (l_s = 40 mm), output held, 7 N·m sine at 1 Hz: the DSO-VSA against
-    the coupled baseline (:mod:`exo_vsa.actuator.coupled`), same motors and cascade. Pivot
-    standard deviation and torque RMS error over t >= 1 s."""
+    """Constant stiffness, output held, 7 N·m sine at 1 Hz: the DSO-VSA (l_s = 40 mm,
+    1.28 N·m/deg: 7 N·m is half its envelope) against the coupled baseline, the paper's HVSA
+    (:mod:`exo_vsa.actuator.coupled`), commanded the same stiffness (inside its 0.070-2.200
+    N·m/deg; 7 N·m is inside its 8.5 N·m, so the torque is not scaled) under the same cascade.
+    Its stiffness falls with the deflection (``k0 cos 2 phi``), so its controller must move
+    the pivot to hold it. Pivot standard deviation and torque RMS error over t >= 1 s."""
     p = params or DSOVSAParams()
     dyn = DynamicsParams()
-    pivot = 0.040
-    stiffness = series_stiffness(p, dyn, pivot)
+    stiffness = series_stiffness(p, dyn, 0.040)
+    hvsa = HVSAParams()
+    hvsa_pivot = float(laws.pivot_for_stiffness(coupled.record(hvsa), stiffness))
     metrics: dict[str, Any] = {}
     series: dict[str, Any] = {}
     for name, plant, control in (
-        ("dso_vsa", DSOVSA, CascadePI),
-        ("coupled", CoupledVSA, CoupledCascadePI),
+        ("dso_vsa", _at(p, 0.040), CascadePI(p, dyn)),
+        ("coupled", _at(hvsa, hvsa_pivot, CoupledVSA), CoupledCascadePI(hvsa)),
     ):
         trace = run(
-            _at(p, pivot, plant),
-            control(p, dyn),
+            plant,
+            control,
             lambda t: (stiffness, 7.0 * math.sin(2.0 * math.pi * t), 0.0),
             duration,
         )

@@ -98,19 +98,20 @@ def torque_control(series: dict[str, Any], directory: Path) -> Path:
 
 
 def decoupling(series: dict[str, Any], directory: Path) -> Path:
-    """Pivot and torque of the DSO-VSA and the coupled baseline under a 1 Hz torque sine."""
+    """Pivot motion and torque of the DSO-VSA and the HVSA (coupled baseline) under a 1 Hz
+    torque sine at the same constant stiffness."""
     plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    for name, label in (("dso_vsa", "DSO-VSA"), ("coupled", "coupled baseline")):
+    for name, label in (("dso_vsa", "DSO-VSA"), ("coupled", "HVSA (coupled)")):
         trace = series[name]["trace"]
-        axes[0].plot(trace.time, trace.pivot * 1e3, label=f"{label} (simulated)")
+        motion = (trace.pivot - trace.pivot[0]) * 1e3
+        axes[0].plot(trace.time, motion, label=f"{label} (simulated)")
         axes[1].plot(trace.time, trace.torque, label=f"{label} (simulated)")
-    axes[0].axhline(40.0, ls="--", color="k", label="commanded")
     reference = series["dso_vsa"]["reference"]
     axes[1].plot(series["dso_vsa"]["trace"].time, reference, "k--", label="commanded")
-    axes[0].set_ylabel("pivot position l_s [mm]")
+    axes[0].set_ylabel("pivot motion l_s - l_s(0) [mm]")
     axes[1].set_ylabel("torque on link [N·m]")
-    axes[0].set_title("Pivot at constant stiffness (40 mm)")
+    axes[0].set_title("Pivot at constant stiffness (1.28 N·m/deg)")
     axes[1].set_title("7 N·m sine at 1 Hz")
     for ax in axes:
         ax.set_xlabel("time [s]")
