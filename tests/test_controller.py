@@ -250,5 +250,22 @@ def test_stiffness_holds_at_the_envelope():
     back_drive = kernels.spring(act.constants, s[0], s[1], s[2], 0.0, 0.0)[1]
     assert back_drive < -5.0
     assert np.abs(trace.pivot[-300:] - pivot).max() < 1e-5
-    lost = k(pivot) * 0.5 * D.backlash  # the dead zone the controller does not compensate
-    assert np.mean(trace.torque[-300:]) == pytest.approx(torque, abs=lost + 0.02 * torque)
+    assert np.mean(trace.torque[-300:]) == pytest.approx(torque, rel=0.01)
+
+
+@pytest.mark.parametrize("pivot", [0.030, 0.045])
+def test_backlash_compensation_delivers_the_torque(pivot):
+    """With the backlash inverse the held torque is the command within 1 %; without it the
+    torque falls short, by up to k b/2 (the dead zone's share, the paper's clearance error;
+    measured: 75-80 % of it at 30 and 45 mm)."""
+    from dataclasses import replace
+
+    results = []
+    for weight in (1.0, 0.0):
+        gains = replace(CascadeGains(), backlash_compensation=weight)
+        trace = run(at(pivot), CascadePI(P, D, gains), lambda t: (k(pivot), 5.0, 0.0), 1.0)
+        results.append(np.mean(trace.torque[-200:]))
+    compensated, uncompensated = results
+    assert compensated == pytest.approx(5.0, rel=0.01)
+    shortfall = k(pivot) * 0.5 * D.backlash
+    assert 0.5 * shortfall < 5.0 - uncompensated < 1.05 * shortfall

@@ -68,9 +68,17 @@ class CascadeGains:
             each other); 0 is kept, which also keeps the rigid-end approach free of integrator
             overshoot.
         pivot_feedforward: Weight of the pivot set point's rate in the pivot rate reference
-            [-] (:func:`exo_vsa.actuator.kernels.cascade_tick`): 1 follows a moving stiffness
-            command without the P loop's lag (0.5 Hz stroke sine: 0.79 mm RMS instead of
-            2.6 mm); 0: off.
+            [-] (:func:`exo_vsa.actuator.kernels.cascade_tick`). 1 follows a moving stiffness
+            command without the P loop's lag (the paper's 0.5 Hz stroke sine: 0.79 mm RMS
+            instead of 2.6 mm; :data:`TRACKING_GAINS`, which the paper's experiments use).
+            Default 0: the simulator's stiffness commands come from the allocator, a
+            rate-limited sequence of solves, not a trajectory; following it faithfully makes
+            the held posture depend on the allocator's rate (100 Hz vs 1 kHz: 0.40 deg apart
+            after 1 s, against 0.013 deg without), so the lagging pivot stays the default there.
+        feedforward_filter: Time constant of the low-pass filter on the set point's rate [s]:
+            20 ms (two allocator periods at 100 Hz) smooths a staircase or a tick-to-tick
+            jitter of the command; a ramp's rate still passes exactly once it has settled (the
+            stroke sine's error is unchanged by it).
         pivot_rate_limit: Limit on the pivot loop's feedback rate [rad/s] (the feed-forward
             comes on top; the motors' speed limits bound the sum, 4.5 rad/s). Calibrated: with
             ``pivot_acceleration`` it makes the 90 % rise time of the closed-loop 0 -> 60 mm
@@ -91,13 +99,19 @@ class CascadeGains:
         min_stiffness: Below this measured stiffness the deflection loop is inactive
             [N·m/rad] (pivot near 0: no stiffness to act through).
         envelope_margin: Fraction of the deflection envelope a set point may use [-].
+        backlash_compensation: Weight of the backlash inverse in the deflection set point [-]
+            (:func:`exo_vsa.actuator.kernels.cascade_tick`): 1 adds the calibrated half
+            clearance (``DynamicsParams.backlash / 2``, smoothed through zero) so the spring
+            delivers the commanded torque; 0: the uncompensated cascade of the paper, whose
+            torque then falls short by ``k backlash / 2`` (the paper's "assembly clearance").
         rate_filter: Time constant of the motor-rate estimate from encoder differences [s].
     """
 
     rate: float = 1000.0
     pivot_kp: float = 25.0
     pivot_ki: float = 0.0
-    pivot_feedforward: float = 1.0
+    pivot_feedforward: float = 0.0
+    feedforward_filter: float = 0.02
     deflection_kp: float = 60.0
     deflection_ki: float = 20.0
     velocity_bandwidth: float = 300.0
@@ -107,6 +121,7 @@ class CascadeGains:
     position_deceleration: float = 40.0
     min_stiffness: float = 0.05
     envelope_margin: float = 0.98
+    backlash_compensation: float = 1.0
     rate_filter: float = 0.001
 
     def __post_init__(self) -> None:
@@ -116,6 +131,11 @@ class CascadeGains:
                 raise ParameterError(name, getattr(self, name), "a value > 0")
         if not 0.0 < self.envelope_margin <= 1.0:
             raise ParameterError("envelope_margin", self.envelope_margin, "a value in (0, 1]")
+
+
+#: The cascade PI with the pivot's reference-rate feed-forward on, for trajectory commands
+#: (the paper's stiffness-regulation protocol; ``CascadeGains.pivot_feedforward``).
+TRACKING_GAINS = CascadeGains(pivot_feedforward=1.0)
 
 
 @dataclass

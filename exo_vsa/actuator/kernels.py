@@ -210,21 +210,24 @@ def _pivot_loop(a, s, pivot_d: float, theta_pivot: float):  # noqa: ANN001, ANN2
 
     ``thetadot_pivot,d = w_ff d(theta_pivot,d)/dt + clamp(kp e + ki int e, min(pivot_rate_limit,
     sqrt(2 a_pivot |e|)))`` (``w_ff`` = ``pivot_feedforward``, ``a_pivot`` the
-    ``pivot_acceleration``). The set point's rate is its difference over one tick,
-    bounded by the pivot rate the motors' speed limits allow (a step is not a trajectory: its
-    one-tick spike is absorbed by the slew limit). The feed-forward carries a moving
+    ``pivot_acceleration``). The set point's rate is its difference over one tick, bounded by
+    the pivot rate the motors' speed limits allow and low-pass filtered
+    (``feedforward_blend``): a command that jitters from tick to tick (an allocator solving on
+    quantised measurements) or moves in steps (an allocator at 100 Hz) is not differentiated
+    raw, and a ramp's rate still comes through exactly once the filter has settled. The feed-forward carries a moving
     reference (the 0.5 Hz stroke sine moves the pivot gear at pi rad/s) and the feedback's own
     limit sets the step response (the 0 -> 60 mm step's 90 % rise time, Table I's 0.82 s);
     the allocation still scales both motors into their speed limits. The slew (pivot
     acceleration) limit keeps both motors inside their current limits while the pivot
     accelerates, so the position loop keeps authority (no theta_pos drift)."""
-    feedforward = 0.0
     if s.has_pivot_set != 0.0:
-        feedforward = (pivot_d - s.pivot_set_prev) / a.dt
+        difference = (pivot_d - s.pivot_set_prev) / a.dt
         top_1 = a.max_speed_1 / abs(a.ratio_ring * a.rho)
         top_2 = a.max_speed_2 / abs(a.ratio_sun)
-        feedforward, _ = _clamp(feedforward, top_1 if top_1 < top_2 else top_2)
+        difference, _ = _clamp(difference, top_1 if top_1 < top_2 else top_2)
+        s.pivot_set_rate += a.feedforward_blend * (difference - s.pivot_set_rate)
     s.pivot_set_prev, s.has_pivot_set = pivot_d, 1.0
+    feedforward = s.pivot_set_rate
     error = pivot_d - theta_pivot
     unclamped = a.pivot_kp * error + s.int_pivot
     # braking-distance limit (as the position loop's): the feedback's approach rate is capped
@@ -255,14 +258,16 @@ def _position_set_point(  # noqa: ANN202
     flags: int,
 ):
     """``(theta_pos,d [rad], flags)``: the internal-gear set point delivering ``torque`` [N·m]
-    through the measured stiffness ``delta_meas`` [N·m/rad] at pivot ``lever`` [m]."""
+    through the measured stiffness ``delta_meas`` [N·m/rad] at pivot ``lever`` [m], the
+    backlash's dead zone compensated (:func:`_backlash_offset`)."""
     active = not rigid and delta_meas >= a.min_stiffness
     if active:
         flags |= FLAG_DEFLECTION_ACTIVE
     if rigid or delta_meas >= a.structural_stiffness * 0.999:
         # rigid mode: position control of theta_pos through the structure
         base = equilibrium if impedance else q_out
-        return base + torque / a.structural_stiffness, flags
+        pos_d = base + torque / a.structural_stiffness
+        return pos_d - _backlash_offset(a, q_out - pos_d), flags
     if not active:
         # no stiffness to act through: the deflection loop only keeps theta_tau = 0
         if torque != 0.0:
@@ -280,7 +285,19 @@ def _position_set_point(  # noqa: ANN202
         pos_d = q_out - deflection_d
     if cut:
         flags |= FLAG_ENVELOPE_CUT
-    return pos_d, flags
+    return pos_d - _backlash_offset(a, q_out - pos_d), flags
+
+
+@njit(cache=True)
+def _backlash_offset(a, deflection: float) -> float:  # noqa: ANN001
+    """Backlash inverse [rad]: the extra deflection that takes the dead zone
+    (:func:`laws.dead_zone`) out of a deflection set point [rad], ``w b/2 tanh(d / (b/2))``
+    (``w`` = ``backlash_compensation``; smoothed through zero so a zero-torque set point does
+    not chatter across the clearance; exact to 1 % beyond 2.6 half-clearances)."""
+    half = a.backlash_half
+    if half == 0.0 or a.backlash_compensation == 0.0:
+        return 0.0
+    return a.backlash_compensation * half * math.tanh(deflection / half)
 
 
 @njit(cache=True)

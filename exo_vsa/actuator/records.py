@@ -88,11 +88,13 @@ ACTUATOR = record_dtype(
         ("pivot_kp", _F),  # [1/s]
         ("pivot_ki", _F),  # [1/s^2]
         ("pivot_feedforward", _F),  # weight of the set point's rate [-] (0: off)
+        ("feedforward_blend", _F),  # dt / (dt + feedforward_filter) [-]
         ("pivot_rate_limit", _F),  # [rad/s]
         ("pivot_slew", _F),  # pivot rate reference slew per tick [rad/s]
         ("pivot_braking", _F),  # 2 * pivot_acceleration [rad/s^2]
         ("min_stiffness", _F),  # [N·m/rad]
         ("envelope_margin", _F),  # [-]
+        ("backlash_compensation", _F),  # weight of the backlash inverse [-]
         ("deflection_kp", _F),  # [1/s]
         ("deflection_ki", _F),  # [1/s^2]
         ("braking", _F),  # 2 * position_deceleration [rad/s^2]
@@ -112,6 +114,7 @@ CONTROLLER_STATE = record_dtype(
         ("rate_pivot_prev", _F),  # last pivot rate reference [rad/s]
         ("pivot_set_prev", _F),  # last pivot set point [rad] (reference-rate feed-forward)
         ("has_pivot_set", _F),  # 1 once a pivot set point was seen
+        ("pivot_set_rate", _F),  # its filtered rate [rad/s] (the feed-forward)
         ("int_v_1", _F),  # inner velocity loop integrators [A]
         ("int_v_2", _F),
         ("prev_phi_1", _F),  # last encoder readings [rad]
@@ -243,11 +246,13 @@ def pack_actuator(
         "pivot_kp": g.pivot_kp,
         "pivot_ki": g.pivot_ki,
         "pivot_feedforward": g.pivot_feedforward,
+        "feedforward_blend": dt / (dt + g.feedforward_filter),
         "pivot_rate_limit": g.pivot_rate_limit,
         "pivot_slew": g.pivot_acceleration * dt,
         "pivot_braking": 2.0 * g.pivot_acceleration,
         "min_stiffness": g.min_stiffness,
         "envelope_margin": g.envelope_margin,
+        "backlash_compensation": g.backlash_compensation,
         "deflection_kp": g.deflection_kp,
         "deflection_ki": g.deflection_ki,
         "braking": 2.0 * g.position_deceleration,

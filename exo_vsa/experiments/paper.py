@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from exo_vsa.actuator import coupled, laws, vsm
-from exo_vsa.actuator.controller import CascadeGains, CascadePI
+from exo_vsa.actuator.controller import TRACKING_GAINS, CascadeGains, CascadePI
 from exo_vsa.actuator.coupled import CoupledCascadePI, CoupledVSA, HVSAParams
 from exo_vsa.actuator.dynamics import DSOVSA, DynamicsParams, series_stiffness
 from exo_vsa.actuator.params import DSOVSAParams
@@ -134,9 +134,11 @@ def stiffness_regulation(
     """Zero torque demand, output held: l_s = 30 + 30 sin(pi t) mm (0.5 Hz; the peaks are the
     rigid mode) -> RMS pivot error over t >= 1 s; and a 0 -> 60 mm step at t = 0.1 s (the end
     is the rigid mode) -> 90 % rise time and the stroke time (to l_t - 0.05 mm). ``gains``:
-    the cascade's (default :class:`CascadeGains`)."""
+    the cascade's, default :data:`~exo_vsa.actuator.controller.TRACKING_GAINS` (the pivot's
+    reference-rate feed-forward on: the protocol is a trajectory)."""
     p = params or DSOVSAParams()
     dyn = DynamicsParams()
+    gains = gains or TRACKING_GAINS
     half = 0.5 * p.stroke
 
     def target(t: float) -> float:
