@@ -214,9 +214,9 @@ def _pivot_loop(a, s, pivot_d: float, theta_pivot: float):  # noqa: ANN001, ANN2
     the pivot rate the motors' speed limits allow and low-pass filtered
     (``feedforward_blend``): a command that jitters from tick to tick (an allocator solving on
     quantised measurements) or moves in steps (an allocator at 100 Hz) is not differentiated
-    raw, and a ramp's rate still comes through exactly once the filter has settled. The feed-forward carries a moving
-    reference (the 0.5 Hz stroke sine moves the pivot gear at pi rad/s) and the feedback's own
-    limit sets the step response (the 0 -> 60 mm step's 90 % rise time, Table I's 0.82 s);
+    raw, and a ramp's rate still comes through exactly once the filter has settled. The
+    feed-forward carries a moving reference (the 0.5 Hz stroke sine moves the pivot gear at
+    pi rad/s) and the feedback's own limit sets the step response (the 0 -> 60 mm step's 90 % rise time, Table I's 0.82 s);
     the allocation still scales both motors into their speed limits. The slew (pivot
     acceleration) limit keeps both motors inside their current limits while the pivot
     accelerates, so the position loop keeps authority (no theta_pos drift)."""
