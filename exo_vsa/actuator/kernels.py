@@ -216,10 +216,10 @@ def _pivot_loop(a, s, pivot_d: float, theta_pivot: float):  # noqa: ANN001, ANN2
     quantised measurements) or moves in steps (an allocator at 100 Hz) is not differentiated
     raw, and a ramp's rate still comes through exactly once the filter has settled. The
     feed-forward carries a moving reference (the 0.5 Hz stroke sine moves the pivot gear at
-    pi rad/s) and the feedback's own limit sets the step response (the 0 -> 60 mm step's 90 % rise time, Table I's 0.82 s);
-    the allocation still scales both motors into their speed limits. The slew (pivot
-    acceleration) limit keeps both motors inside their current limits while the pivot
-    accelerates, so the position loop keeps authority (no theta_pos drift)."""
+    pi rad/s) and the feedback's own limit sets the step response (the 0 -> 60 mm step's 90 %
+    rise time, Table I's 0.82 s); the allocation still scales both motors into their speed
+    limits. The slew (pivot acceleration) limit keeps both motors inside their current limits
+    while the pivot accelerates, so the position loop keeps authority (no theta_pos drift)."""
     if s.has_pivot_set != 0.0:
         difference = (pivot_d - s.pivot_set_prev) / a.dt
         top_1 = a.max_speed_1 / abs(a.ratio_ring * a.rho)
