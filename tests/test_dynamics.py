@@ -330,3 +330,20 @@ def test_backlash_is_a_dead_zone():
     assert act.spring_torque(state, 0.01, 0.0) == pytest.approx(-k * (0.01 - half), rel=1e-9)
     assert act.spring_torque(state, -0.01, 0.0) == pytest.approx(k * (0.01 - half), rel=1e-9)
     assert DSOVSA(dynamics=IDEAL).spring_torque(state, 0.9 * half, 0.0) < 0.0
+
+
+@pytest.mark.parametrize("pivot", [0.030, 0.045, 0.055])
+@pytest.mark.parametrize("torque", [-6.0, 0.0, 7.0])  # inside the 30 mm envelope
+def test_holding_state_is_a_static_equilibrium(pivot, torque):
+    """kernels.holding_state (theta_pos and currents for a torque at rest: dead zone, pivot
+    back-drive, drive statics) leaves both coordinates unaccelerated and delivers the torque."""
+    from exo_vsa.actuator import kernels
+
+    act = DSOVSA()
+    theta = angle(pivot)
+    q_out = 0.1
+    theta_pos, i1, i2 = kernels.holding_state(act.constants, torque, q_out, theta)
+    state = [theta_pos, theta, 0.0, 0.0]
+    rates, delivered, _ = act.derivative(state, i1, i2, q_out, 0.0)
+    assert delivered == pytest.approx(torque, abs=1e-9)
+    assert abs(rates[2]) < 1e-9 and abs(rates[3]) < 1e-9

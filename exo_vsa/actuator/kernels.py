@@ -513,6 +513,42 @@ def plant_derivative(  # noqa: ANN201
 
 
 @njit(cache=True)
+def holding_state(a, torque: float, q_out: float, angle: float):  # noqa: ANN001, ANN201
+    """The static equilibrium holding ``torque`` on the link [N·m] at rest, with the link at
+    ``q_out`` [rad] and the pivot gear at ``angle`` [rad]: ``(theta_pos [rad], current_1 [A],
+    current_2 [A])``.
+
+    The deflection inverts the spring law through the backlash (dead zone plus half the
+    clearance); the drive torques solve the carrier and pivot statics of
+    :func:`plant_derivative` at rest (no friction, no efficiency loss):
+    ``tau_r + tau_s = torque`` and ``(r/R) tau_r - tau_s = -Q_spring`` (the pivot's holding
+    torque against the back-drive), i.e. ``tau_r = (torque - Q_spring) / (1 + r/R)`` (2:1 when
+    the pivot is not loaded). Below ``min_stiffness`` no torque can be held: the link's own
+    angle and zero currents.
+    """
+    lever = laws.pivot_of_angle(a, angle)
+    stiffness = laws.series_stiffness(a, lever)
+    if stiffness < a.min_stiffness:
+        return q_out, 0.0, 0.0
+    engaged = deflection_target(a, torque, stiffness)
+    deflection = engaged
+    if engaged > 0.0:
+        deflection += a.backlash_half
+    elif engaged < 0.0:
+        deflection -= a.backlash_half
+    if a.law == LAW_COUPLED:
+        shape = math.sin(engaged) ** 2
+    else:
+        shape = engaged * engaged
+    force = laws.pivot_force(a, angle, shape) if stiffness != _INF else 0.0
+    tau_ring = (torque - force) / (1.0 + a.rho)
+    tau_sun = torque - tau_ring
+    current_1 = tau_ring / (a.ratio_ring * a.m1_torque_constant)
+    current_2 = tau_sun / (a.ratio_sun * a.m2_torque_constant)
+    return q_out - deflection, current_1, current_2
+
+
+@njit(cache=True)
 def spring_gradient(a, stiffness: float, contact: bool):  # noqa: ANN001, ANN201
     """``(-d tau_link / d q_out [N·m/rad], -d tau_link / d v_out [N·m·s/rad])`` from the series
     stiffness and the contact flag of :func:`spring` (hard stop included if engaged)."""
@@ -534,6 +570,7 @@ __all__ = [
     "cascade_tick",
     "contact_deflection",
     "deflection_target",
+    "holding_state",
     "pivot_target",
     "plant_derivative",
     "spring",

@@ -163,7 +163,7 @@ def m2_ec60() -> MotorParams:
       limits together at the nominal speed (a balanced design); it is also what limits the
       pivot rate (both motors turn at 50x the pivot rate during a pure stiffness change).
     * friction: 0.012 N·m Coulomb (no-load current class), viscous 2e-5 N·m·s/rad.
-    * supply_voltage 57.2 V, resistance 4.62 Ohm (:func:`_winding`): no-load speed 10 % above
+    * supply_voltage 57.2 V, resistance 4.63 Ohm (:func:`_winding`): no-load speed 10 % above
       2150 rpm (52.0 V of back-EMF at 2150 rpm), continuous torque up to 215.5 rad/s,
       0.3713 N·m x 215.5 rad/s = the rated 80 W.
     """
