@@ -536,10 +536,8 @@ def holding_state(a, torque: float, q_out: float, angle: float):  # noqa: ANN001
         deflection += a.backlash_half
     elif engaged < 0.0:
         deflection -= a.backlash_half
-    if a.law == LAW_COUPLED:
-        shape = math.sin(engaged) ** 2
-    else:
-        shape = engaged * engaged
+    sine = math.sin(engaged)
+    shape = sine * sine if a.law == LAW_COUPLED else engaged * engaged
     force = laws.pivot_force(a, angle, shape) if stiffness != _INF else 0.0
     tau_ring = (torque - force) / (1.0 + a.rho)
     tau_sun = torque - tau_ring
