@@ -15,6 +15,7 @@ from exo_vsa.actuator.coupled import (
     stiffness_at,
     stiffness_variation_time,
 )
+from exo_vsa.actuator.params import DSOVSAParams
 from exo_vsa.exceptions import ParameterError
 
 P = HVSAParams()
@@ -149,8 +150,11 @@ def test_bad_parameters_are_rejected():
         HVSAParams(arm_max=0.005)
     with pytest.raises(ParameterError, match="pivot"):
         stiffness_at(0.1)
+    with pytest.raises(ParameterError, match="HVSAParams"):
+        CoupledVSA(DSOVSAParams())
 
 
+@pytest.mark.slow
 def test_hvsa_pivot_moves_far_more_than_the_dso_vsa_s():
     """Decoupling experiment (same stiffness, 7 N·m at 1 Hz): the HVSA's pivot moves to hold
     the stiffness (> 0.1 mm std, > 50x the DSO-VSA's); its torque ripple is larger."""

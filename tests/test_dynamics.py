@@ -88,7 +88,7 @@ def test_pivot_back_drive_is_the_energy_gradient(pivot):
 
 
 def test_pivot_back_drive_at_the_envelope():
-    """At 40-45 mm and the deflection envelope the back-drive is 5.7-7.5 N·m (issue 13),
+    """At 40-45 mm and the deflection envelope the back-drive is 6.2-6.8 N·m (issue 13: 5.7-7.5),
     3-4x the pivot's Coulomb friction."""
     act = DSOVSA(dynamics=IDEAL)
     forces = []

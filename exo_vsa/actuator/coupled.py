@@ -135,6 +135,19 @@ def hvsa_dynamics() -> DynamicsParams:
     )
 
 
+def _hvsa(params: DSOVSAParams | None) -> HVSAParams:
+    """``params`` if it is an :class:`HVSAParams` (default one if None).
+
+    Raises:
+        ParameterError: If it is another parameter set (it has no lever arms).
+    """
+    if params is None:
+        return HVSAParams()
+    if not isinstance(params, HVSAParams):
+        raise ParameterError("params", type(params).__name__, "an HVSAParams (the lever's arms)")
+    return params
+
+
 class CoupledVSA(DSOVSA):
     """The HVSA plant (same state layout and API as :class:`DSOVSA`); its spring is the
     kernels' ``LAW_COUPLED`` (:func:`exo_vsa.actuator.kernels.spring`).
@@ -153,7 +166,7 @@ class CoupledVSA(DSOVSA):
         dynamics: DynamicsParams | None = None,
         state: list[float] | None = None,
     ) -> None:
-        super().__init__(params or HVSAParams(), dynamics or hvsa_dynamics(), state)
+        super().__init__(_hvsa(params), dynamics or hvsa_dynamics(), state)
 
     def local_stiffness(self, state: list[float], q_out: float) -> float:
         """Stiffness ``k(l_s) cos(2 phi)`` felt at the current deflection [N·m/rad]."""
@@ -180,7 +193,7 @@ class CoupledCascadePI(CascadePI):
         dynamics: DynamicsParams | None = None,
         gains: CascadeGains | None = None,
     ) -> None:
-        super().__init__(params or HVSAParams(), dynamics or hvsa_dynamics(), gains or hvsa_gains())
+        super().__init__(_hvsa(params), dynamics or hvsa_dynamics(), gains or hvsa_gains())
 
 
 def record(params: HVSAParams | None = None, dynamics: DynamicsParams | None = None) -> Any:

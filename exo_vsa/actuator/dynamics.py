@@ -15,10 +15,10 @@ Equations of motion (Lagrange, generalised coordinates ``(theta_pos, theta_pivot
 Pivot back-drive. The spring energy ``E = k(l_s) theta_tau^2 / 2`` depends on the pivot, so the
 load pushes the pivot toward soft with ``Q_spring = -dE/dtheta_pivot
 = -theta_tau^2 / 2 dk/dl_s R0 sin(theta_pivot)`` (:func:`exo_vsa.actuator.laws.pivot_force`):
-5.7-7.5 N·m at the envelope, 3-4x the pivot's Coulomb friction. The reference's "the spring
-force is normal to the pivot's travel" holds for the force, not for this energy gradient (the
-lever ratio changes as the pivot moves): holding a stiffness under load costs no work, but it
-needs a holding torque on the pivot.
+5.9-7.8 N·m at the envelope between 30 and 50 mm, 3-4x the pivot's Coulomb friction. The
+reference's "the spring force is normal to the pivot's travel" holds for the force, not for
+this energy gradient (the lever ratio changes as the pivot moves): holding a stiffness under
+load costs no work, but it needs a holding torque on the pivot.
 
 Losses. Each motor's driver saturates at the continuous current and at its supply voltage
 against the back-EMF (:func:`exo_vsa.actuator.laws.current_window`); each gear train passes
