@@ -1,9 +1,9 @@
 """DSO-VSA actuator physics: parameters, stiffness mechanism, differential transmission,
-motors, dynamics, sensors, the cascade PI and a coupled baseline."""
+motors, dynamics, sensors, the cascade PI and the coupled baseline (the paper's HVSA)."""
 
 from exo_vsa.actuator import dtm, sensors, vsm
-from exo_vsa.actuator.controller import CascadeGains, CascadePI, ControlStatus
-from exo_vsa.actuator.coupled import CoupledCascadePI, CoupledVSA
+from exo_vsa.actuator.controller import TRACKING_GAINS, CascadeGains, CascadePI, ControlStatus
+from exo_vsa.actuator.coupled import CoupledCascadePI, CoupledVSA, HVSAParams
 from exo_vsa.actuator.datasheet import datasheet
 from exo_vsa.actuator.dynamics import DSOVSA, DynamicsParams, series_stiffness
 from exo_vsa.actuator.motor import MotorParams, m1_dt50, m2_ec60
@@ -19,7 +19,9 @@ __all__ = [
     "CoupledVSA",
     "DSOVSAParams",
     "DynamicsParams",
+    "HVSAParams",
     "MotorParams",
+    "TRACKING_GAINS",
     "datasheet",
     "dtm",
     "m1_dt50",
