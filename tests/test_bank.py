@@ -83,4 +83,5 @@ def test_every_actuator_field_comes_from_the_parameters():
     base = pack_actuator(DSOVSAParams())
     zero = [name for name in field_names(ACTUATOR) if base[name] == 0 and name != "law"]
     # the only fields that are zero by default are zero in the parameters too
-    assert set(zero) <= {"pivot_ki", "arm_min", "arm_max"}  # the arms: the HVSA's only
+    # the arms are the HVSA's only; the pivot feed-forward is off unless tracking
+    assert set(zero) <= {"pivot_ki", "pivot_feedforward", "arm_min", "arm_max"}
