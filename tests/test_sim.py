@@ -383,13 +383,15 @@ def _lossless_ring(stiffness, dt, duration=1.0):
     exo = load_exoskeleton()
     exo.model.gravity = pin.Motion.Zero()
     lossless = {"viscous_friction": 0.0, "coulomb_friction": 0.0}
-    dynamics = DynamicsParams(
-        motor_1=replace(m1_dt50(), **lossless),
-        motor_2=replace(m2_ec60(), **lossless),
-        deflection_damping=0.0,
-        damping_time=0.0,
-        pivot_friction=0.0,
-        pivot_viscous=0.0,
+    dynamics = replace(
+        DynamicsParams(
+            motor_1=replace(m1_dt50(), **lossless),
+            motor_2=replace(m2_ec60(), **lossless),
+            deflection_damping=0.0,
+            damping_time=0.0,
+            pivot_friction=0.0,
+            pivot_viscous=0.0,
+        ).without_losses()
     )
     params = exo.actuator_params[0]
     a = pack_actuator(params, dynamics)
@@ -417,15 +419,7 @@ def _lossless_ring(stiffness, dt, duration=1.0):
     return log.t, energy, log.deflection[:, 3]
 
 
-_NEEDS_BACK_DRIVE = pytest.mark.xfail(
-    reason="energy is conserved only with the pivot's back-drive -dE/dtheta_pivot (issue 13)",
-    strict=False,
-)
-
-
-@pytest.mark.parametrize(
-    "stiffness", [pytest.param(3.0, marks=_NEEDS_BACK_DRIVE), 165.0, 3000.0, 64000.0]
-)
+@pytest.mark.parametrize("stiffness", [3.0, 165.0, 3000.0, 64000.0])
 def test_spring_step_adds_no_numerical_damping(stiffness):
     """With all dissipation removed, the springs' energy decay reads as a damping ratio below
     10 % of the mechanism's own passive one (0.006) from 3 to 64,000 N·m/rad (implicit
@@ -437,7 +431,6 @@ def test_spring_step_adds_no_numerical_damping(stiffness):
     assert abs(zeta) < 0.1 * 0.006, (omega, zeta)
 
 
-@_NEEDS_BACK_DRIVE
 def test_spring_step_energy_error_converges_as_h_squared():
     """The lossless ring's energy error at 1 s falls about fourfold per halving of the step
     (second order), with the control period held at 1 ms."""

@@ -62,7 +62,8 @@ import numpy as np
 import pinocchio as pin
 
 from exo_vsa._numba import records
-from exo_vsa.actuator import CascadeGains, DynamicsParams, dtm, laws
+from exo_vsa.actuator import CascadeGains, DynamicsParams, laws
+from exo_vsa.actuator import kernels as actuator_kernels
 from exo_vsa.allocation import Allocation, AllocatorSettings, ImpedanceAllocator
 from exo_vsa.exceptions import ExoVsaError, ParameterError, SimulationError
 from exo_vsa.patients import PatientModel, check_patient_model
@@ -328,25 +329,20 @@ class Simulator:
         return joints
 
     def _start_in_equilibrium(self) -> None:
-        """Pivots at ``initial_pivot``; internal gears pre-deflected to hold the task's
-        feed-forward torque at t = 0, motors already carrying it (ring alpha, sun 1 - alpha)."""
+        """Pivots at ``initial_pivot``; internal gears deflected to hold the task's feed-forward
+        torque at t = 0 and the motors already carrying it, the pivot's back-drive included
+        (:func:`exo_vsa.actuator.kernels.holding_state`): the run starts in static
+        equilibrium."""
         _, torque = self.task.command(0.0, self._q, self._v)
-        actuated = self.settings.actuators
-        for i, p in enumerate(self.exo.actuator_params):
+        for i in range(self.n):
             a = self.bank.actuators[i]
             theta_pivot = laws.angle_of_pivot(a, self.settings.initial_pivot)
             theta_pos = float(self._q[self.exo.q_indices[i]])
-            if actuated:
-                # torque on link = -k (q - theta_pos) = tau_ff  ->  theta_pos = q + tau_ff / k
-                stiffness = laws.series_stiffness(a, laws.pivot_of_angle(a, theta_pivot))
-                theta_pos += float(torque[i]) / stiffness
-                ring, sun = dtm.torque_split(p, float(torque[i]))
-                m1, m2 = self.dynamics.motor_1, self.dynamics.motor_2
-                self.bank.preload(
-                    i,
-                    ring / p.ratio_ring / m1.torque_constant,
-                    sun / p.ratio_sun / m2.torque_constant,
+            if self.settings.actuators:
+                theta_pos, current_1, current_2 = actuator_kernels.holding_state(
+                    a, float(torque[i]), theta_pos, theta_pivot
                 )
+                self.bank.preload(i, current_1, current_2)
             self.bank.set_plant_state(i, [theta_pos, theta_pivot, 0.0, 0.0])
 
     # ------------------------------------------------------------------------------ one tick
