@@ -400,28 +400,7 @@ def parse_study(
     if urdf is not None and not urdf.is_file():
         raise check.fail("robot.urdf", robot["urdf"], f"an existing URDF file (looked in {base})")
 
-    task_table = check.table(document, "task")
-    task_name = task_table.pop("name", None)
-    if task_name not in TASKS:
-        raise check.fail("task.name", task_name, f"one of {sorted(TASKS)}")
-    cls = TASKS[task_name]
-    options: dict[str, Any] = {}
-    accepted = task_options(cls)
-    check.known(task_table, "task", list(accepted) + ["name"])
-    for key, value in task_table.items():
-        kind = accepted[key]
-        if kind is None:
-            if not _is_number(value):
-                raise check.fail(f"task.{key}", value, "a number")
-            options[key] = float(value)
-        else:
-            if not isinstance(value, Mapping):
-                raise check.fail(f"task.{key}", value, f"a table of {kind.__name__} fields")
-            options[key] = check.params(kind, value, f"task.{key}")
-    try:
-        cls(**options)
-    except ParameterError as error:
-        raise check.fail(f"task.{error.field}", error.value, error.valid) from None
+    task_name, cls, options = _task(check, document)
 
     patients = _patients(check, document, cls, options)
     normalised = typing.cast(dict, document)  # our deep copy
@@ -440,23 +419,8 @@ def parse_study(
         CascadeGains, check.table(document, "controller"), "controller", exclude=("rate",)
     )
     settings = check.params(SimSettings, check.table(document, "simulator"), "simulator")
-    allocator_table = check.table(document, "allocator")
-    for key in allocator_table:
-        if key in SIMULATOR_OWNED:
-            raise check.fail(
-                f"allocator.{key}",
-                allocator_table[key],
-                f"no value here: set simulator.{SIMULATOR_OWNED[key]}",
-            )
-    allocator = check.params(AllocatorSettings, allocator_table, "allocator")
-
-    out = check.plain(check.table(document, "outputs"), "outputs", OUTPUT_KEYS)
-    outputs = Outputs(
-        Path(out["dir"]) if out["dir"] else Path("out") / name,
-        out["plots"],
-        out["csv"],
-        out["parquet"],
-    )
+    allocator = _allocator(check, document)
+    outputs = _outputs(check, document, name)
     faults = check.table(document, "faults")
     if faults:
         key = next(iter(faults))
@@ -484,6 +448,60 @@ def parse_study(
     )
     sweep = _sweep(check, parsed, base)
     return dataclasses.replace(parsed, sweep=sweep)
+
+
+def _task(check: _Checker, document: Mapping[str, Any]) -> tuple[str, type, dict[str, Any]]:
+    """``(task name, task class, its options)`` of the ``[task]`` table, checked by building
+    the task once."""
+    task_table = check.table(document, "task")
+    task_name = task_table.pop("name", None)
+    if task_name not in TASKS:
+        raise check.fail("task.name", task_name, f"one of {sorted(TASKS)}")
+    cls = TASKS[task_name]
+    options: dict[str, Any] = {}
+    accepted = task_options(cls)
+    check.known(task_table, "task", list(accepted) + ["name"])
+    for key, value in task_table.items():
+        kind = accepted[key]
+        if kind is None:
+            if not _is_number(value):
+                raise check.fail(f"task.{key}", value, "a number")
+            options[key] = float(value)
+        else:
+            if not isinstance(value, Mapping):
+                raise check.fail(f"task.{key}", value, f"a table of {kind.__name__} fields")
+            options[key] = check.params(kind, value, f"task.{key}")
+    try:
+        cls(**options)
+    except ParameterError as error:
+        raise check.fail(f"task.{error.field}", error.value, error.valid) from None
+    return task_name, cls, options
+
+
+def _allocator(check: _Checker, document: Mapping[str, Any]) -> AllocatorSettings:
+    """The ``[allocator]`` table (its period and initial pivot belong to the simulator)."""
+    allocator_table = check.table(document, "allocator")
+    for key in allocator_table:
+        if key in SIMULATOR_OWNED:
+            raise check.fail(
+                f"allocator.{key}",
+                allocator_table[key],
+                f"no value here: set simulator.{SIMULATOR_OWNED[key]}",
+            )
+    return typing.cast(
+        AllocatorSettings, check.params(AllocatorSettings, allocator_table, "allocator")
+    )
+
+
+def _outputs(check: _Checker, document: Mapping[str, Any], name: str) -> Outputs:
+    """The ``[outputs]`` table (default folder ``out/<study name>``)."""
+    out = check.plain(check.table(document, "outputs"), "outputs", OUTPUT_KEYS)
+    return Outputs(
+        Path(out["dir"]) if out["dir"] else Path("out") / name,
+        out["plots"],
+        out["csv"],
+        out["parquet"],
+    )
 
 
 def _patient_tables(check: _Checker, document: Mapping[str, Any]) -> list[Mapping[str, Any]]:
