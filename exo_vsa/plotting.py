@@ -16,9 +16,15 @@ def pyplot() -> Any:
     return plt
 
 
-def save(fig: Any, path: Path, dpi: int = 110) -> Path:
-    """Lay out, write ``fig`` to ``path`` (PNG) and close it; returns the path."""
-    fig.tight_layout()
+def save(fig: Any, path: Path, dpi: int = 110, caption_lines: int = 0) -> Path:
+    """Lay out, write ``fig`` to ``path`` (PNG) and close it; returns the path.
+
+    Args:
+        caption_lines: Lines of caption text placed at the figure's foot (``fig.text`` at
+            y = 0.01); the layout leaves that much room below the axes.
+    """
+    bottom = min(0.3, caption_lines * 0.13 / max(fig.get_size_inches()[1], 1.0))
+    fig.tight_layout(rect=(0, bottom, 1, 1))
     fig.savefig(path, dpi=dpi)
     pyplot().close(fig)
     return path

@@ -1,7 +1,9 @@
 """Plots of a simulation run (matplotlib, PNG files): what a researcher looks at first.
 
-Everything is converted at this edge: angles in degrees, pivots in mm, stiffness in N·m/rad
-(labelled on every axis).
+Everything is converted at this edge: angles in degrees, pivots and hand positions in mm,
+stiffness in N·m/rad or N/m (labelled on every axis). Signs follow the API: torques are on the
+link. A figure drawn only when its data exist says so in :func:`plot_run`'s docstring; every
+figure's caption (:data:`CAPTIONS`, shown under it in the run report) says what it shows.
 """
 
 from __future__ import annotations
@@ -13,6 +15,33 @@ import numpy as np
 
 from exo_vsa.plotting import pyplot, save
 
+#: What each figure shows, by file name (the run report prints it under the picture).
+CAPTIONS: dict[str, str] = {
+    "joints.png": "Joint angles against the task's reference and the commanded equilibrium.",
+    "stiffness.png": "Allocated joint stiffness (log scale) and the actuators' pivot positions.",
+    "torques.png": "Torques on the links: the actuator springs, the feed-forward command and "
+    "the patient's own torque.",
+    "interaction.png": "Interaction torque, exoskeleton on the arm, per joint.",
+    "allocator.png": "Impedance allocator: how often each solve status occurred, and the "
+    "solve-time and tick-time distributions (median and 99th percentile marked).",
+    "hand.png": "Hand position against the reference, per axis, over time.",
+    "hand_path.png": "Hand path from above and from the side, relative to its start, with the "
+    "reference path.",
+    "aan_stiffness.png": "Assist-as-needed stiffness the task asked for (Emken 2007 rule) and "
+    "the hand stiffness the allocator achieved along its principal axes.",
+    "cuff_forces.png": "Force at each cuff against its body region's limit.",
+    "torque_speed.png": "Output torque-speed envelope of one DSO-VSA at constant stiffness, "
+    "with the nominal ratings and the run's operating points.",
+    "torque_bode.png": "Torque loop frequency response (output held, small signal, simulated) "
+    "at a low and a high stiffness.",
+}
+#: Body-region force limits [N] for the cuffs when the log carries none: ISO/TS 15066:2016
+#: Table A.2, maximum permissible quasi-static contact force (upper arm and elbow 150 N, lower
+#: arm and wrist 160 N, hand 140 N).
+CUFF_FORCE_LIMITS = {"upper_arm": 150.0, "forearm": 160.0, "lower_arm": 160.0, "hand": 140.0}
+#: Haptic tunnel walls drawn at the offset where the tunnel pushes back with this force [N].
+TUNNEL_WALL_FORCE = 10.0
+
 
 def _figure(rows: int, title: str) -> tuple[Any, Any]:
     fig, axes = pyplot().subplots(
@@ -22,12 +51,24 @@ def _figure(rows: int, title: str) -> tuple[Any, Any]:
     return fig, axes[:, 0]
 
 
-def plot_run(log: Any, directory: str | Path, exo: Any | None = None) -> list[Path]:
+def plot_run(
+    log: Any, directory: str | Path, exo: Any | None = None, task: Any | None = None
+) -> list[Path]:
     """Write the run's plots into ``directory``; returns the paths.
 
     ``joints.png`` (angles vs reference and equilibrium), ``stiffness.png`` (stiffness and
     pivot), ``torques.png`` (spring, feed-forward and patient torques), ``interaction.png``,
-    ``allocator.png`` (solve time and status), ``hand.png`` (hand path vs reference).
+    ``allocator.png`` (status counts, solve- and tick-time distributions), ``hand.png`` (hand
+    position vs reference over time), ``hand_path.png`` (:func:`plot_hand_path`). Drawn when
+    their data exist: ``aan_stiffness.png`` (``task`` keeps a ``stiffness_history``,
+    :func:`plot_aan_stiffness`), ``cuff_forces.png`` (the log has ``cuff_force*`` arrays,
+    :func:`plot_cuff_forces`).
+
+    Args:
+        log: The run's :class:`~exo_vsa.sim.log.SimLog`.
+        directory: Output folder (created).
+        exo: The simulated :class:`~exo_vsa.robot.ExoModel` (joint indices of ``q``).
+        task: The task object that ran (its stiffness history, a tunnel's geometry).
     """
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
@@ -81,20 +122,7 @@ def plot_run(log: Any, directory: str | Path, exo: Any | None = None) -> list[Pa
     axes[0].grid(alpha=0.3)
     written.append(save(fig, out / "interaction.png"))
 
-    fig, axes = _figure(2, f"{log.task}: allocator")
-    solved = np.isfinite(log.allocator_time)
-    axes[0].plot(t[solved], log.allocator_time[solved] * 1e6, ".", ms=2)
-    axes[0].set_ylabel("solve time [us]")
-    axes[1].plot(t, log.tick_time * 1e6, lw=0.5)
-    axes[1].set_ylabel("tick wall time [us]")
-    failed = log.allocator_status == 0
-    if failed.any():
-        axes[0].plot(t[failed], np.zeros(failed.sum()), "rx", label="safe command")
-        axes[0].legend(fontsize=8)
-    for ax in axes:
-        ax.grid(alpha=0.3)
-    axes[-1].set_xlabel("time [s]")
-    written.append(save(fig, out / "allocator.png"))
+    written.append(plot_allocator(log, out))
 
     fig, axes = _figure(3, f"{log.task}: hand position")
     for k, label in enumerate("xyz"):
@@ -106,4 +134,272 @@ def plot_run(log: Any, directory: str | Path, exo: Any | None = None) -> list[Pa
     axes[0].legend(fontsize=8)
     axes[-1].set_xlabel("time [s]")
     written.append(save(fig, out / "hand.png"))
+    written.append(plot_hand_path(log, out, task))
+    if getattr(task, "stiffness_history", None):
+        written.append(plot_aan_stiffness(log, task, out))
+    if cuff_force_arrays(log):
+        written.append(plot_cuff_forces(log, out))
     return written
+
+
+def plot_allocator(log: Any, directory: Path) -> Path:
+    """``allocator.png``: status counts, solve-time and tick-time histograms [µs]."""
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.4), gridspec_kw={"width_ratios": [1, 1.6, 1.6]})
+    fig.suptitle(f"{log.task}: allocator")
+    status = np.asarray(log.allocator_status)
+    labels = ("solved", "safe command", "between solves")
+    counts = [int(np.sum(status == 1)), int(np.sum(status == 0)), int(np.sum(status == -1))]
+    bars = axes[0].bar(labels, counts, color=["tab:green", "tab:red", "0.7"])
+    axes[0].bar_label(bars, [f"{c}" for c in counts], fontsize=8)
+    axes[0].set_ylabel("ticks [-]")
+    axes[0].set_title("status", fontsize=10)
+    axes[0].tick_params(axis="x", labelrotation=20, labelsize=8)
+    for ax, values, name in (
+        (axes[1], log.allocator_time, "solve time"),
+        (axes[2], log.tick_time, "tick wall time"),
+    ):
+        micro = np.asarray(values, dtype=float) * 1e6
+        micro = micro[np.isfinite(micro)]
+        ax.set_xlabel(f"{name} [µs]")
+        ax.set_title(name, fontsize=10)
+        if micro.size == 0:
+            ax.text(0.5, 0.5, "no samples", ha="center", transform=ax.transAxes)
+            continue
+        # log-spaced bins: a first solve (compilation, cold caches) can be 1000x the median
+        low, high = max(float(micro.min()), 0.1), max(float(micro.max()), 0.2)
+        ax.hist(np.clip(micro, low, high), bins=np.geomspace(low, high * 1.01, 40), alpha=0.8)
+        ax.set_xscale("log")
+        for q, style in ((50, "-"), (99, "--")):
+            value = float(np.percentile(micro, q))
+            ax.axvline(value, color="k", ls=style, lw=1, label=f"p{q} {value:.0f} µs")
+        ax.set_ylabel("count [-]")
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+    return save(fig, directory / "allocator.png")
+
+
+def _tunnel_geometry(task: Any) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """(path (M, 3) [m], tangent (3,), wall offset [m]) of a haptic tunnel task, else None."""
+    path, tangent = getattr(task, "path", None), getattr(task, "tangent", None)
+    params = getattr(task, "params", None)
+    across = getattr(params, "stiffness_across", None)
+    if path is None or tangent is None or not across:
+        return None
+    return np.asarray(path), np.asarray(tangent), TUNNEL_WALL_FORCE / float(across)
+
+
+def plot_hand_path(log: Any, directory: Path, task: Any | None = None) -> Path:
+    """``hand_path.png``: the hand path from above (forward, medial) and from the side
+    (forward, up) [mm] relative to the reference's start, with the reference and, for a
+    haptic tunnel, its walls (the offset where it pushes back with :data:`TUNNEL_WALL_FORCE`)."""
+    plt = pyplot()
+    hand = np.asarray(log.hand_position, dtype=float)
+    reference = np.asarray(log.hand_ref, dtype=float)
+    has_ref = bool(np.isfinite(reference).all(axis=1).any())
+    origin = reference[np.isfinite(reference).all(axis=1)][0] if has_ref else hand[0]
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.6))
+    fig.suptitle(f"{log.task}: hand path (exoskeleton frame, relative to the start)")
+    tunnel = _tunnel_geometry(task)
+    views = ((0, 1, "from above", "medial y [mm]"), (0, 2, "from the side", "up z [mm]"))
+    for ax, (i, j, title, ylabel) in zip(axes, views, strict=True):
+        ax.plot(*((hand[:, [i, j]] - origin[[i, j]]) * 1e3).T, lw=1.2, label="hand")
+        if has_ref:
+            ax.plot(
+                *((reference[:, [i, j]] - origin[[i, j]]) * 1e3).T, "k--", lw=1, label="reference"
+            )
+        if tunnel is not None:
+            path, tangent, offset = tunnel
+            normal = np.cross([0.0, 0.0, 1.0], tangent) if j == 1 else np.array([0.0, 0.0, 1.0])
+            for sign in (-1, 1):
+                wall = (path + sign * offset * normal - origin)[:, [i, j]] * 1e3
+                ax.plot(*wall.T, color="tab:red", lw=1.5, label="tunnel wall" if sign < 0 else None)
+        ax.plot(0, 0, "ko", ms=4)
+        ax.set_xlabel("forward x [mm]")
+        ax.set_ylabel(ylabel)
+        ax.set_title(title, fontsize=10)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    if tunnel is not None:
+        fig.text(
+            0.5,
+            0.01,
+            f"Tunnel walls at ±{tunnel[2] * 1e3:.0f} mm: where the across-path stiffness "
+            f"pushes back with {TUNNEL_WALL_FORCE:g} N (the tunnel is a spring, not a wall).",
+            ha="center",
+            fontsize=8,
+        )
+    return save(fig, directory / "hand_path.png", caption_lines=int(tunnel is not None))
+
+
+def plot_aan_stiffness(log: Any, task: Any, directory: Path) -> Path:
+    """``aan_stiffness.png``: the task's assist-as-needed stiffness K(t) [N/m] and the hand
+    stiffness the allocator achieved (eigenvalues of the logged Cartesian stiffness)."""
+    plt = pyplot()
+    history = np.asarray(task.stiffness_history, dtype=float)
+    fig, ax = plt.subplots(figsize=(9, 3.6))
+    ax.semilogy(history[:, 0], history[:, 1], color="k", lw=2, label="asked K (isotropic)")
+    stiffness = np.asarray(log.cartesian_stiffness, dtype=float)
+    finite = np.isfinite(stiffness).all(axis=(1, 2))
+    if finite.any():
+        sym = 0.5 * (stiffness[finite] + np.swapaxes(stiffness[finite], 1, 2))
+        eig = np.linalg.eigvalsh(sym)
+        for k, name in enumerate(("softest", "middle", "stiffest")):
+            ax.semilogy(
+                log.t[finite],
+                np.clip(eig[:, k], 1e-1, None),
+                lw=0.8,
+                label=f"achieved, {name} axis",
+            )
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("hand stiffness [N/m]")
+    ax.set_title(f"{log.task}: assist-as-needed stiffness")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    return save(fig, directory / "aan_stiffness.png")
+
+
+def cuff_force_arrays(log: Any) -> dict[str, np.ndarray]:
+    """The log's cuff force arrays (names starting ``cuff_force``, not limits), by name."""
+    arrays = getattr(log, "arrays", {})
+    return {
+        name: np.asarray(value, dtype=float)
+        for name, value in arrays.items()
+        if name.startswith("cuff_force") and "limit" not in name
+    }
+
+
+def _cuff_limit(log: Any, name: str) -> tuple[float, str] | None:
+    """(limit [N], source) for a cuff force array: the log's ``<name>_limit`` if any, else the
+    ISO/TS 15066 figure of the body region its name contains."""
+    arrays = getattr(log, "arrays", {})
+    if f"{name}_limit" in arrays:
+        return float(np.max(arrays[f"{name}_limit"])), "the log's limit"
+    for region, limit in CUFF_FORCE_LIMITS.items():
+        if region in name:
+            return limit, "ISO/TS 15066 quasi-static"
+    return None
+
+
+def plot_cuff_forces(log: Any, directory: Path) -> Path:
+    """``cuff_forces.png``: each cuff's force magnitude [N] against its body-region limit."""
+    arrays = cuff_force_arrays(log)
+    fig, axes = _figure(len(arrays), f"{log.task}: cuff forces")
+    for ax, (name, values) in zip(axes, arrays.items(), strict=True):
+        force = (
+            np.linalg.norm(values.reshape(len(values), -1), axis=1)
+            if values.ndim > 1
+            else np.abs(values)
+        )
+        ax.plot(log.t, force, label="|force|")
+        limit = _cuff_limit(log, name)
+        if limit is not None:
+            ax.axhline(
+                limit[0], color="tab:red", ls="--", label=f"limit {limit[0]:g} N ({limit[1]})"
+            )
+        ax.set_ylabel(f"{name}\n[N]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="upper right")
+    axes[-1].set_xlabel("time [s]")
+    return save(fig, directory / "cuff_forces.png")
+
+
+def plot_actuator(
+    directory: str | Path, log: Any | None = None, exo: Any | None = None, params: Any | None = None
+) -> list[Path]:
+    """Write the actuator's figures: ``torque_speed.png`` (:func:`plot_torque_speed`) and
+    ``torque_bode.png`` (:func:`plot_torque_bode`); returns the paths. Simulates the torque loop
+    (about 1.5 s): the run report adds these, ``exo-vsa demo`` does not."""
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    return [plot_torque_speed(out, log, exo, params), plot_torque_bode(out, params)]
+
+
+def plot_torque_speed(
+    directory: Path, log: Any | None = None, exo: Any | None = None, params: Any | None = None
+) -> Path:
+    """``torque_speed.png``: the envelope (:func:`~exo_vsa.experiments.frequency.
+    torque_speed_envelope`), Table I's ratings, and the run's |spring torque| against |joint
+    speed| per joint when a log is given."""
+    from exo_vsa.experiments.frequency import torque_speed_envelope
+
+    plt = pyplot()
+    envelope = torque_speed_envelope(params)
+    rpm = 60.0 / (2.0 * np.pi)
+    fig, ax = plt.subplots(figsize=(7.5, 4.6))
+    speed = np.append(envelope.speed, envelope.speed[-1]) * rpm
+    torque = np.append(envelope.torque, 0.0)
+    label = (
+        "envelope: continuous current"
+        + (", back-EMF at the supply voltage" if envelope.voltage_limited else "")
+        + ", motor speed limits"
+    )
+    ax.fill_between(speed, torque, color="tab:blue", alpha=0.12)
+    ax.plot(speed, torque, color="tab:blue", lw=2, label=label)
+    ax.plot(43.0, 55.7, "k*", ms=12, label="Table I: 55.7 N·m (held), 43 rpm (unloaded)")
+    if log is not None:
+        v = np.asarray(log.v, dtype=float)
+        q_idx = list(exo.q_indices) if exo is not None else list(range(len(log.joint_names)))
+        for j, name in enumerate(log.joint_names):
+            speed_j = np.abs(v[:, q_idx[j]]) * rpm
+            ax.plot(speed_j, np.abs(log.spring_torque[:, j]), ".", ms=3, label=f"run: {name}")
+    ax.set_xlabel("output speed [rpm]")
+    ax.set_ylabel("output torque (on the link, magnitude) [N·m]")
+    ax.set_title("DSO-VSA torque-speed envelope (constant stiffness)")
+    ax.set_xlim(0, max(50.0, 1.1 * speed.max()))
+    ax.set_ylim(0, 65)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="center right")
+    if not envelope.voltage_limited:
+        fig.text(
+            0.5,
+            0.01,
+            "The motor parameters carry no supply voltage: current and speed limits only "
+            "(a rectangle), no back-EMF line.",
+            ha="center",
+            fontsize=7.5,
+        )
+    return save(
+        fig, directory / "torque_speed.png", caption_lines=int(not envelope.voltage_limited)
+    )
+
+
+#: Pivots of the Bode plot [m]: a low and a high stiffness.
+BODE_PIVOTS = (0.020, 0.045)
+
+
+def plot_torque_bode(directory: Path, params: Any | None = None) -> Path:
+    """``torque_bode.png``: gain [dB] and phase [deg] of the held-output torque loop at a low
+    and a high stiffness (:func:`~exo_vsa.experiments.frequency.torque_frequency_response`)."""
+    from exo_vsa.experiments.frequency import torque_frequency_response
+
+    plt = pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(7.5, 5.6), sharex=True)
+    for pivot in BODE_PIVOTS:
+        response = torque_frequency_response(pivot, params)
+        label = (
+            f"{pivot * 1e3:.0f} mm pivot, {response.stiffness:.3g} N·m/rad "
+            f"(-3 dB at {response.bandwidth_hz:.1f} Hz)"
+        )
+        axes[0].semilogx(response.frequency, 20 * np.log10(response.gain), "o-", label=label)
+        axes[1].semilogx(response.frequency, response.phase_deg, "o-", label=label)
+    axes[0].axhline(-3.0, color="k", ls=":", lw=1)
+    axes[0].set_ylabel("gain |torque / command| [dB]")
+    axes[1].set_ylabel("phase [deg]")
+    axes[1].set_xlabel("frequency [Hz]")
+    axes[0].set_title(
+        f"Torque loop, output held, {response.amplitude:g} N·m per component (simulated)"
+    )
+    axes[0].legend(fontsize=8)
+    for ax in axes:
+        ax.grid(alpha=0.3, which="both")
+    fig.text(
+        0.5,
+        0.005,
+        "The torque loop's gain scales with the stiffness (torque rate = stiffness x "
+        "internal-gear rate),\nso the softer spring gives the lower torque bandwidth.",
+        ha="center",
+        fontsize=7.5,
+    )
+    return save(fig, directory / "torque_bode.png", caption_lines=2)

@@ -23,7 +23,7 @@ def _spd(seed_values, scale):
 def test_ellipsoid_axes_are_the_eigendecomposition(values, scale):
     """K a_i = lambda_i a_i for every axis, axes orthonormal and right-handed, radii = s lambda."""
     stiffness = _spd(values, scale)
-    e = ov.stiffness_ellipsoid(stiffness, metres_per_stiffness=1e-4, max_radius=1e9)
+    e = ov.stiffness_ellipsoid(stiffness, metres_per_stiffness=1e-4, max_radius=1e9, scale="linear")
     assert e.valid and not e.clipped
     np.testing.assert_allclose(e.axes.T @ e.axes, np.eye(3), atol=1e-9)
     assert np.linalg.det(e.axes) == pytest.approx(1.0)
@@ -40,10 +40,27 @@ def test_ellipsoid_axes_are_the_eigendecomposition(values, scale):
 
 
 def test_ellipsoid_of_a_diagonal_stiffness_lies_along_the_world_axes():
-    """diag(100, 400, 900) N/m: axes are +-x, y, z and radii 0.01, 0.04, 0.09 m."""
-    e = ov.stiffness_ellipsoid(np.diag([100.0, 400.0, 900.0]))
+    """diag(100, 400, 900) N/m, linear scale: axes are +-x, y, z and radii 0.01, 0.04, 0.09 m."""
+    e = ov.stiffness_ellipsoid(np.diag([100.0, 400.0, 900.0]), scale="linear")
     np.testing.assert_allclose(np.abs(e.axes), np.eye(3), atol=1e-12)
     np.testing.assert_allclose(e.radii, [0.01, 0.04, 0.09])
+
+
+def test_log_radius_adds_one_step_per_decade():
+    """Default (log) radii: 0 at 0, monotonic, + METRES_PER_DECADE per tenfold stiffness."""
+    e = ov.stiffness_ellipsoid(np.diag([0.0, 1e3, 1e4]))
+    assert e.radii[0] == 0.0
+    assert e.radii[2] - e.radii[1] == pytest.approx(ov.METRES_PER_DECADE, rel=0.01)
+    np.testing.assert_allclose(e.radii, ov.log_radius(e.eigenvalues))
+    k = np.geomspace(1.0, 1e6, 50)
+    assert np.all(np.diff(ov.log_radius(k)) > 0)
+
+
+def test_allocator_scale_stiffness_is_not_capped_on_the_log_scale():
+    """10^5 N/m (an allocator's radial stiffness) draws 0.2 m, inside the 0.3 m cap."""
+    e = ov.stiffness_ellipsoid(np.diag([200.0, 500.0, 1e5]))
+    assert e.valid and not e.clipped
+    assert e.radii.max() == pytest.approx(0.2, abs=0.001)
 
 
 def test_ellipsoid_uses_the_symmetric_part():
@@ -73,7 +90,7 @@ def test_indefinite_stiffness_is_flagged():
 
 def test_large_radii_are_clipped_and_flagged():
     """A radius above max_radius is capped at it and clipped=True."""
-    e = ov.stiffness_ellipsoid(np.diag([100.0, 1e5, 200.0]), max_radius=0.3)
+    e = ov.stiffness_ellipsoid(np.diag([100.0, 1e5, 200.0]), max_radius=0.3, scale="linear")
     assert e.clipped and e.valid
     assert e.radii.max() == pytest.approx(0.3)
     assert e.radii.min() == pytest.approx(0.01)
@@ -85,22 +102,25 @@ def test_ellipsoid_rejects_bad_input():
         ov.stiffness_ellipsoid(np.eye(2))
     with pytest.raises(ParameterError, match="metres_per_stiffness"):
         ov.stiffness_ellipsoid(np.eye(3), metres_per_stiffness=0.0)
+    with pytest.raises(ParameterError, match="scale"):
+        ov.stiffness_ellipsoid(np.eye(3), scale="cubic")
 
 
 def test_colour_map_is_log_scaled_between_its_ends():
-    """k_min is blue, k_max red, the geometric mean the middle grey; saturates outside."""
+    """k_min is pale yellow, k_max dark red, the geometric mean orange; darker when stiffer;
+    saturates outside."""
     assert ov.stiffness_fraction(1.0, 1.0, 100.0) == 0.0
     assert ov.stiffness_fraction(10.0, 1.0, 100.0) == pytest.approx(0.5)
     assert ov.stiffness_fraction(100.0, 1.0, 100.0) == 1.0
     assert ov.stiffness_fraction(0.0, 1.0, 100.0) == 0.0
     assert ov.stiffness_fraction(math.inf, 1.0, 100.0) == 1.0
-    assert ov.stiffness_colour(10.0, 1.0, 100.0) == pytest.approx((0.86, 0.86, 0.86))
-    blue, red = ov.stiffness_colour(1.0, 1.0, 100.0), ov.stiffness_colour(100.0, 1.0, 100.0)
-    assert blue[2] > blue[0] and red[0] > red[2]
-    warmth = [
-        c[0] - c[2] for c in (ov.stiffness_colour(k, 1.0, 100.0) for k in np.geomspace(1, 100, 20))
-    ]
-    assert np.all(np.diff(warmth) > 0)  # red minus blue grows with stiffness
+    assert ov.stiffness_colour(10.0, 1.0, 100.0) == pytest.approx((0.96, 0.52, 0.10))
+    pale, dark = ov.stiffness_colour(1.0, 1.0, 100.0), ov.stiffness_colour(100.0, 1.0, 100.0)
+    assert min(pale) > 0.5 and max(dark) < 0.6
+    for colour in (pale, dark):  # never blue: the actuator cylinders and the sky are
+        assert colour[0] > colour[2]
+    brightness = [sum(ov.stiffness_colour(k, 1.0, 100.0)) for k in np.geomspace(1, 100, 20)]
+    assert np.all(np.diff(brightness) < 0)  # darker when stiffer
     with pytest.raises(ParameterError):
         ov.stiffness_fraction(5.0, 10.0, 1.0)
 

@@ -42,6 +42,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", type=Path, help="output folder (default out/<task>)")
     parser.add_argument("--html", type=Path, help="also write a self-contained HTML replay")
     parser.add_argument(
+        "--report",
+        type=Path,
+        metavar="FILE.html",
+        help="also write one self-contained HTML page: metrics, plots (with the actuator's "
+        "torque-speed envelope and Bode plot) and the replay (--html, else OUT/replay.html)",
+    )
+    parser.add_argument(
         "--json", action="store_true", help="print the metrics as JSON (SI units, as metrics.json)"
     )
     parser.add_argument(
@@ -84,8 +91,9 @@ def run(args: argparse.Namespace) -> int:
         kwargs["impairment"] = args.impairment
     task = cls(**kwargs)
     out = ensure_writable(args.out or Path("out") / args.task)  # before any work is done
-    if args.html is not None:
-        ensure_writable(args.html.parent)
+    for extra in (args.html, args.report):
+        if extra is not None:
+            ensure_writable(extra.parent)
     exo = load_exoskeleton(anthropometry=patient)
     viewer = None
     if args.live:
@@ -101,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if viewer is not None:
             viewer.close()
-    plots = plot_run(log, out, exo)
+    plots = plot_run(log, out, exo, task)
     if args.json:
         print(json.dumps(jsonable(log.metrics), indent=2, allow_nan=False))
     else:
@@ -111,13 +119,26 @@ def run(args: argparse.Namespace) -> int:
         f"wrote {out / 'log.npz'}, {out / 'metrics.json'} and {len(plots)} plots in {out}/",
         file=sys.stderr,
     )
-    if args.html is not None:
+    replay = args.html if args.html is not None else out / "replay.html"
+    if args.html is not None or args.report is not None:
         from exo_vsa.viz import write_html_replay
 
-        info = write_html_replay(args.html, None, log.viz_mapping(), title=f"exo_vsa {args.task}")
+        info = write_html_replay(replay, None, log.viz_mapping(), title=f"exo_vsa {args.task}")
         print(
-            f"wrote {args.html} ({info.size_bytes / 1e6:.2f} MB, {info.frames} frames at "
+            f"wrote {replay} ({info.size_bytes / 1e6:.2f} MB, {info.frames} frames at "
             f"{info.fps:g} fps)",
+            file=sys.stderr,
+        )
+    if args.report is not None:
+        from exo_vsa.report import plot_actuator
+        from exo_vsa.run_report import write_run_report
+
+        plots += plot_actuator(out, log, exo)
+        rows = clinical_rows(log.metrics, [*COMMON, *task.metrics(log)])
+        report = write_run_report(args.report, log, rows, plots, replay)
+        print(
+            f"wrote {args.report} ({report.size_bytes / 1e6:.2f} MB: metrics, "
+            f"{len(report.figures)} plots, replay)",
             file=sys.stderr,
         )
     return 0

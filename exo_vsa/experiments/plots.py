@@ -34,7 +34,8 @@ def stiffness_law(series: dict[str, Any], directory: Path) -> Path:
 
 
 def calibration(series: dict[str, Any], directory: Path) -> Path:
-    """Torque-deflection loops at each pivot with the model's line."""
+    """Torque-deflection loops at each pivot with the model's line, in the API's sign: the
+    spring torque on the link, ``-stiffness * theta_tau`` (the paper plots its negative)."""
     plt = pyplot()
     p = DSOVSAParams()
     fig, ax = plt.subplots(figsize=(6, 4))
@@ -43,13 +44,13 @@ def calibration(series: dict[str, Any], directory: Path) -> Path:
             continue
         color = f"C{index // 2}"
         ax.plot(
-            np.degrees(x), -y, color=color, lw=4, alpha=0.5, label=f"simulated {pivot * 1e3:.0f} mm"
+            np.degrees(x), y, color=color, lw=4, alpha=0.5, label=f"simulated {pivot * 1e3:.0f} mm"
         )
         line = np.linspace(x.min(), x.max(), 2)
-        ax.plot(np.degrees(line), float(vsm.stiffness(p, pivot)) * line, "k--", lw=1)
-    ax.set_xlabel("deflection theta_tau [deg]")
-    ax.set_ylabel("spring torque (paper sign) [N·m]")
-    ax.set_title("Stiffness calibration (black dashed: model law)")
+        ax.plot(np.degrees(line), -float(vsm.stiffness(p, pivot)) * line, "k--", lw=1)
+    ax.set_xlabel("deflection theta_tau = theta_o - theta_pos [deg]")
+    ax.set_ylabel("spring torque on the link [N·m]")
+    ax.set_title("Stiffness calibration (black dashed: model law, -k theta_tau)", fontsize=10)
     ax.legend(fontsize=7)
     ax.grid(True, alpha=0.3)
     return save(fig, directory / "calibration.png")
@@ -151,8 +152,19 @@ def nominal(series: dict[str, Any], directory: Path) -> Path:
     axes[1].axhline(43.0, ls="--", color="k", label="Table I 43 rpm")
     axes[1].set_ylabel("output speed [rpm]")
     axes[1].set_title("Nominal speed (constant stiffness, unloaded)")
+    peak = float(np.max(np.abs(torque.torque)))
     for ax in axes:
         ax.set_xlabel("time [s]")
         ax.legend()
         ax.grid(True, alpha=0.3)
-    return save(fig, directory / "nominal.png")
+    fig.text(
+        0.01,
+        0.01,
+        f"The {peak:.0f} N·m peak in the first 0.1 s is not the rating: the motors, at their "
+        "current limit from the start, accelerate their rotors (inertia reflected through\nthe "
+        "gears) into the stiff rigid-mode spring, and a step of torque on a spring and an "
+        "inertia overshoots to about twice its static value. The current limit holds\nthe "
+        "mean at 55.7 N·m once the ringing has died out: the figure Table I rates.",
+        fontsize=7.5,
+    )
+    return save(fig, directory / "nominal.png", caption_lines=3)

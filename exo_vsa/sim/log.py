@@ -169,6 +169,7 @@ class SimLog:
         mapping["joint_names"] = np.array(self.joint_names)
         mapping["urdf_xml"] = np.array(self.urdf_xml)
         mapping["hand_frame"] = np.array(self.hand_frame)
+        mapping["task"] = np.array(self.task)
         return mapping
 
     @property

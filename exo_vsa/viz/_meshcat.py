@@ -27,6 +27,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Sequence
+from html import escape as html_escape
 from pathlib import Path
 from typing import Any
 
@@ -119,15 +120,50 @@ def set_box(
     vis[path].set_object(mg.Box([float(x) for x in lengths]), material)
 
 
-def set_ring(
-    vis: meshcat.Visualizer, path: str, radius: float, height: float, rgb: Sequence[float]
+class _Torus(mg.Geometry):
+    """three.js ``TorusGeometry``: a ring of ``radius`` [m] and ``tube`` [m] about the local z."""
+
+    def __init__(self, radius: float, tube: float) -> None:
+        super().__init__()
+        self.radius, self.tube = float(radius), float(tube)
+
+    def lower(self, object_data: Any) -> dict[str, Any]:
+        return {
+            "uuid": self.uuid,
+            "type": "TorusGeometry",
+            "radius": self.radius,
+            "tube": self.tube,
+            "radialSegments": 12,
+            "tubularSegments": 36,
+        }
+
+
+def set_torus(
+    vis: meshcat.Visualizer, path: str, radius: float, tube: float, rgb: Sequence[float]
 ) -> None:
-    """Draw a cylinder of ``radius`` and ``height`` [m] whose axis is the node's local z."""
-    # meshcat's cylinder axis is its local y; rotate it onto z.
+    """Draw a ring (torus) of ``radius`` and tube radius ``tube`` [m] about the node's local z."""
+    vis[path].set_object(_Torus(radius, tube), mg.MeshPhongMaterial(color=colour_int(rgb)))
+
+
+def set_cylinder(
+    vis: meshcat.Visualizer,
+    path: str,
+    radius: float,
+    length: float,
+    rgb: Sequence[float],
+    opacity: float = 1.0,
+) -> None:
+    """Draw a cylinder of ``radius`` and ``length`` [m] along the node's local z."""
     rotate_y_to_z = np.array([[1, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1.0]])
-    ring = type("_RingZ", (mg.Cylinder,), {"intrinsic_transform": lambda self: rotate_y_to_z})
-    material = mg.MeshPhongMaterial(color=colour_int(rgb))
-    vis[path].set_object(ring(height, radius), material)
+    shape = type("_CylinderZ", (mg.Cylinder,), {"intrinsic_transform": lambda self: rotate_y_to_z})
+    material = mg.MeshPhongMaterial(color=colour_int(rgb), opacity=opacity, transparent=opacity < 1)
+    vis[path].set_object(shape(length, radius), material)
+
+
+def set_wire_sphere(vis: meshcat.Visualizer, path: str, radius: float, rgb: Sequence[float]):
+    """Draw a wireframe sphere of ``radius`` [m] (a target drawn around an achieved solid)."""
+    material = mg.MeshBasicMaterial(color=colour_int(rgb), wireframe=True)
+    vis[path].set_object(mg.Sphere(radius), material)
 
 
 def set_polyline(
@@ -149,17 +185,33 @@ def set_property(vis: meshcat.Visualizer, path: str, key: str, value: Any) -> No
     vis[path].set_property(key, value)
 
 
-def frame_scene(vis: meshcat.Visualizer, centre: np.ndarray, camera_offset: np.ndarray) -> None:
+def frame_scene(
+    vis: meshcat.Visualizer,
+    centre: np.ndarray,
+    camera_offset: np.ndarray,
+    floor_z: float | None = None,
+    axes: bool = True,
+) -> None:
     """Aim meshcat's camera at ``centre`` from ``centre + camera_offset`` (world, Z up) [m].
 
     meshcat 0.3's orbit camera always looks at the world origin (no ``set_cam_target``), so the
     drawn scene (``/meshcat``), the grid and the axes are shifted by ``-centre`` together: the
     picture is the same as a camera aimed at ``centre``, and orbiting turns around the robot.
+
+    Args:
+        floor_z: Height [m] (world) of meshcat's grid, the floor; None leaves it at z = 0.
+        axes: False hides meshcat's unlabelled red/green/blue world axes.
     """
     shift = np.eye(4)
     shift[:3, 3] = -np.asarray(centre, dtype=float)
     for path in (ROOT, "/Grid", "/Axes"):
         vis[path].set_transform(shift)
+    if floor_z is not None:
+        grid = shift.copy()
+        grid[2, 3] += float(floor_z)
+        vis["/Grid"].set_transform(grid)
+    if not axes:
+        vis["/Axes"].set_property("visible", False)
     x, y, z = (float(c) for c in camera_offset)
     vis[CAMERA_NODE].set_property("position", [x, z, -y])
 
@@ -243,9 +295,11 @@ _HTML = """<!DOCTYPE html>
 <html>
 <head><meta charset="utf-8"><title>{title}</title>
 <style>body {{ margin: 0; }} #meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
+{style}
 </style></head>
 <body>
 <div id="meshcat-pane"></div>
+{overlay}
 <script>
 {viewer_js}
 </script>
@@ -263,23 +317,44 @@ for (var i = 0; i < exoVsaCommands.length; i++) {{
   viewer.handle_command_bytearray(exoVsaBytes(exoVsaCommands[i]));
 }}
 </script>
+{script}
 </body>
 </html>
 """
 
 
-def static_html(commands: Sequence[dict[str, Any]], title: str = "exo_vsa replay") -> str:
+def static_html(
+    commands: Sequence[dict[str, Any]],
+    title: str = "exo_vsa replay",
+    overlay: str = "",
+    style: str = "",
+    script: str = "",
+) -> str:
     """Return a self-contained HTML page that replays lowered meshcat ``commands`` in order.
 
     meshcat's ``main.min.js`` is inlined and each command is a base64 msgpack string decoded
     synchronously (meshcat's own ``static_html`` uses ``fetch`` on data URLs, whose completion
     order is not guaranteed, and needs a running server).
+
+    Args:
+        commands: Lowered meshcat commands.
+        title: Page title (HTML-escaped here).
+        overlay: HTML drawn over the 3D view (legend, readout), inserted as given.
+        style: CSS added to the page's style sheet.
+        script: A ``<script>`` element run after the scene is loaded (``viewer`` is defined).
     """
     encoded = ",\n".join(
         '"' + base64.b64encode(umsgpack.packb(cmd)).decode("ascii") + '"' for cmd in commands
     )
     viewer_js = _VIEWER_JS.read_text(encoding="utf-8").replace("</script", "<\\/script")
-    return _HTML.format(title=title, viewer_js=viewer_js, commands=encoded)
+    return _HTML.format(
+        title=html_escape(title),
+        viewer_js=viewer_js,
+        commands=encoded,
+        overlay=overlay,
+        style=style,
+        script=script,
+    )
 
 
 def decode_html_commands(html: str) -> list[dict[str, Any]]:

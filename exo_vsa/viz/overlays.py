@@ -1,13 +1,16 @@
 """Overlay geometry as pure functions of the logged state (no meshcat here).
 
 - :func:`stiffness_ellipsoid`: the hand's Cartesian stiffness ellipsoid. Its axes are the
-  eigenvectors of the (symmetric part of the) achieved 3x3 stiffness [N/m] and each radius is
-  **proportional to the stiffness** along that axis: ``radius_i = metres_per_stiffness * k_i``
-  (default 0.1 m per 1000 N/m), so a long axis means a stiff direction. Radii above
+  eigenvectors of the (symmetric part of the) achieved 3x3 stiffness [N/m] and each radius
+  grows with the **logarithm of the stiffness** along that axis (:func:`log_radius`:
+  ``radius = metres_per_decade * log10(1 + k / STIFFNESS_UNIT)``, 5 cm per decade above
+  10 N/m: 100 N/m draws 5.2 cm, 1000 N/m 10 cm, 10^4 N/m 15 cm), so a long axis means a stiff
+  direction and an allocator's 10^4-10^5 N/m radial stiffness no longer draws a cigar.
+  ``scale="linear"`` keeps the proportional radius (``metres_per_stiffness * k``). Radii above
   ``max_radius`` are clipped and the record says so; a matrix with a non-finite entry or a
   negative eigenvalue gives an invalid record (drawn hidden), never an exception mid-replay.
 - :func:`stiffness_colour`: joint stiffness [N·m/rad] to RGB on a log scale between a minimum and
-  a maximum (blue = compliant, grey = middle, red = stiff).
+  a maximum (pale yellow = compliant, orange = middle, dark red = stiff).
 - :func:`torque_bar_length`: spring torque [N·m] to a signed bar length [m].
 - :func:`hand_path`: a reference hand path (N, 3) [m] as a decimated polyline without NaN rows.
 """
@@ -21,8 +24,12 @@ import numpy as np
 
 from exo_vsa.exceptions import ParameterError
 
-#: Default ellipsoid scale [m per N/m]: 1000 N/m draws a 0.1 m radius.
+#: Linear ellipsoid scale [m per N/m] (``scale="linear"``): 1000 N/m draws a 0.1 m radius.
 METRES_PER_STIFFNESS = 1e-4
+#: Log ellipsoid scale (the default): radius per decade of stiffness [m].
+METRES_PER_DECADE = 0.05
+#: Stiffness [N/m] below which the log radius shrinks to zero (``log10(1 + k / unit)``).
+STIFFNESS_UNIT = 10.0
 #: Default cap of an ellipsoid radius [m], about an upper arm's length.
 MAX_ELLIPSOID_RADIUS = 0.3
 #: Default joint-stiffness colour range [N·m/rad]: the DSO-VSA's stiffness law with the default
@@ -33,8 +40,10 @@ METRES_PER_NEWTON_METRE = 0.01
 #: Default cap of a torque bar [m].
 MAX_BAR_LENGTH = 0.25
 
-# Colour stops (blue, light grey, red), a diverging map readable on meshcat's sky background.
-_STOPS = np.array([[0.23, 0.30, 0.75], [0.86, 0.86, 0.86], [0.71, 0.02, 0.15]])
+# Colour stops (pale yellow, orange, dark red): a sequential map that stands out against
+# meshcat's blue sky and the exoskeleton's blue actuator cylinders (a blue end would vanish
+# into them), darker meaning stiffer.
+_STOPS = np.array([[1.0, 0.95, 0.55], [0.96, 0.52, 0.10], [0.55, 0.0, 0.08]])
 
 
 @dataclass(frozen=True)
@@ -58,22 +67,40 @@ class Ellipsoid:
     reason: str = ""
 
 
+def log_radius(
+    stiffness: np.ndarray | float, metres_per_decade: float = METRES_PER_DECADE
+) -> np.ndarray:
+    """Return the drawn radius [m] of a stiffness [N/m] on the log scale (module docstring).
+
+    ``metres_per_decade * log10(1 + k / STIFFNESS_UNIT)``: 0 at 0, monotonic, one
+    ``metres_per_decade`` more for every tenfold stiffness above ~100 N/m.
+    """
+    values = np.maximum(np.asarray(stiffness, dtype=float), 0.0)
+    return metres_per_decade * np.log10(1.0 + values / STIFFNESS_UNIT)
+
+
 def stiffness_ellipsoid(
     stiffness: np.ndarray,
     metres_per_stiffness: float = METRES_PER_STIFFNESS,
     max_radius: float = MAX_ELLIPSOID_RADIUS,
+    scale: str = "log",
 ) -> Ellipsoid:
-    """Return the ellipsoid of a 3x3 Cartesian stiffness: axes = eigenvectors, radii ∝ stiffness.
+    """Return the ellipsoid of a 3x3 Cartesian stiffness: axes = eigenvectors, radii grow with
+    the stiffness along each axis (log scale by default, see :func:`log_radius`).
 
     Args:
         stiffness: (3, 3) achieved Cartesian stiffness at the hand [N/m]; its symmetric part
             ``(K + K^T) / 2`` is decomposed (the antisymmetric part stores no energy).
-        metres_per_stiffness: Radius per unit stiffness [m / (N/m)], > 0.
+        metres_per_stiffness: Radius per unit stiffness [m / (N/m)], > 0 (``scale="linear"``).
         max_radius: Largest drawn radius [m], > 0; larger radii are capped and flagged.
+        scale: ``"log"`` (radius = :func:`log_radius`) or ``"linear"`` (radius ∝ stiffness).
 
     Raises:
-        ParameterError: ``stiffness`` is not 3x3 or a scale is not positive.
+        ParameterError: ``stiffness`` is not 3x3, a scale is not positive or ``scale`` is
+            unknown.
     """
+    if scale not in ("log", "linear"):
+        raise ParameterError("scale", scale, "'log' or 'linear'")
     matrix = np.asarray(stiffness, dtype=float)
     if matrix.shape != (3, 3):
         raise ParameterError("stiffness", matrix.shape, "a (3, 3) matrix [N/m]")
@@ -90,7 +117,7 @@ def stiffness_ellipsoid(
     if eigenvalues[0] < 0.0:
         reason = f"negative eigenvalue {eigenvalues[0]:.6g} N/m (not positive semidefinite)"
         return Ellipsoid(axes, eigenvalues, np.zeros(3), False, False, reason)
-    radii = metres_per_stiffness * eigenvalues
+    radii = metres_per_stiffness * eigenvalues if scale == "linear" else log_radius(eigenvalues)
     clipped = bool(np.any(radii > max_radius))
     return Ellipsoid(axes, eigenvalues, np.minimum(radii, max_radius), True, clipped)
 
@@ -131,12 +158,13 @@ def stiffness_colour(
     k_min: float = STIFFNESS_COLOUR_RANGE[0],
     k_max: float = STIFFNESS_COLOUR_RANGE[1],
 ) -> tuple[float, float, float]:
-    """Return the RGB colour of a joint stiffness [N·m/rad] on a log scale (blue -> grey -> red).
+    """Return the RGB colour of a joint stiffness [N·m/rad] on a log scale (pale yellow ->
+    orange -> dark red).
 
     Args:
         stiffness: Joint stiffness [N·m/rad]; outside [k_min, k_max] the colour saturates.
-        k_min: Stiffness drawn blue [N·m/rad].
-        k_max: Stiffness drawn red [N·m/rad].
+        k_min: Stiffness drawn pale yellow [N·m/rad].
+        k_max: Stiffness drawn dark red [N·m/rad].
     """
     return colour_at(stiffness_fraction(stiffness, k_min, k_max))
 

@@ -2,10 +2,13 @@
 
 :func:`write_html_replay` samples a SimLog at ``fps`` (default 30), draws the robot through
 Pinocchio's ``MeshcatVisualizer`` into a recording meshcat window, turns the per-frame placements
-of every moving visual into animation tracks, adds the overlays (stiffness ellipsoid at the hand,
-joint stiffness collars, spring torque bars, reference path, target), frames the camera on the
-robot and writes one HTML page with meshcat's viewer script inlined. Nothing in the page loads
-from the network.
+of every moving visual into animation tracks, adds the overlays (stiffness ellipsoid at the hand
+and the task's target ellipsoid when the log has one, joint stiffness rings, spring torque bars,
+reference path, target), draws the patient's body and the floor around an arm exoskeleton
+(:mod:`exo_vsa.viz.body`), frames the camera on the robot and writes one HTML page with
+meshcat's viewer script inlined, a title with the task's name and a time readout, and a legend
+with the collar colour bar (:mod:`exo_vsa.viz.legend`). Nothing in the page loads from the
+network.
 """
 
 from __future__ import annotations
@@ -20,8 +23,17 @@ import numpy as np
 
 from exo_vsa.exceptions import ParameterError
 from exo_vsa.viz import _meshcat
+from exo_vsa.viz import body as body_geometry
 from exo_vsa.viz import overlays as ov
-from exo_vsa.viz.scene import ELLIPSOID, JOINTS, RobotScene, load_log
+from exo_vsa.viz.legend import STYLE, LegendContent, legend_html, readout_script
+from exo_vsa.viz.scene import (
+    ELLIPSOID,
+    JOINTS,
+    TARGET_ELLIPSOID,
+    TARGET_STIFFNESS_KEYS,
+    RobotScene,
+    load_log,
+)
 
 #: Collar colours in the replay (the log scale split in this many bins).
 COLOUR_BINS = 9
@@ -46,6 +58,8 @@ class ReplayInfo:
         ellipsoid_clipped_frames: Frames with an ellipsoid radius capped at its maximum.
         torque_clipped_frames: Frames with a torque bar capped (or a NaN torque).
         stiffness_range: (k_min, k_max) of the collar colour scale [N·m/rad].
+        stature: Height [m] of the drawn body, or None when no body is drawn.
+        target_ellipsoid: Whether the task's target stiffness ellipsoid is drawn.
     """
 
     path: Path
@@ -58,6 +72,8 @@ class ReplayInfo:
     ellipsoid_clipped_frames: int
     torque_clipped_frames: int
     stiffness_range: tuple[float, float]
+    stature: float | None = None
+    target_ellipsoid: bool = False
 
 
 def frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
@@ -106,6 +122,9 @@ def write_html_replay(
     show_model: bool = True,
     autoplay: bool = True,
     title: str = "exo_vsa replay",
+    body: bool | None = None,
+    task: str | None = None,
+    legend: bool = True,
 ) -> ReplayInfo:
     """Write a self-contained HTML replay of a SimLog; return what was written.
 
@@ -125,6 +144,11 @@ def write_html_replay(
         autoplay: Play (looping) when the page opens; False shows frame 0 until "play" in
             meshcat's Animations panel is pressed (a deterministic picture, for tests).
         title: HTML page title.
+        body: Draw the patient's body and put the floor under the feet; None (default): when
+            the model is an arm exoskeleton (:attr:`RobotScene.is_arm_exoskeleton`). The
+            stature comes from the model (:meth:`RobotScene.stature`).
+        task: Task name in the page's title line; None: the log's ``task`` if it has one.
+        legend: Draw the title, time readout and legend over the view.
 
     Raises:
         ParameterError: Bad ``fps``, log layout, or no URDF given or logged.
@@ -143,6 +167,12 @@ def write_html_replay(
     if arrays["q"].shape[1] != scene.model.nq:
         raise ParameterError("q", arrays["q"].shape, f"(N, nq={scene.model.nq}) for this URDF")
     k_range = stiffness_range or _stiffness_range(arrays)
+    if task is None:
+        task = str(arrays["task"].item()) if "task" in arrays else ""
+    draw_body = scene.is_arm_exoskeleton if body is None else body
+    stature = scene.stature() if draw_body else None
+    target_key = next((key for key in TARGET_STIFFNESS_KEYS if key in arrays), None)
+    draw_target = overlays and target_key is not None
 
     index = frame_indices(arrays["t"], fps)
     times = np.arange(len(index)) / fps
@@ -150,6 +180,10 @@ def write_html_replay(
     viz = scene.attach(vis, show_overlays=overlays, colour_bins=COLOUR_BINS)
     if overlays:
         scene.draw_static(vis, arrays)
+        if draw_target:
+            scene.draw_target_ellipsoid(vis)
+    if stature is not None:
+        scene.draw_body(vis, stature)
 
     # Let Pinocchio place every visual at every frame; keep its set_transform commands as tracks.
     start = len(window.commands)
@@ -175,7 +209,11 @@ def write_html_replay(
     if overlays:
         root = _meshcat.ROOT
         hand = arrays["hand_position"][index] if "hand_position" in arrays else np.array(hands)
-        invalid, clipped = _ellipsoid_tracks(clips, times, arrays, index, hand)
+        stiffness = arrays.get("cartesian_stiffness")
+        invalid, clipped = _ellipsoid_tracks(clips, times, stiffness, index, hand, ELLIPSOID)
+        if draw_target:
+            target = arrays[str(target_key)]
+            _ellipsoid_tracks(clips, times, target, index, hand, TARGET_ELLIPSOID)
         torque_clipped = _joint_tracks(clips, times, arrays, index, scene, joint_frames, k_range)
         clips = {(k if k.startswith("/") else f"{root}/{k}"): v for k, v in clips.items()}
 
@@ -186,15 +224,35 @@ def write_html_replay(
             extra.append(arrays[key][index])
     if "target" in arrays:
         extra.append(arrays["target"][None, :])
+    if stature is not None:
+        extra.append(body_geometry.framing_points(stature))
     centre, offset = scene.framing(arrays["q"][sample], np.vstack(extra))
-    _meshcat.frame_scene(vis, centre, offset)
+    floor = body_geometry.floor_height(stature) + 0.002 if stature is not None else None
+    _meshcat.frame_scene(vis, centre, offset, floor_z=floor, axes=False)
     if not show_model:
         _meshcat.set_property(vis, _meshcat.ROOT, "visible", False)
     window.commands.append(_meshcat.animation_command(clips, fps, play=autoplay))
 
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(_meshcat.static_html(window.commands, title=title), encoding="utf-8")
+    t0 = float(arrays["t"][0])
+    page: dict[str, str] = {}
+    if legend:
+        content = LegendContent(
+            task=task,
+            t0=t0,
+            duration=(len(index) - 1) / fps,
+            stiffness_range=k_range,
+            colour_bins=COLOUR_BINS,
+            overlays=overlays,
+            target_ellipsoid=draw_target,
+            reference="hand_reference" in arrays
+            and bool(np.isfinite(arrays["hand_reference"]).all(axis=1).any()),
+            target_point="target" in arrays,
+            stature=stature,
+        )
+        page = {"overlay": legend_html(content), "style": STYLE, "script": readout_script(t0)}
+    out.write_text(_meshcat.static_html(window.commands, title=title, **page), encoding="utf-8")
     return ReplayInfo(
         path=out,
         frames=len(index),
@@ -206,16 +264,18 @@ def write_html_replay(
         ellipsoid_clipped_frames=clipped,
         torque_clipped_frames=torque_clipped,
         stiffness_range=k_range,
+        stature=stature,
+        target_ellipsoid=draw_target,
     )
 
 
-def _ellipsoid_tracks(clips, times, arrays, index, hand) -> tuple[int, int]:
-    """Add the ellipsoid's pose and scale tracks; return (invalid, clipped) frame counts."""
+def _ellipsoid_tracks(clips, times, stiffness, index, hand, node) -> tuple[int, int]:
+    """Add an ellipsoid's pose and scale tracks at ``node`` for the (N, 3, 3) ``stiffness``
+    [N/m] (None: hidden); return (invalid, clipped) frame counts."""
     count = len(index)
     rotations = np.tile(np.eye(3), (count, 1, 1))
     radii = np.full((count, 3), HIDDEN)
     invalid = clipped = 0
-    stiffness = arrays.get("cartesian_stiffness")
     for f, i in enumerate(index):
         if stiffness is None:
             invalid += 1
@@ -229,8 +289,8 @@ def _ellipsoid_tracks(clips, times, arrays, index, hand) -> tuple[int, int]:
     matrices = np.tile(np.eye(4), (count, 1, 1))
     matrices[:, :3, :3] = rotations
     matrices[:, :3, 3] = np.where(np.isfinite(hand), hand, 0.0)
-    clips[ELLIPSOID] = _tracks_of_transforms(times, matrices)
-    clips[f"{ELLIPSOID}/shape"] = [_meshcat.track("scale", "vector3", times, radii)]
+    clips[node] = _tracks_of_transforms(times, matrices)
+    clips[f"{node}/shape"] = [_meshcat.track("scale", "vector3", times, radii)]
     return invalid, clipped
 
 

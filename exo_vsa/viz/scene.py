@@ -12,8 +12,10 @@ SimLog layout (N samples): ``t`` (N,) [s]; ``q`` (N, nq) [rad]; optional ``v`` (
 ``urdf_xml`` (0-d str); ``hand_frame`` (0-d str).
 
 Node layout (under meshcat's ``/meshcat`` root): ``pinocchio/visuals/<geometry>`` (Pinocchio's),
-``overlays/ellipsoid`` (+ ``/shape``), ``overlays/joints/<joint>`` (+ ``/collar``, ``/torque``),
-``overlays/reference``, ``overlays/target``.
+``overlays/ellipsoid`` (+ ``/shape``), ``overlays/target_ellipsoid`` (+ ``/shape``, drawn when
+the log carries a target stiffness, :data:`TARGET_STIFFNESS_KEYS`), ``overlays/joints/<joint>``
+(+ ``/collar``, ``/torque``), ``overlays/reference``, ``overlays/target``, ``body/<part>`` (the
+patient's body and the floor, :mod:`exo_vsa.viz.body`).
 """
 
 from __future__ import annotations
@@ -30,15 +32,24 @@ import pinocchio as pin
 from exo_vsa.exceptions import ParameterError, URDFError
 from exo_vsa.robot.urdf_guard import MAX_URDF_BYTES, check_urdf, decode_utf8
 from exo_vsa.sim.log import read_npz
-from exo_vsa.viz import _meshcat, overlays
+from exo_vsa.viz import _meshcat, body, overlays
 
 OVERLAYS = "overlays"
 ELLIPSOID = f"{OVERLAYS}/ellipsoid"
 JOINTS = f"{OVERLAYS}/joints"
 REFERENCE = f"{OVERLAYS}/reference"
 TARGET = f"{OVERLAYS}/target"
-#: Collar (joint stiffness colour) radius and thickness [m].
-COLLAR_RADIUS, COLLAR_HEIGHT = 0.06, 0.015
+TARGET_ELLIPSOID = f"{OVERLAYS}/target_ellipsoid"
+BODY = "body"
+#: Log keys read as the task's target Cartesian stiffness (N, 3, 3) [N/m], first found wins.
+TARGET_STIFFNESS_KEYS = ("cartesian_stiffness_target", "target_cartesian_stiffness")
+#: Collar (joint stiffness colour) ring: radius and tube radius [m]. The ring goes round the
+#: joint's actuator (cylinders of 0.05 m radius in the exoskeleton's URDF), so it shows from
+#: every side instead of hiding inside it.
+COLLAR_RADIUS, COLLAR_TUBE = 0.068, 0.013
+#: Overlay colours (RGB in [0, 1]), shared with the replay's legend.
+ELLIPSOID_RGB, TARGET_ELLIPSOID_RGB = (0.98, 0.98, 0.98), (0.55, 0.1, 0.75)
+TORQUE_RGB, REFERENCE_RGB, TARGET_RGB = (0.1, 0.8, 0.2), (1.0, 1.0, 0.2), (0.9, 0.1, 0.9)
 #: Torque bar cross-section [m].
 BAR_WIDTH = 0.012
 #: Allowance for link thickness around the origins used for framing [m].
@@ -47,6 +58,8 @@ LINK_MARGIN = 0.06
 CAMERA_FOV_DEG = 75.0
 
 _REQUIRED = ("t", "q")
+#: Joints that make a URDF the exoskeleton of a human arm (the body is drawn around it).
+_ARM_JOINTS = ("shoulder_flexion", "elbow_flexion")
 _PER_JOINT = ("stiffness", "pivot", "spring_torque")
 
 
@@ -101,6 +114,9 @@ def load_log(log: Mapping[str, Any] | str | Path) -> dict[str, np.ndarray]:
         raise ParameterError(
             "cartesian_stiffness", arrays["cartesian_stiffness"].shape, f"({n}, 3, 3)"
         )
+    for key in TARGET_STIFFNESS_KEYS:
+        if key in arrays and arrays[key].shape != (n, 3, 3):
+            raise ParameterError(key, arrays[key].shape, f"({n}, 3, 3) [N/m]")
     if "target" in arrays and arrays["target"].shape != (3,):
         raise ParameterError("target", arrays["target"].shape, "(3,) [m]")
     return arrays
@@ -250,28 +266,69 @@ class RobotScene:
         return viz
 
     def _draw_overlay_nodes(self, vis: Any, colour_bins: int) -> None:
-        _meshcat.set_sphere(vis, f"{ELLIPSOID}/shape", 1.0, (0.95, 0.6, 0.1), opacity=0.45)
+        _meshcat.set_sphere(vis, f"{ELLIPSOID}/shape", 1.0, ELLIPSOID_RGB, opacity=0.45)
         _meshcat.set_property(vis, f"{ELLIPSOID}/shape", "scale", [1e-6] * 3)
         for joint in self.joints:
             base = f"{JOINTS}/{joint.name}"
             if colour_bins == 0:
-                _meshcat.set_ring(vis, f"{base}/collar", COLLAR_RADIUS, COLLAR_HEIGHT, (0.86,) * 3)
+                _meshcat.set_torus(vis, f"{base}/collar", COLLAR_RADIUS, COLLAR_TUBE, (0.86,) * 3)
             for k in range(colour_bins):
                 rgb = overlays.colour_at((k + 0.5) / colour_bins)
                 path = f"{base}/collar/bin{k}"
-                _meshcat.set_ring(vis, path, COLLAR_RADIUS, COLLAR_HEIGHT, rgb)
+                _meshcat.set_torus(vis, path, COLLAR_RADIUS, COLLAR_TUBE, rgb)
                 _meshcat.set_property(vis, path, "scale", [1e-6] * 3)
-            _meshcat.set_box(vis, f"{base}/torque", (BAR_WIDTH, BAR_WIDTH, 1.0), (0.1, 0.8, 0.2))
+            _meshcat.set_box(vis, f"{base}/torque", (BAR_WIDTH, BAR_WIDTH, 1.0), TORQUE_RGB)
             _meshcat.set_property(vis, f"{base}/torque", "scale", [1.0, 1.0, 1e-6])
+
+    def draw_target_ellipsoid(self, vis: Any) -> None:
+        """Create the target stiffness ellipsoid node (a wireframe, hidden until scaled)."""
+        _meshcat.set_wire_sphere(vis, f"{TARGET_ELLIPSOID}/shape", 1.0, TARGET_ELLIPSOID_RGB)
+        _meshcat.set_property(vis, f"{TARGET_ELLIPSOID}/shape", "scale", [1e-6] * 3)
+
+    @property
+    def is_arm_exoskeleton(self) -> bool:
+        """Whether the model is an exoskeleton of a right arm (its joints name the shoulder and
+        the elbow), so a body belongs around it."""
+        return all(name in self.model.names for name in _ARM_JOINTS)
+
+    def stature(self) -> float:
+        """The patient's height [m] the model was fitted to, from its shoulder-to-elbow
+        distance at the neutral configuration (:func:`exo_vsa.viz.body.stature_from_upper_arm`).
+
+        Raises:
+            URDFError: The model has no shoulder and elbow joints.
+        """
+        if not self.is_arm_exoskeleton:
+            raise URDFError("robot", f"no {_ARM_JOINTS} joints: not an arm exoskeleton")
+        data = self.model.createData()
+        pin.forwardKinematics(self.model, data, pin.neutral(self.model))
+        shoulder, elbow = (self.model.getJointId(name) for name in _ARM_JOINTS)
+        length = np.linalg.norm(data.oMi[elbow].translation - data.oMi[shoulder].translation)
+        return body.stature_from_upper_arm(float(length))
+
+    def draw_body(self, vis: Any, stature: float) -> None:
+        """Draw the patient's body and the floor (:func:`exo_vsa.viz.body.body_shapes`)."""
+        for shape in body.body_shapes(stature):
+            path = f"{BODY}/{shape.name}"
+            if shape.kind == "box":
+                _meshcat.set_box(vis, path, shape.size, shape.rgb, shape.opacity)
+            elif shape.kind == "sphere":
+                _meshcat.set_sphere(vis, path, shape.size[0], shape.rgb, shape.opacity)
+            else:
+                radius, length = shape.size
+                _meshcat.set_cylinder(vis, path, radius, length, shape.rgb, shape.opacity)
+            matrix = np.eye(4)
+            matrix[:3, 3] = shape.centre
+            _meshcat.set_transform(vis, path, matrix)
 
     def draw_static(self, vis: Any, log: Mapping[str, np.ndarray]) -> None:
         """Draw the reference hand path and the target of ``log`` if it has them."""
         if "hand_reference" in log:
             points = overlays.hand_path(log["hand_reference"])
             if len(points) >= 2:
-                _meshcat.set_polyline(vis, REFERENCE, points, (1.0, 1.0, 0.2), width=3)
+                _meshcat.set_polyline(vis, REFERENCE, points, REFERENCE_RGB, width=3)
         if "target" in log and np.all(np.isfinite(log["target"])):
-            _meshcat.set_sphere(vis, TARGET, 0.025, (0.9, 0.1, 0.9))
+            _meshcat.set_sphere(vis, TARGET, 0.025, TARGET_RGB)
             matrix = np.eye(4)
             matrix[:3, 3] = log["target"]
             _meshcat.set_transform(vis, TARGET, matrix)
