@@ -14,11 +14,12 @@ $(STAMP): pyproject.toml constraints.txt
 	$(BIN)/python -m pip install -q -c constraints.txt -e '.[dev]'
 	touch $(STAMP)
 
-# The main job: assist-as-needed reaching (10 s) with its log, metrics, plots and HTML replay.
+# The main job: assist-as-needed reaching (10 s) with its log, metrics, plots, HTML replay and
+# the one-page report, all in one folder.
 demo: $(STAMP)
 	$(BIN)/exo-vsa demo assist-reaching --out $(OUT)/assist-reaching \
-		--html $(OUT)/assist-reaching/replay.html
-	@echo "demo output: $(OUT)/assist-reaching/ (log.npz, metrics.json, *.png, replay.html)"
+		--html $(OUT)/assist-reaching/replay.html --report $(OUT)/assist-reaching/report.html
+	@echo "demo output: $(OUT)/assist-reaching/ (log.npz, metrics.json, *.png, replay.html, report.html)"
 
 lint: $(STAMP)
 	$(BIN)/ruff check exo_vsa tests bench demos

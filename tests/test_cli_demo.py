@@ -86,3 +86,28 @@ def test_unknown_task_and_bad_patient_are_refused(tmp_path, capsys):
     assert "no-such-task" in capsys.readouterr().err
     assert main(["demo", "transparent", "--height", "9", "--out", str(tmp_path)]) == 2
     assert "height" in capsys.readouterr().err
+
+
+def test_demo_report_writes_one_page_and_keeps_outputs_in_one_folder(tmp_path, capsys):
+    """--report FILE: the page holds the metrics, the plots (with the actuator's) and the
+    replay; the replay and the plots sit in the --out folder."""
+    report = tmp_path / "report.html"
+    code = main(
+        [
+            "demo",
+            "transparent",
+            "--duration",
+            "0.3",
+            "--out",
+            str(tmp_path),
+            "--report",
+            str(report),
+        ]
+    )
+    assert code == 0
+    page = report.read_text()
+    assert (tmp_path / "replay.html").is_file() and "<iframe" in page
+    for name in ("joints.png", "hand_path.png", "torque_speed.png", "torque_bode.png"):
+        assert (tmp_path / name).is_file() and f"<b>{name}</b>" in page
+    assert "interaction torque rms" in page and "N·m" in page
+    assert "wrote" in capsys.readouterr().err

@@ -172,3 +172,84 @@ def test_frame_indices_pick_the_nearest_sample():
     index = frame_indices(t, 30)
     assert len(index) == 31
     np.testing.assert_array_equal(index, np.round(np.arange(31) * 1000 / 30).astype(int))
+
+
+@pytest.fixture(scope="module")
+def exo_replay(tmp_path_factory):
+    """A 10 s synthetic run of the exoskeleton (100 Hz) with a target stiffness, replayed."""
+    from exo_vsa.robot import load_exoskeleton
+    from exo_vsa.viz.demo_log import synthetic_log
+
+    exo = load_exoskeleton()
+    log = synthetic_log(exo.urdf_xml, exo.hand_frame, duration_s=10.0, rate_hz=100.0)
+    log["cartesian_stiffness_target"] = 2.0 * log["cartesian_stiffness"]
+    log["task"] = np.array("assist-reaching")
+    path = tmp_path_factory.mktemp("exo") / "replay.html"
+    info = write_html_replay(path, None, log)
+    html = path.read_text(encoding="utf-8")
+    return info, html, _meshcat.decode_html_commands(html)
+
+
+def test_ten_second_exoskeleton_replay_is_at_most_5_mb(exo_replay):
+    """A 10 s run at 30 fps with body, legend and both ellipsoids stays one file <= 5 MB."""
+    info, _, _ = exo_replay
+    assert info.frames == 301
+    assert info.size_bytes <= 5_000_000
+
+
+def test_body_is_drawn_at_the_fitted_stature_with_the_floor_under_the_feet(exo_replay):
+    """The body nodes exist, the stature is the default patient's, the grid sits at the feet."""
+    info, _, commands = exo_replay
+    assert info.stature == pytest.approx(1.75, abs=0.005)
+    objects = {c["path"] for c in commands if c["type"] == "set_object"}
+    for part in ("torso", "head", "left_shoulder", "floor"):
+        assert f"/meshcat/body/{part}" in objects
+    grid = [c for c in commands if c["type"] == "set_transform" and c["path"] == "/Grid"][-1]
+    root = [c for c in commands if c["type"] == "set_transform" and c["path"] == "/meshcat"][-1]
+    floor = (
+        _meshcat.transform_from_command(grid)[2, 3] - _meshcat.transform_from_command(root)[2, 3]
+    )
+    assert floor == pytest.approx(-0.818 * info.stature, abs=0.01)
+    hidden = [c for c in commands if c["type"] == "set_property" and c["path"] == "/Axes"]
+    assert hidden and hidden[-1]["property"] == "visible" and hidden[-1]["value"] is False
+
+
+def test_target_ellipsoid_is_animated_when_the_log_carries_it(exo_replay):
+    """With a logged target stiffness, a second (target) ellipsoid is scaled every frame, and
+    the legend names it; its radii exceed the achieved ones for a stiffer target."""
+    info, html, commands = exo_replay
+    assert info.target_ellipsoid
+    clips = _animation(commands)
+    target = _meshcat.decode_float32(
+        clips["/meshcat/overlays/target_ellipsoid/shape"]["tracks"][0]["values"]
+    )
+    achieved = _meshcat.decode_float32(
+        clips["/meshcat/overlays/ellipsoid/shape"]["tracks"][0]["values"]
+    )
+    assert len(target) == 3 * info.frames
+    assert np.all(np.sort(target.reshape(-1, 3)) >= np.sort(achieved.reshape(-1, 3)) - 1e-6)
+    assert "target hand stiffness" in html
+
+
+def test_legend_states_the_scales_it_draws_with(exo_replay):
+    """The legend's colour bar ends are the replay's stiffness range; the title names the task;
+    the time readout starts at the first sample's time."""
+    info, html, _ = exo_replay
+    k_min, k_max = info.stiffness_range
+    assert f"{k_min:.3g}" in html and f"{k_max:.3g} N·m/rad" in html
+    assert '<div id="exo-vsa-title">assist-reaching' in html
+    assert 'id="exo-vsa-time" data-time="0.000"' in html
+    assert "5 cm per decade" in html
+
+
+def test_body_false_draws_no_body_and_keeps_the_grid_at_the_origin(tmp_path):
+    """body=False: no body nodes, and the grid moves with the scene only (no floor offset)."""
+    info = write_html_replay(tmp_path / "r.html", ARM_URDF, short_log(), body=False)
+    commands = _meshcat.decode_html_commands((tmp_path / "r.html").read_text())
+    assert info.stature is None
+    assert not [c for c in commands if c.get("path", "").startswith("/meshcat/body")]
+    grid = [c for c in commands if c["type"] == "set_transform" and c["path"] == "/Grid"][-1]
+    root = [c for c in commands if c["type"] == "set_transform" and c["path"] == "/meshcat"][-1]
+    np.testing.assert_allclose(
+        _meshcat.transform_from_command(grid), _meshcat.transform_from_command(root)
+    )
