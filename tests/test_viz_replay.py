@@ -253,3 +253,30 @@ def test_body_false_draws_no_body_and_keeps_the_grid_at_the_origin(tmp_path):
     np.testing.assert_allclose(
         _meshcat.transform_from_command(grid), _meshcat.transform_from_command(root)
     )
+
+
+def test_torque_bars_start_outside_the_ring(replay):
+    """Each bar runs in the ring's plane (collar x) from BAR_OFFSET (the ring's outer edge)
+    outwards, on the torque's side."""
+    from exo_vsa.viz.scene import BAR_OFFSET
+
+    info, _, commands = replay
+    clips = _animation(commands)
+    tracks = clips["/meshcat/overlays/joints/elbow_flexion/torque"]["tracks"]
+    centre = _meshcat.decode_float32(tracks[0]["values"]).reshape(-1, 3)
+    length = _meshcat.decode_float32(tracks[1]["values"]).reshape(-1, 3)
+    np.testing.assert_array_equal(centre[:, 1:], 0.0)  # in the ring's plane, along its x
+    centre, length = centre[:, 0], length[:, 0]
+    drawn = length > 1e-4
+    assert drawn.any()
+    near_end = np.abs(centre[drawn]) - 0.5 * length[drawn]
+    np.testing.assert_allclose(near_end, BAR_OFFSET, atol=1e-6)
+
+
+def test_every_clip_lasts_the_whole_replay(replay):
+    """Every animation clip's last key is the last frame: no clip loops on a shorter period of
+    its own (three.js sets a clip's duration from its last key)."""
+    info, _, commands = replay
+    for path, clip in _animation(commands).items():
+        last = max(float(_meshcat.decode_float32(t["times"])[-1]) for t in clip["tracks"])
+        assert last == pytest.approx(info.duration_s, abs=1e-5), path

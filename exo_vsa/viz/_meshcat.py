@@ -245,21 +245,25 @@ def track(name: str, jstype: str, times: np.ndarray, values: np.ndarray, discret
     return lowered
 
 
-def animation_command(
-    clips: dict[str, list[dict[str, Any]]], fps: float, play: bool = True
-) -> dict[str, Any]:
+#: The ``fps`` written in every clip. three.js's ``AnimationClip.parse`` divides the key times
+#: by it (meshcat-python writes frame numbers); our key times are seconds, so 1: the replay
+#: plays in real time (with the frame rate written here it played ``fps`` times too fast).
+CLIP_FPS = 1.0
+
+
+def animation_command(clips: dict[str, list[dict[str, Any]]], play: bool = True) -> dict[str, Any]:
     """Return the lowered ``set_animation`` command for ``{node path: [tracks]}``.
 
     Args:
-        clips: Tracks per node path (absolute, e.g. ``/meshcat/pinocchio/visuals/link1_0``).
-        fps: Nominal frame rate written in each clip [Hz] (the key times carry the timing).
+        clips: Tracks per node path (absolute, e.g. ``/meshcat/pinocchio/visuals/link1_0``),
+            key times in seconds.
         play: Start playing (looping) on load; False shows frame 0 until "play" is pressed.
     """
     return {
         "type": "set_animation",
         "path": "",
         "animations": [
-            {"path": path, "clip": {"fps": float(fps), "name": "default", "tracks": tracks}}
+            {"path": path, "clip": {"fps": CLIP_FPS, "name": "default", "tracks": tracks}}
             for path, tracks in clips.items()
         ],
         "options": {"play": bool(play), "repetitions": 1e9},

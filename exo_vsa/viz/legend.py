@@ -129,8 +129,8 @@ def legend_html(content: LegendContent) -> str:
         rows.append(
             _row(
                 f"background:{_css(sc.TORQUE_RGB)};height:4px",
-                f"bar along each joint axis: spring torque, {bar_cm:g} cm per N·m "
-                f"(capped at {100 * ov.MAX_BAR_LENGTH:g} cm)",
+                f"bar out of each ring: spring torque, {bar_cm:g} cm per N·m (capped at "
+                f"{100 * ov.MAX_BAR_LENGTH:g} cm), its side the torque's sign",
             )
         )
         if content.reference:
@@ -162,8 +162,13 @@ def readout_script(t0: float) -> str:
 (function () {{
   var readout = document.getElementById("exo-vsa-time"), t0 = {float(t0)!r}, changes = 0;
   function show() {{
-    var actions = viewer.animator.actions;
-    var t = t0 + (actions.length ? actions[0].time : 0);
+    var actions = viewer.animator.actions, longest = null;
+    for (var i = 0; i < actions.length; i++) {{
+      if (!longest || actions[i].getClip().duration > longest.getClip().duration) {{
+        longest = actions[i];
+      }}
+    }}
+    var t = t0 + (longest ? longest.time : 0);
     var text = t.toFixed(2);
     if (text !== readout.textContent) {{
       readout.textContent = text;

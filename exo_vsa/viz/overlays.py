@@ -176,7 +176,8 @@ def torque_bar_length(
 ) -> tuple[float, bool]:
     """Return the signed bar length [m] of a spring torque [N·m] and whether it was capped.
 
-    The bar points along the joint axis for a positive torque and against it for a negative one.
+    The bar points one way for a positive torque and the other way for a negative one (the
+    replay draws it out of the joint's ring, in the ring's plane).
     NaN gives ``(0.0, True)`` (nothing drawn, flagged).
     """
     if math.isnan(torque):

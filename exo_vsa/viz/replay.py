@@ -33,6 +33,7 @@ from exo_vsa.viz.scene import (
     TARGET_STIFFNESS_KEYS,
     RobotScene,
     load_log,
+    torque_bar_centre,
 )
 
 #: Collar colours in the replay (the log scale split in this many bins).
@@ -74,6 +75,14 @@ class ReplayInfo:
     stiffness_range: tuple[float, float]
     stature: float | None = None
     target_ellipsoid: bool = False
+
+
+#: A paused page shows frame 0 of every track (the overlays' too, which have no pose before the
+#: animation runs): three.js applies a track only to an action that was started, so start the
+#: animation, pause it and seek to 0. meshcat's "play" then plays from there.
+_HOLD_FIRST_FRAME = """<script>
+viewer.animator.play(); viewer.animator.pause(); viewer.animator.seek(0);
+</script>"""
 
 
 def frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
@@ -231,7 +240,7 @@ def write_html_replay(
     _meshcat.frame_scene(vis, centre, offset, floor_z=floor, axes=False)
     if not show_model:
         _meshcat.set_property(vis, _meshcat.ROOT, "visible", False)
-    window.commands.append(_meshcat.animation_command(clips, fps, play=autoplay))
+    window.commands.append(_meshcat.animation_command(clips, play=autoplay))
 
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -252,6 +261,8 @@ def write_html_replay(
             stature=stature,
         )
         page = {"overlay": legend_html(content), "style": STYLE, "script": readout_script(t0)}
+    if not autoplay:
+        page["script"] = page.get("script", "") + _HOLD_FIRST_FRAME
     out.write_text(_meshcat.static_html(window.commands, title=title, **page), encoding="utf-8")
     return ReplayInfo(
         path=out,
@@ -312,6 +323,9 @@ def _joint_tracks(clips, times, arrays, index, scene, joint_frames, k_range) -> 
             for b in range(COLOUR_BINS):
                 shown = np.where(bins == b, 1.0, HIDDEN)
                 change = np.flatnonzero(np.diff(shown, prepend=np.nan))
+                # a key at the last frame too: a clip lasts until its last key, and a shorter
+                # clip would loop on its own period, out of step with the robot
+                change = np.union1d(change, [len(shown) - 1])
                 scale = np.repeat(shown[change, None], 3, axis=1)
                 track = _meshcat.track("scale", "vector3", times[change], scale, discrete=True)
                 clips[f"{base}/collar/bin{b}"] = [track]
@@ -320,8 +334,9 @@ def _joint_tracks(clips, times, arrays, index, scene, joint_frames, k_range) -> 
             for f, tau in enumerate(arrays["spring_torque"][index, j].astype(float)):
                 lengths[f], capped = ov.torque_bar_length(tau)
                 torque_clipped += capped
-            position = np.column_stack([np.zeros((len(index), 2)), 0.5 * lengths])
-            scale = np.column_stack([np.ones((len(index), 2)), np.maximum(np.abs(lengths), HIDDEN)])
+            zeros, ones = np.zeros((len(index), 2)), np.ones((len(index), 2))
+            position = np.column_stack([torque_bar_centre(lengths), zeros])
+            scale = np.column_stack([np.maximum(np.abs(lengths), HIDDEN), ones])
             clips[f"{base}/torque"] = [
                 _meshcat.track("position", "vector3", times, position),
                 _meshcat.track("scale", "vector3", times, scale),

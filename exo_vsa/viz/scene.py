@@ -51,7 +51,20 @@ COLLAR_RADIUS, COLLAR_TUBE = 0.068, 0.013
 ELLIPSOID_RGB, TARGET_ELLIPSOID_RGB = (0.98, 0.98, 0.98), (0.55, 0.1, 0.75)
 TORQUE_RGB, REFERENCE_RGB, TARGET_RGB = (0.1, 0.8, 0.2), (1.0, 1.0, 0.2), (0.9, 0.1, 0.9)
 #: Torque bar cross-section [m].
-BAR_WIDTH = 0.012
+BAR_WIDTH = 0.016
+#: Torque bars start at the ring's outer edge [m] and run outwards in the ring's plane, along
+#: the collar frame's x: a bar along the joint axis hid inside the actuator cylinder, end-on to
+#: the default camera for the exoskeleton's horizontal axes (their collar x is vertical).
+BAR_OFFSET = COLLAR_RADIUS + COLLAR_TUBE
+
+
+def torque_bar_centre(length: float | np.ndarray) -> float | np.ndarray:
+    """Return the bar's centre along the collar frame's x [m] for a signed bar ``length`` [m]:
+    it runs from ``BAR_OFFSET`` to ``BAR_OFFSET + |length|`` on the torque's side (positive
+    torque about the joint axis: +x)."""
+    return np.sign(length) * BAR_OFFSET + 0.5 * np.asarray(length)
+
+
 #: Allowance for link thickness around the origins used for framing [m].
 LINK_MARGIN = 0.06
 #: meshcat's default camera vertical field of view [deg].
@@ -277,8 +290,8 @@ class RobotScene:
                 path = f"{base}/collar/bin{k}"
                 _meshcat.set_torus(vis, path, COLLAR_RADIUS, COLLAR_TUBE, rgb)
                 _meshcat.set_property(vis, path, "scale", [1e-6] * 3)
-            _meshcat.set_box(vis, f"{base}/torque", (BAR_WIDTH, BAR_WIDTH, 1.0), TORQUE_RGB)
-            _meshcat.set_property(vis, f"{base}/torque", "scale", [1.0, 1.0, 1e-6])
+            _meshcat.set_box(vis, f"{base}/torque", (1.0, BAR_WIDTH, BAR_WIDTH), TORQUE_RGB)
+            _meshcat.set_property(vis, f"{base}/torque", "scale", [1e-6, 1.0, 1.0])
 
     def draw_target_ellipsoid(self, vis: Any) -> None:
         """Create the target stiffness ellipsoid node (a wireframe, hidden until scaled)."""

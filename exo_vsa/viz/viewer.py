@@ -30,7 +30,7 @@ from exo_vsa.exceptions import ParameterError
 from exo_vsa.viz import _meshcat
 from exo_vsa.viz import overlays as ov
 from exo_vsa.viz.replay import frame_indices
-from exo_vsa.viz.scene import ELLIPSOID, JOINTS, RobotScene, load_log
+from exo_vsa.viz.scene import ELLIPSOID, JOINTS, RobotScene, load_log, torque_bar_centre
 
 #: Default refresh rate of the live viewer [Hz].
 DEFAULT_RATE_HZ = 30.0
@@ -308,8 +308,8 @@ class LiveViewer:
                 _meshcat.set_property(vis, f"{base}/collar", "color", [*rgb, 1.0])
             if "spring_torque" in extras:
                 length, _ = ov.torque_bar_length(float(extras["spring_torque"][j]))
-                bar = np.diag([1.0, 1.0, max(abs(length), 1e-6), 1.0])
-                bar[2, 3] = 0.5 * length
+                bar = np.diag([max(abs(length), 1e-6), 1.0, 1.0, 1.0])
+                bar[0, 3] = float(torque_bar_centre(length))
                 _meshcat.set_transform(vis, f"{base}/torque", bar)
         if "cartesian_stiffness" in extras:
             ellipsoid = ov.stiffness_ellipsoid(np.asarray(extras["cartesian_stiffness"]))
