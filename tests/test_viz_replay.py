@@ -274,9 +274,11 @@ def test_torque_bars_start_outside_the_ring(replay):
 
 
 def test_every_clip_lasts_the_whole_replay(replay):
-    """Every animation clip's last key is the last frame: no clip loops on a shorter period of
-    its own (three.js sets a clip's duration from its last key)."""
+    """The replay plays in real time and in step: every clip's fps is 1 (three.js divides key
+    times by it; the keys are seconds) and its last key is the last frame (a clip lasts until
+    its last key; a shorter one would loop on its own period)."""
     info, _, commands = replay
     for path, clip in _animation(commands).items():
+        assert clip["fps"] == _meshcat.CLIP_FPS == 1.0
         last = max(float(_meshcat.decode_float32(t["times"])[-1]) for t in clip["tracks"])
         assert last == pytest.approx(info.duration_s, abs=1e-5), path
