@@ -166,15 +166,7 @@ def write_html_replay(
     if not 0 < fps <= 120:
         raise ParameterError("fps", fps, "(0, 120] [Hz]")
     arrays = load_log(log)
-    if urdf_xml_or_path is None:
-        if "urdf_xml" not in arrays:
-            raise ParameterError("urdf_xml_or_path", None, "URDF XML/path, or a log with urdf_xml")
-        urdf_xml_or_path = str(arrays["urdf_xml"].item())
-    hand_frame = str(arrays["hand_frame"].item()) if "hand_frame" in arrays else None
-    joint_names = [str(n) for n in arrays["joint_names"]] if "joint_names" in arrays else None
-    scene = RobotScene(urdf_xml_or_path, package_dirs, joint_names, hand_frame)
-    if arrays["q"].shape[1] != scene.model.nq:
-        raise ParameterError("q", arrays["q"].shape, f"(N, nq={scene.model.nq}) for this URDF")
+    scene = _scene_of(arrays, urdf_xml_or_path, package_dirs)
     k_range = stiffness_range or _stiffness_range(arrays)
     if task is None:
         task = str(arrays["task"].item()) if "task" in arrays else ""
@@ -194,73 +186,46 @@ def write_html_replay(
     if stature is not None:
         scene.draw_body(vis, stature)
 
-    # Let Pinocchio place every visual at every frame; keep its set_transform commands as tracks.
-    start = len(window.commands)
-    placements: dict[str, list[np.ndarray]] = {}
-    joint_frames, hands = [], []
-    for i in index:
-        viz.display(arrays["q"][i])
-        joint_frames.append(scene.joint_transforms())
-        hands.append(scene.hand_position())
-    for command in window.commands[start:]:
-        placements.setdefault(command["path"], []).append(_meshcat.transform_from_command(command))
-    first = {cmd["path"]: cmd for cmd in window.commands[start:][::-1]}  # keeps the first of each
-    del window.commands[start:]
-    window.commands.extend(first.values())  # frame 0 pose (and any mesh scale) before playing
-
-    clips: dict[str, list[dict[str, Any]]] = {}
-    for node, matrices in placements.items():
-        stacked = np.array(matrices)
-        if np.ptp(stacked, axis=0).max() > 1e-9:
-            clips[node] = _tracks_of_transforms(times, stacked)
-
+    clips, hands, joint_frames = _pose_tracks(viz, window, scene, arrays, index, times)
     invalid = clipped = torque_clipped = 0
     if overlays:
+        invalid, clipped, torque_clipped = _overlay_tracks(
+            clips,
+            arrays,
+            index,
+            times,
+            scene,
+            (hands, joint_frames),
+            (k_range, target_key if draw_target else None),
+        )
         root = _meshcat.ROOT
-        hand = arrays["hand_position"][index] if "hand_position" in arrays else np.array(hands)
-        stiffness = arrays.get("cartesian_stiffness")
-        invalid, clipped = _ellipsoid_tracks(clips, times, stiffness, index, hand, ELLIPSOID)
-        if draw_target:
-            target = arrays[str(target_key)]
-            _ellipsoid_tracks(clips, times, target, index, hand, TARGET_ELLIPSOID)
-        torque_clipped = _joint_tracks(clips, times, arrays, index, scene, joint_frames, k_range)
         clips = {(k if k.startswith("/") else f"{root}/{k}"): v for k, v in clips.items()}
-
-    sample = index[np.linspace(0, len(index) - 1, min(len(index), 24)).round().astype(int)]
-    extra = [np.array(hands)]
-    for key in ("hand_reference", "hand_position"):
-        if key in arrays:
-            extra.append(arrays[key][index])
-    if "target" in arrays:
-        extra.append(arrays["target"][None, :])
-    if stature is not None:
-        extra.append(body_geometry.framing_points(stature))
-    centre, offset = scene.framing(arrays["q"][sample], np.vstack(extra))
-    floor = body_geometry.floor_height(stature) + 0.002 if stature is not None else None
-    _meshcat.frame_scene(vis, centre, offset, floor_z=floor, axes=False)
+    _frame_view(vis, scene, arrays, index, hands, stature)
     if not show_model:
         _meshcat.set_property(vis, _meshcat.ROOT, "visible", False)
     window.commands.append(_meshcat.animation_command(clips, play=autoplay))
 
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    t0 = float(arrays["t"][0])
     page: dict[str, str] = {}
     if legend:
         content = LegendContent(
             task=task,
-            t0=t0,
+            t0=float(arrays["t"][0]),
             duration=(len(index) - 1) / fps,
             stiffness_range=k_range,
             colour_bins=COLOUR_BINS,
             overlays=overlays,
             target_ellipsoid=draw_target,
-            reference="hand_reference" in arrays
-            and bool(np.isfinite(arrays["hand_reference"]).all(axis=1).any()),
+            reference=_has_reference(arrays),
             target_point="target" in arrays,
             stature=stature,
         )
-        page = {"overlay": legend_html(content), "style": STYLE, "script": readout_script(t0)}
+        page = {
+            "overlay": legend_html(content),
+            "style": STYLE,
+            "script": readout_script(content.t0),
+        }
     if not autoplay:
         page["script"] = page.get("script", "") + _HOLD_FIRST_FRAME
     out.write_text(_meshcat.static_html(window.commands, title=title, **page), encoding="utf-8")
@@ -278,6 +243,82 @@ def write_html_replay(
         stature=stature,
         target_ellipsoid=draw_target,
     )
+
+
+def _scene_of(arrays: Mapping[str, Any], urdf: str | Path | None, package_dirs: Any) -> Any:
+    """The :class:`RobotScene` of the log (its URDF, joints and hand frame unless given),
+    checked against the logged configurations."""
+    if urdf is None:
+        if "urdf_xml" not in arrays:
+            raise ParameterError("urdf_xml_or_path", None, "URDF XML/path, or a log with urdf_xml")
+        urdf = str(arrays["urdf_xml"].item())
+    hand_frame = str(arrays["hand_frame"].item()) if "hand_frame" in arrays else None
+    joint_names = [str(n) for n in arrays["joint_names"]] if "joint_names" in arrays else None
+    scene = RobotScene(urdf, package_dirs, joint_names, hand_frame)
+    if arrays["q"].shape[1] != scene.model.nq:
+        raise ParameterError("q", arrays["q"].shape, f"(N, nq={scene.model.nq}) for this URDF")
+    return scene
+
+
+def _has_reference(arrays: Mapping[str, Any]) -> bool:
+    """Whether the log carries a hand reference on at least one sample."""
+    reference = arrays.get("hand_reference")
+    return reference is not None and bool(np.isfinite(reference).all(axis=1).any())
+
+
+def _pose_tracks(viz, window, scene, arrays, index, times) -> tuple:  # noqa: ANN001
+    """Let Pinocchio place every visual at every frame and keep its ``set_transform``
+    commands as animation tracks: ``(clips, hand positions, joint frames)`` per frame."""
+    start = len(window.commands)
+    placements: dict[str, list[np.ndarray]] = {}
+    joint_frames, hands = [], []
+    for i in index:
+        viz.display(arrays["q"][i])
+        joint_frames.append(scene.joint_transforms())
+        hands.append(scene.hand_position())
+    for command in window.commands[start:]:
+        placements.setdefault(command["path"], []).append(_meshcat.transform_from_command(command))
+    first = {cmd["path"]: cmd for cmd in window.commands[start:][::-1]}  # keeps the first of each
+    del window.commands[start:]
+    window.commands.extend(first.values())  # frame 0 pose (and any mesh scale) before playing
+    clips: dict[str, list[dict[str, Any]]] = {}
+    for node, matrices in placements.items():
+        stacked = np.array(matrices)
+        if np.ptp(stacked, axis=0).max() > 1e-9:
+            clips[node] = _tracks_of_transforms(times, stacked)
+    return clips, hands, joint_frames
+
+
+def _overlay_tracks(clips, arrays, index, times, scene, frames, ranges) -> tuple[int, int, int]:  # noqa: ANN001
+    """The ellipsoids', collars' and torque bars' tracks into ``clips``; returns the invalid
+    and clipped ellipsoid frames and the clipped torque frames."""
+    hands, joint_frames = frames
+    k_range, target_key = ranges
+    hand = arrays["hand_position"][index] if "hand_position" in arrays else np.array(hands)
+    stiffness = arrays.get("cartesian_stiffness")
+    invalid, clipped = _ellipsoid_tracks(clips, times, stiffness, index, hand, ELLIPSOID)
+    if target_key is not None:
+        target = arrays[str(target_key)]
+        _ellipsoid_tracks(clips, times, target, index, hand, TARGET_ELLIPSOID)
+    torque_clipped = _joint_tracks(clips, times, arrays, index, scene, joint_frames, k_range)
+    return invalid, clipped, torque_clipped
+
+
+def _frame_view(vis, scene, arrays, index, hands, stature) -> None:  # noqa: ANN001
+    """Frame the camera on the robot, the hand's path, the references and the body; the
+    floor under the feet when a body is drawn."""
+    sample = index[np.linspace(0, len(index) - 1, min(len(index), 24)).round().astype(int)]
+    extra = [np.array(hands)]
+    for key in ("hand_reference", "hand_position"):
+        if key in arrays:
+            extra.append(arrays[key][index])
+    if "target" in arrays:
+        extra.append(arrays["target"][None, :])
+    if stature is not None:
+        extra.append(body_geometry.framing_points(stature))
+    centre, offset = scene.framing(arrays["q"][sample], np.vstack(extra))
+    floor = body_geometry.floor_height(stature) + 0.002 if stature is not None else None
+    _meshcat.frame_scene(vis, centre, offset, floor_z=floor, axes=False)
 
 
 def _ellipsoid_tracks(clips, times, stiffness, index, hand, node) -> tuple[int, int]:
