@@ -46,10 +46,12 @@ simulation) name the file, the dotted key and what is valid: unknown tables and 
 the wrong type, and every value the parameter dataclasses refuse.
 
 Sweeps: a ``[sweep]`` table maps dotted keys to lists of values (``"task.impairment" = [0.2,
-0.5]``). It is validated here (every value through :func:`with_overrides`) and kept in
-:attr:`Study.sweep` for the sweep runner; :func:`run_study` runs the base study only and
-``exo-vsa run`` refuses a study that has one. :func:`with_overrides` is the sweep runner's
-building block: it applies ``{"dotted.key": value}`` to a study and validates the result.
+0.5]``), plus the design's ``mode``, ``samples`` and ``seed`` (:data:`SWEEP_OPTIONS`,
+:mod:`exo_vsa.sweep`). It is validated here (every value through :func:`with_overrides`) and
+the axes kept in :attr:`Study.sweep` for the sweep runner; :func:`run_study` runs the base
+study only and ``exo-vsa run`` refuses a study that has one (pointing at ``exo-vsa sweep``).
+:func:`with_overrides` is the sweep runner's building block: it applies ``{"dotted.key":
+value}`` to a study and validates the result.
 
 Controller gains: ``[controller]`` holds :class:`CascadeGains` fields for every joint's cascade
 PI (its ``rate`` is the simulator's ``control_period``, so it is not a key here).
@@ -537,10 +539,30 @@ def _patients(
     return tuple(specs)
 
 
+#: Keys of ``[sweep]`` that set the design rather than name an axis: key -> what is valid.
+SWEEP_OPTIONS: dict[str, str] = {
+    "mode": "'grid' (every combination) or 'random' (samples drawn from the axes)",
+    "samples": "an integer >= 1 (random designs)",
+    "seed": "an integer >= 0",
+}
+
+
 def _sweep(check: _Checker, study: Study, base: Path) -> dict[str, tuple[Any, ...]]:
     table = check.table(study.document, "sweep")
     axes = {}
+    for key, value in table.items():
+        if key not in SWEEP_OPTIONS:
+            continue
+        ok = (
+            value in ("grid", "random")
+            if key == "mode"
+            else isinstance(value, int) and not isinstance(value, bool) and value >= (key != "seed")
+        )
+        if not ok:
+            raise check.fail(f"sweep.{key}", value, SWEEP_OPTIONS[key])
     for key, values in table.items():
+        if key in SWEEP_OPTIONS:
+            continue
         if not isinstance(values, list) or not values:
             raise check.fail(f"sweep.{key}", values, "a non-empty array of values")
         if key.split(".", 1)[0] in ("sweep", "outputs"):
@@ -676,6 +698,48 @@ def dump_toml(document: Mapping[str, Any]) -> str:
 # --- running ------------------------------------------------------------------------------
 
 
+def load_model(study: Study, spec: PatientSpec) -> Any:
+    """The ``ExoModel`` of ``spec``'s run: the study's URDF and hand frame fitted to the
+    patient's body size (before the ``[actuator]`` overrides, which :func:`build_simulator`
+    applies)."""
+    from exo_vsa.robot import load_exoskeleton
+
+    return load_exoskeleton(
+        study.urdf, hand_frame=study.hand_frame, anthropometry=spec.anthropometry
+    )
+
+
+def build_simulator(study: Study, spec: PatientSpec, exo: Any = None) -> Any:
+    """The :class:`~exo_vsa.sim.Simulator` of one patient's run (its ``duration`` is the
+    study's, or the task's default).
+
+    Args:
+        study: The study.
+        spec: One of ``study.patients``.
+        exo: The model from :func:`load_model` for this patient, to reuse one already loaded
+            (the sweep runner keeps one per worker); default: load it.
+    """
+    from exo_vsa.sim import Simulator
+
+    if exo is None:
+        exo = load_model(study, spec)
+    if study.actuator:
+        params = tuple(dataclasses.replace(p, **study.actuator) for p in exo.actuator_params)
+        exo = dataclasses.replace(exo, actuator_params=params)
+    task = study.task(spec)
+    duration = study.duration or task.default_duration
+    return Simulator(
+        exo,
+        task,
+        patient=study.patient_model(spec, task),
+        settings=study.settings,
+        allocator_settings=study.allocator,
+        dynamics=study.dynamics,
+        gains=study.gains,
+        duration=duration,
+    )
+
+
 def run_study(study: Study, out: str | Path | None = None) -> list[StudyRun]:
     """Run every patient of ``study`` and write its outputs.
 
@@ -688,8 +752,6 @@ def run_study(study: Study, out: str | Path | None = None) -> list[StudyRun]:
         ExoVsaError: Whatever the robot loader or the simulator refuses.
     """
     from exo_vsa import tables
-    from exo_vsa.robot import load_exoskeleton
-    from exo_vsa.sim import Simulator
 
     if study.outputs.csv or study.outputs.parquet:
         tables.require("pandas", "study outputs csv/parquet")
@@ -698,26 +760,9 @@ def run_study(study: Study, out: str | Path | None = None) -> list[StudyRun]:
     root = Path(out) if out is not None else study.outputs.directory
     runs = []
     for spec in study.patients:
-        exo = load_exoskeleton(
-            study.urdf, hand_frame=study.hand_frame, anthropometry=spec.anthropometry
-        )
-        if study.actuator:
-            params = tuple(dataclasses.replace(p, **study.actuator) for p in exo.actuator_params)
-            exo = dataclasses.replace(exo, actuator_params=params)
-        task = study.task(spec)
-        patient = study.patient_model(spec, task)
-        duration = study.duration or task.default_duration
-        sim = Simulator(
-            exo,
-            task,
-            patient=patient,
-            settings=study.settings,
-            allocator_settings=study.allocator,
-            dynamics=study.dynamics,
-            gains=study.gains,
-            duration=duration,
-        )
-        log = sim.run(duration)
+        sim = build_simulator(study, spec)
+        exo, task = sim.exo, sim.task
+        log = sim.run(sim.duration)
         directory = root / spec.name if len(study.patients) > 1 else root
         files = list(log.save(directory))
         study_file = directory / "study.toml"
@@ -737,11 +782,14 @@ def run_study(study: Study, out: str | Path | None = None) -> list[StudyRun]:
 
 
 __all__ = [
+    "SWEEP_OPTIONS",
     "Outputs",
     "PatientSpec",
     "Study",
     "StudyRun",
+    "build_simulator",
     "dump_toml",
+    "load_model",
     "load_study",
     "parse_study",
     "run_study",

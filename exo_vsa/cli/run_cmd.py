@@ -1,4 +1,5 @@
-"""``exo-vsa run STUDY.toml [--out DIR] [--json]``: run a study file (:mod:`exo_vsa.study`)."""
+"""``exo-vsa run STUDY.toml [--out DIR] [--json] [--base]``: run a study file
+(:mod:`exo_vsa.study`; a study with a ``[sweep]`` is ``exo-vsa sweep``'s)."""
 
 from __future__ import annotations
 
@@ -21,6 +22,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--json", action="store_true", help="print every patient's metrics as JSON (SI units)"
     )
+    parser.add_argument(
+        "--base",
+        action="store_true",
+        help="a study with a [sweep] table: run its base study alone (exo-vsa sweep runs it all)",
+    )
     parser.set_defaults(func=run)
 
 
@@ -30,14 +36,14 @@ def run(args: argparse.Namespace) -> int:
     from exo_vsa.study import load_study, run_study
 
     study = load_study(args.study)
-    if study.sweep:
+    if study.sweep and not args.base:
         key = next(iter(study.sweep))
         raise StudyError(
             study.source,
             f"sweep.{key}",
             list(study.sweep[key]),
-            "no [sweep] table for exo-vsa run (the sweep runner reads it; remove it to run "
-            "the base study)",
+            f"no [sweep] table for exo-vsa run: run the sweep with `exo-vsa sweep {args.study} "
+            f"--out DIR`, or its base study alone with `exo-vsa run --base {args.study}`",
         )
     runs = run_study(study, args.out)
     if args.json:
