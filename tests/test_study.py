@@ -118,12 +118,17 @@ def test_overrides_apply_dotted_keys_and_validate(tmp_path):
         with_overrides(study, {"patient.5.mass": 70.0})
 
 
-def test_sweep_axes_are_validated_and_kept_for_the_sweep_runner(tmp_path):
-    """A [sweep] table loads into Study.sweep; exo-vsa run refuses it (exit 2)."""
-    text = SHORT + '\n[sweep]\n"task.params.move_time" = [0.2, 0.3]\n'
+def test_sweep_axes_are_validated_and_kept_for_the_sweep_runner(tmp_path, capsys):
+    """A [sweep] table loads into Study.sweep; exo-vsa run refuses it (exit 2) pointing at
+    exo-vsa sweep, and runs the base study alone with --base."""
+    text = SHORT + '\n[sweep]\nmode = "grid"\n"task.params.move_time" = [0.2, 0.3]\n'
     path = write(tmp_path, text)
     assert load_study(path).sweep == {"task.params.move_time": (0.2, 0.3)}
     assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
+    assert "exo-vsa sweep" in capsys.readouterr().err
+    assert main(["run", "--base", str(path), "--out", str(tmp_path / "out")]) == 0
+    as_run = load_study(tmp_path / "out" / "study.toml")
+    assert as_run.task_options["params"].move_time == 0.2 and not as_run.sweep
 
 
 def test_run_writes_logs_metrics_and_the_study_as_run(tmp_path, capsys):

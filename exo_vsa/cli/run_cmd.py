@@ -33,7 +33,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Validate the study (all refusals before any simulation), run it, print the results."""
     from exo_vsa.cli.demo_cmd import summary_table
-    from exo_vsa.study import load_study, run_study
+    from exo_vsa.study import load_study, run_study, with_overrides
 
     study = load_study(args.study)
     if study.sweep and not args.base:
@@ -45,6 +45,8 @@ def run(args: argparse.Namespace) -> int:
             f"no [sweep] table for exo-vsa run: run the sweep with `exo-vsa sweep {args.study} "
             f"--out DIR`, or its base study alone with `exo-vsa run --base {args.study}`",
         )
+    if study.sweep:  # --base: the base study, written as run (without its [sweep])
+        study = with_overrides(study, {}, keep_sweep=False)
     runs = run_study(study, args.out)
     if args.json:
         metrics = {r.patient: jsonable(r.log.metrics) for r in runs}
