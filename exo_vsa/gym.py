@@ -49,6 +49,7 @@ from exo_vsa.exceptions import MissingExtraError, ParameterError, SimulationErro
 from exo_vsa.robot import Anthropometry, load_exoskeleton
 from exo_vsa.sim import SimSettings, Simulator
 from exo_vsa.sim.metrics import interaction_torques
+from exo_vsa.study import task_options
 from exo_vsa.tasks import TASKS, Task
 
 try:
@@ -253,8 +254,6 @@ class ExoEnv(gymnasium.Env):  # type: ignore[misc]
         impairment = float(options.get("impairment", rng.uniform(low, high)))
         body = self.bodies[index]
         kwargs = {}
-        from exo_vsa.study import task_options
-
         if "impairment" in task_options(TASKS[self.task_name]):
             kwargs["impairment"] = impairment
         self.task = task = action_task(self.task_name, **kwargs)

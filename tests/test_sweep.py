@@ -146,6 +146,7 @@ def test_sweep_on_a_dask_cluster_writes_the_table_and_resumes(dask_sweep):
     assert physics(resumed.records[1]["metrics"]) == physics(first.records[1]["metrics"])
     record = read_record(out, 0)
     assert record["study_sha256"] and record["versions"]["exo_vsa"] and record["seed"]
+    assert read_record(out, 1)["model_cached"] is True  # the worker kept the model of row 0
     summary = json.loads((out / "sweep.json").read_text())
     assert summary["rows"] == 2 and summary["ran"] == 1
 
