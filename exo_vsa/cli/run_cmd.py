@@ -1,4 +1,5 @@
-"""``exo-vsa run STUDY.toml [--out DIR] [--json]``: run a study file (:mod:`exo_vsa.study`)."""
+"""``exo-vsa run STUDY.toml [--out DIR] [--json] [--base]``: run a study file
+(:mod:`exo_vsa.study`; a study with a ``[sweep]`` is ``exo-vsa sweep``'s)."""
 
 from __future__ import annotations
 
@@ -21,24 +22,31 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--json", action="store_true", help="print every patient's metrics as JSON (SI units)"
     )
+    parser.add_argument(
+        "--base",
+        action="store_true",
+        help="a study with a [sweep] table: run its base study alone (exo-vsa sweep runs it all)",
+    )
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Validate the study (all refusals before any simulation), run it, print the results."""
     from exo_vsa.cli.demo_cmd import summary_table
-    from exo_vsa.study import load_study, run_study
+    from exo_vsa.study import load_study, run_study, with_overrides
 
     study = load_study(args.study)
-    if study.sweep:
+    if study.sweep and not args.base:
         key = next(iter(study.sweep))
         raise StudyError(
             study.source,
             f"sweep.{key}",
             list(study.sweep[key]),
-            "no [sweep] table for exo-vsa run (the sweep runner reads it; remove it to run "
-            "the base study)",
+            f"no [sweep] table for exo-vsa run: run the sweep with `exo-vsa sweep {args.study} "
+            f"--out DIR`, or its base study alone with `exo-vsa run --base {args.study}`",
         )
+    if study.sweep:  # --base: the base study, written as run (without its [sweep])
+        study = with_overrides(study, {}, keep_sweep=False)
     runs = run_study(study, args.out)
     if args.json:
         metrics = {r.patient: jsonable(r.log.metrics) for r in runs}

@@ -41,6 +41,20 @@ if TYPE_CHECKING:
     from exo_vsa.sim.simulator import Simulator
 
 
+#: Metrics that are wall-clock timings: they differ between two runs of the same physics.
+TIMING_METRICS = frozenset(
+    {
+        "real_time_factor",
+        "first_tick_s",
+        "setup_s",
+        "allocator_solve_median_us",
+        "allocator_solve_p99_us",
+        "tick_median_us",
+        "tick_p99_us",
+    }
+)
+
+
 def finish_log(sim: Simulator, wall_time: float | None, error: str | None) -> SimLog:
     """Build the :class:`SimLog` of a run so far (the simulator's recorder, public state) and
     its metrics."""
