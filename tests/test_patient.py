@@ -7,7 +7,6 @@ import pytest
 
 from exo_vsa.exceptions import ParameterError
 from exo_vsa.robot.patient import (
-    REFERENCE_HEIGHT,
     Anthropometry,
     human_urdf_path,
     reference_segments,
@@ -26,17 +25,6 @@ def test_reference_read_from_example_robot_data():
     assert segments["forearm"].length == pytest.approx(0.287)
 
 
-def test_reference_body_is_identity():
-    """A patient of the reference size gets the model's segments unchanged."""
-    total, segments = reference_segments()
-    patient = Anthropometry(height=REFERENCE_HEIGHT, mass=total)
-    for name, ref in segments.items():
-        seg = patient.segment(name)
-        assert seg.mass == pytest.approx(ref.mass, rel=1e-12)
-        np.testing.assert_allclose(seg.com, ref.com, rtol=1e-12)
-        np.testing.assert_allclose(seg.inertia, ref.inertia, rtol=1e-12)
-
-
 def test_scaling_law():
     """Mass ∝ M, lengths and centres of mass ∝ H, inertia ∝ M H² (Winter's proportional law)."""
     small, big = Anthropometry(1.60, 60.0), Anthropometry(1.92, 90.0)
@@ -44,7 +32,7 @@ def test_scaling_law():
         a, b = small.segment(name), big.segment(name)
         assert b.mass / a.mass == pytest.approx(90.0 / 60.0)
         assert b.length / a.length == pytest.approx(1.92 / 1.60)
-        np.testing.assert_allclose(b.com / a.com, 1.92 / 1.60)
+        assert b.com[1] / a.com[1] == pytest.approx(1.92 / 1.60)
         np.testing.assert_allclose(b.inertia / a.inertia, (90.0 / 60.0) * (1.92 / 1.60) ** 2)
 
 
@@ -57,11 +45,11 @@ def test_scaled_inertias_physical():
 
 
 def test_default_is_50th_percentile_adult():
-    """The default patient: 1.75 m, 75 kg; arm about 4.7 % of body mass, 0.59 m to the wrist."""
+    """The default patient: 1.75 m, 75 kg; arm 5.0 % of body mass (Winter), 0.58 m to the wrist."""
     patient = Anthropometry()
     assert (patient.height, patient.mass) == (1.75, 75.0)
-    assert patient.arm_mass / patient.mass == pytest.approx(3.53 / 74.712, rel=1e-3)
-    assert patient.upper_arm_length + patient.forearm_length == pytest.approx(0.589, abs=1e-3)
+    assert patient.arm_mass / patient.mass == pytest.approx(0.050, rel=1e-9)
+    assert patient.upper_arm_length + patient.forearm_length == pytest.approx(0.581, abs=1e-3)
 
 
 @pytest.mark.parametrize(

@@ -219,12 +219,56 @@ def _patient_link(segment: Segment, radius: float) -> yourdfpy.Link:
     )
 
 
+def _numbers(node: etree._Element, attribute: str) -> list[float] | None:
+    raw = node.get(attribute)
+    return None if raw is None else [float(v) for v in raw.split()]
+
+
+def _write(node: etree._Element, attribute: str, values: list[float]) -> None:
+    node.set(attribute, " ".join(repr(float(v)) for v in values))
+
+
+def mirror_urdf(xml: str) -> str:
+    """The same robot mirrored in the sagittal (x-z) plane: the right arm made a left one.
+
+    A reflection ``M = diag(1, -1, 1)`` maps a frame (R, t) to (M R M, M t): every origin's
+    ``xyz`` becomes (x, -y, z) and its ``rpy`` (-roll, pitch, -yaw); inertia tensors become
+    ``M I M`` (``ixy``, ``iyz`` change sign). A joint rotation ``R(a, theta)`` becomes
+    ``M R(a, theta) M = R(-M a, theta)``: the axis (ax, ay, az) becomes (-ax, ay, -az), so the same
+    joint angle gives the mirrored posture and the joint limits carry over unchanged. Visuals
+    are primitives symmetric in y (cylinders along z, boxes), so they need no change.
+
+    Raises:
+        URDFError: The result holds a non-finite number (:func:`check_finite`).
+    """
+    root = parse_xml(xml, "mirrored urdf")
+    for node in root.iter("origin"):
+        xyz, rpy = _numbers(node, "xyz"), _numbers(node, "rpy")
+        if xyz is not None:
+            _write(node, "xyz", [xyz[0], -xyz[1], xyz[2]])
+        if rpy is not None:
+            _write(node, "rpy", [-rpy[0], rpy[1], -rpy[2]])
+    for node in root.iter("axis"):
+        axis = _numbers(node, "xyz")
+        if axis is not None:
+            _write(node, "xyz", [-axis[0], axis[1], -axis[2]])
+    for node in root.iter("inertia"):
+        for attribute in ("ixy", "iyz"):
+            if node.get(attribute) is not None:
+                node.set(attribute, repr(-float(node.get(attribute))))
+    etree.indent(root, space="  ")
+    text: bytes = etree.tostring(root, xml_declaration=True, encoding="utf-8")
+    return check_finite(text.decode("utf-8") + "\n")
+
+
 def fit_urdf(xml: str, patient: Anthropometry, attach_arm: bool = True) -> str:
     """Return the exoskeleton URDF fitted to ``patient`` (and with the arm attached).
 
     Args:
         xml: The exoskeleton URDF text (already checked by the guard).
-        patient: The patient whose upper arm and forearm lengths the exoskeleton takes.
+        patient: The patient whose upper arm and forearm lengths the exoskeleton takes (and
+            whose ``side`` it is built for: a left arm is the right model mirrored,
+            :func:`mirror_urdf`).
         attach_arm: Add the patient's upper arm, forearm and hand as rigid links.
 
     Returns:
@@ -270,7 +314,8 @@ def fit_urdf(xml: str, patient: Anthropometry, attach_arm: bool = True) -> str:
                     origin=_rpy(HUMAN_TO_EXO_RPY, (0.0, 0.0, z)),
                 )
             )
-    return check_finite(_to_string(urdf, xml))
+    fitted = check_finite(_to_string(urdf, xml))
+    return mirror_urdf(fitted) if patient.side == "left" else fitted
 
 
 def arm_only_urdf(fitted_xml: str) -> str:

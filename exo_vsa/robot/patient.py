@@ -1,11 +1,17 @@
-"""The patient's arm: segment inertias from example-robot-data's human model, scaled.
+"""The patient's arm: segments on Winter's table, inertia shapes from example-robot-data's
+human model.
+
+Segment masses, lengths, centres of mass and radii of gyration: Winter (2009) Table 4.1
+(:mod:`exo_vsa.robot.anthropometry`, the numbers and the citation). What follows describes the
+human model, which still gives the kinematic structure and the inertia tensors' shape.
 
 Source of the segments: ``human_description/robots/human.urdf`` of example-robot-data
 (Gepetto team, BSD-2), links ``right_upperarm``, ``right_lowerarm`` and ``right_hand`` and the
 joint offsets ``right_elbow_Z`` (upper arm length 0.276 m) and ``right_wrist_Z`` (forearm length
 0.287 m). The file is read at run time from the installed package, never copied.
 
-Scaling law (proportional, geometric similarity, as in the anthropometric tables of Winter,
+Historical scaling law (until issue 14; the segments now come from the table directly;
+proportional, geometric similarity, as in the anthropometric tables of Winter,
 *Biomechanics and Motor Control of Human Movement*, 4th ed., 2009, ch. 4, where segment
 masses are fixed fractions of body mass, segment lengths fixed fractions of stature, and radii
 of gyration fixed fractions of segment length):
@@ -33,6 +39,13 @@ from pathlib import Path
 import numpy as np
 
 from exo_vsa.exceptions import ParameterError, PatientTypeError, URDFError
+from exo_vsa.robot.anthropometry import (
+    WINTER_2009,
+    segment_inertia,
+    segment_length,
+    segment_mass,
+)
+from exo_vsa.robot.misalignment import Misalignment
 from exo_vsa.robot.urdf_guard import parse_xml
 
 #: Stature of example-robot-data's human model [m] (derived above, module docstring).
@@ -41,6 +54,9 @@ REFERENCE_HEIGHT = 1.673
 HEIGHT_RANGE = (1.20, 2.20)
 #: Valid patient body mass [kg].
 MASS_RANGE = (35.0, 200.0)
+
+#: The arms a body description can name.
+SIDES = ("right", "left")
 
 #: Human-model link and distal joint of each segment (right arm).
 _SEGMENT_LINKS = {
@@ -112,7 +128,8 @@ def reference_segments() -> tuple[float, dict[str, Segment]]:
 
 @dataclass(frozen=True)
 class Anthropometry:
-    """The patient's body size; the arm segments follow by the scaling law (module docstring).
+    """The patient's body size and side; the arm segments follow from Winter's table
+    (:mod:`exo_vsa.robot.anthropometry`).
 
     This is what :func:`~exo_vsa.robot.load_exoskeleton` fits the exoskeleton to
     (``anthropometry=``). It is not a behaviour model: what the patient's muscles do is a
@@ -123,10 +140,18 @@ class Anthropometry:
             adult male, rounded (DIN 33402-2 / ISO 7250 tables give 1.73-1.76 m).
         mass: Body mass M [kg], in :data:`MASS_RANGE`. Default 75 kg: a 50th-percentile adult
             male, rounded (same tables: 73-78 kg; NHANES US figures are heavier).
+        side: ``"right"`` or ``"left"``: the arm in the exoskeleton. The left model is the
+            right one mirrored in the sagittal (x-z) plane, joint axes flipped so that the same
+            joint angles give the mirrored posture (:func:`exo_vsa.robot.fit.mirror_urdf`):
+            the tasks, references and patient models carry over unchanged.
+        misalignment: Offset of the exoskeleton's joint centres from this patient's anatomical
+            ones (:class:`~exo_vsa.robot.misalignment.Misalignment`), default none.
     """
 
     height: float = 1.75
     mass: float = 75.0
+    side: str = "right"
+    misalignment: Misalignment = Misalignment()
 
     def __post_init__(self) -> None:
         for field, value, (low, high), unit in (
@@ -137,6 +162,10 @@ class Anthropometry:
                 raise ParameterError(field, value, f"a number in [{low}, {high}] {unit}")
             if not (math.isfinite(value) and low <= value <= high):
                 raise ParameterError(field, value, f"a number in [{low}, {high}] {unit}")
+        if self.side not in SIDES:
+            raise ParameterError("side", self.side, f"one of {list(SIDES)}")
+        if not isinstance(self.misalignment, Misalignment):
+            raise ParameterError("misalignment", self.misalignment, "a Misalignment")
 
     @property
     def length_scale(self) -> float:
@@ -149,7 +178,13 @@ class Anthropometry:
         return self.mass / reference_segments()[0]
 
     def segment(self, name: str) -> Segment:
-        """The scaled segment ``"upper_arm"``, ``"forearm"`` or ``"hand"``.
+        """The segment ``"upper_arm"``, ``"forearm"`` or ``"hand"`` from Winter's table, in the
+        human model's segment frame (right arm; the fit mirrors it for the left).
+
+        Mass ``m = r_m M``, length ``L = r_L H``, centre of mass at ``r_c L`` along the segment
+        (-y), inertia with the human model's principal ratios and the table's transverse
+        radius of gyration (:func:`~exo_vsa.robot.anthropometry.segment_inertia`). The hand's
+        ``length`` is the wrist-to-centre-of-mass distance (the grip point).
 
         Raises:
             ParameterError: Unknown segment name.
@@ -157,15 +192,12 @@ class Anthropometry:
         segments = reference_segments()[1]
         if name not in segments:
             raise ParameterError("segment", name, f"one of {sorted(segments)}")
-        ref = segments[name]
-        s_l, s_m = self.length_scale, self.mass_scale
-        return Segment(
-            name,
-            ref.mass * s_m,
-            ref.com * s_l,
-            ref.inertia * (s_m * s_l**2),
-            ref.length * s_l,
-        )
+        ratios = WINTER_2009[name]
+        mass = segment_mass(ratios, self.mass)
+        length = segment_length(ratios, self.height)
+        com = np.array([0.0, -ratios.com * length, 0.0])
+        inertia = segment_inertia(ratios, mass, length, segments[name].inertia)
+        return Segment(name, mass, com, inertia, length if name != "hand" else -float(com[1]))
 
     @property
     def upper_arm_length(self) -> float:
