@@ -24,6 +24,7 @@ import pinocchio as pin
 from exo_vsa.actuator import DSOVSAParams
 from exo_vsa.exceptions import ParameterError, URDFError
 from exo_vsa.robot import fit
+from exo_vsa.robot.coupling import CoupledModel, build_coupled_model
 from exo_vsa.robot.model import ExoModel
 from exo_vsa.robot.patient import Anthropometry
 from exo_vsa.robot.urdf_guard import MAX_URDF_BYTES, CheckedURDF, check_urdf, decode_utf8
@@ -317,6 +318,9 @@ def load_exoskeleton(
     v_idx = tuple(int(model.joints[j].idx_v) for j in joint_ids)
     arm_model = pin.buildModelFromXML(built.arm_xml) if built.arm_xml is not None else None
     hand_frame_id = int(model.getFrameId(built.hand_frame))
+    coupling = None
+    if arm_model is not None and built.patient is not None:
+        coupling = _coupled(built.xml, built.patient, built.hand_frame)
     return ExoModel(
         model=model,
         data=model.createData(),
@@ -336,4 +340,14 @@ def load_exoskeleton(
         urdf_xml=built.xml,
         patient=built.patient,
         neutral_q=_neutral(model, built.joint_names, q_idx, hand_frame_id),
+        coupling=coupling,
     )
+
+
+def _coupled(xml: str, body: Anthropometry, hand_frame: str) -> CoupledModel | None:
+    """The two-chain physical model of a fitted exoskeleton (:mod:`exo_vsa.robot.coupling`),
+    or None if this URDF is not the shoulder/elbow exoskeleton the coupling knows."""
+    try:
+        return build_coupled_model(xml, body.misalignment, body.side, hand_frame)
+    except URDFError:
+        return None  # another exoskeleton with cuffs: it keeps the welded arm

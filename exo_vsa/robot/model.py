@@ -10,6 +10,7 @@ import pinocchio as pin
 
 from exo_vsa.actuator import DSOVSAParams
 from exo_vsa.exceptions import ParameterError
+from exo_vsa.robot.coupling import CoupledModel
 from exo_vsa.robot.patient import Anthropometry
 
 
@@ -47,6 +48,10 @@ class ExoModel:
             ``attach_arm=False``), or None: no cuffs (e.g. a UR5), or a URDF that already
             carries an arm (e.g. written by ``exo-vsa fit``; loaded unchanged).
         neutral_q: The default posture returned by :meth:`neutral` [rad] (a copy each call).
+        coupling: The physical model the simulator integrates when the arm is attached: the
+            exoskeleton and the arm as two chains joined by compliant cuffs, with the fit's
+            misalignment (:class:`~exo_vsa.robot.coupling.CoupledModel`); ``model`` stays the
+            controller's welded model. None without an arm.
     """
 
     model: pin.Model
@@ -67,6 +72,7 @@ class ExoModel:
     urdf_xml: str = field(repr=False)
     patient: Anthropometry | None
     neutral_q: np.ndarray = field(repr=False)
+    coupling: CoupledModel | None = field(default=None, repr=False)
 
     @property
     def anthropometry(self) -> Anthropometry | None:

@@ -31,6 +31,7 @@ JOINT = record_dtype(
     [
         ("q_index", "i8"),  # index into q
         ("v_index", "i8"),  # index into v
+        ("patient_index", "i8"),  # index into v the patient's torque acts on (the arm's joint)
         ("encoder_resolution", _F),  # motor encoders [rad/pulse] (0: ideal)
         ("lower", _F),  # range-of-motion stops [rad]
         ("upper", _F),
@@ -130,7 +131,8 @@ def control(
         row.limit_torque[i] = stop
         row.limit_contact[i] = 1.0 if stop != 0.0 else 0.0
         row.external_torque[i] = 0.0
-        links.tau[j.v_index] = patient[i] + stop
+        links.tau[j.v_index] += stop
+        links.tau[j.patient_index] += patient[i]
 
 
 @njit(cache=True)

@@ -6,7 +6,9 @@ Common metrics (``metrics.json``; SI unless the key names a unit):
 - ``tracking_rms_joint_rad``: RMS over time and joints of ``q - q_ref`` (null without a
   reference); ``tracking_rms_hand_m``: RMS distance of the hand to ``hand_ref``
 - ``interaction_torque_peak_Nm`` / ``interaction_torque_rms_Nm``: torque the exoskeleton applies
-  to the arm (arm-alone inverse dynamics minus the patient's torques), max |.| and RMS
+  to the arm's joints, max |.| and RMS: with cuffs ``sum_c J_c^T (F_c, M_c)`` of the cuff
+  wrenches through the arm's frame Jacobians (logged every tick); welded, the arm-alone
+  inverse dynamics minus the patient's torques
 - ``max_deflection_fraction``: largest ``|deflection|`` over the deflection where the hard stop
   engages (``max_deflection(pivot)`` grown by the structure in series; 1 = the hard stop)
 - ``allocator_failures``: solves that returned the safe command; plus ``allocator_rejected``
@@ -15,6 +17,23 @@ Common metrics (``metrics.json``; SI unless the key names a unit):
   ``actuator_work_J``: work of the actuators on the links (exo + arm); ``patient_work_J`` that of
   the patient's torques; ``assistance_ratio`` = exo positive work on the arm / (that + the
   patient's positive work), each clipped per joint before summing
+- ``torque_share``: ``RMS(tau_exo) / (RMS(tau_exo) + RMS(tau_patient))`` over the arm's
+  joints and the run (RMS over time and joints together; ``tau_exo`` the interaction torque,
+  ``tau_patient`` the patient's own): who produces the torque on the arm, 1 the device alone,
+  0 the patient alone. Unlike the assistance ratio it counts torque that does no work (holding
+  the arm against gravity) and is not inflated by ringing.
+- ``gravity_support_fraction``: ``sum_t <tau_exo, g_arm(q)> / sum_t <g_arm(q), g_arm(q)>``,
+  ``g_arm`` the arm's own gravity torque (Pinocchio, the arm alone at its joint angles): the
+  fraction of the arm's weight the device carries (1: all of it, 0: none; negative: it pushes
+  the arm down). The ratio of the time sums (not the time average of per-tick ratios, which
+  blows up where the hanging arm has ``g_arm ~ 0``): the least-squares ``alpha`` of
+  ``tau_exo ~ alpha g_arm``, the per-tick ratio weighted by ``|g_arm|^2``.
+- cuffs (the arm in its own chain, ``SimSettings.cuffs``; None when welded):
+  ``cuff_force_peak_N`` (cuff name -> largest force magnitude on the skin [N]),
+  ``cuff_force_limit_exceeded`` (a quasi-static or transient exceedance of the body-region
+  limits, :class:`~exo_vsa.sim.cuffs.CuffLimits`), ``cuff_quasi_static_exceeded_s`` (cuff ->
+  longest time above its quasi-static limit [s]), ``cuff_transient_exceeded`` (cuff -> bool),
+  ``cuff_force_rms_N`` (cuff -> RMS force [N]), ``cuff_moment_peak_Nm`` (cuff -> largest moment)
 - ``stiffness_*``: per-joint mean, min, max [N·m/rad]
 - events: ``hard_stop_ticks``, ``limit_contact_ticks``, ``envelope_cut_ticks``,
   ``torque_cut_ticks`` (feed-forward limited to the allocated envelope),
@@ -41,14 +60,27 @@ def finish_log(sim: Simulator, wall_time: float | None, error: str | None) -> Si
     its metrics."""
     exo = sim.exo
     arrays = sim.recorder.arrays(sim.tick)
+    coupling = getattr(sim, "coupling", None)
+    if coupling is not None:
+        # the integrated model holds both chains: the log's q, v, a are the exoskeleton's (the
+        # layout of exo.model, as every reader expects), arm_q, arm_v, arm_a the arm's
+        for name, exo_index, arm_index in (
+            ("q", coupling.exo_q, coupling.arm_q),
+            ("v", coupling.exo_v, coupling.arm_v),
+            ("a", coupling.exo_v, coupling.arm_v),
+        ):
+            full = arrays[name]
+            arrays[name], arrays[f"arm_{name}"] = full[:, list(exo_index)], full[:, list(arm_index)]
+        arrays["interaction_torque"] = arrays["cuff_joint_torque"]
+    else:
+        arrays["interaction_torque"] = interaction_torques(
+            exo,
+            arrays["q"],
+            arrays["v"],
+            arrays["a"],
+            arrays["patient_torque"] + arrays["external_torque"],
+        )
     arrays["hand_position"] = hand_positions(exo, arrays["q"])
-    arrays["interaction_torque"] = interaction_torques(
-        exo,
-        arrays["q"],
-        arrays["v"],
-        arrays["a"],
-        arrays["patient_torque"] + arrays["external_torque"],
-    )
     log = SimLog(
         arrays=arrays,
         task=sim.task.name,
@@ -112,9 +144,11 @@ def common_metrics(log: SimLog, sim: Simulator, wall_time: float | None) -> dict
     with np.errstate(divide="ignore", invalid="ignore"):
         fraction = np.where(bounds > 0, np.abs(log.deflection) / bounds, 0.0)
     v_act = log.v[:, list(exo.v_indices)]
-    actuator_power = log.spring_torque * v_act  # on the links (exo + arm), per joint [W]
-    arm_power = np.where(np.isfinite(interaction), interaction * v_act, 0.0)  # exo on the arm
-    patient_power = log.patient_torque * v_act
+    coupled = "arm_v" in log.arrays
+    v_arm = log.arm_v if coupled else v_act  # the arm's joint rates (its own chain or welded)
+    actuator_power = log.spring_torque * v_act  # on the exo's links, per joint [W]
+    arm_power = np.where(np.isfinite(interaction), interaction * v_arm, 0.0)  # exo on the arm
+    patient_power = log.patient_torque * v_arm
     positive_exo = float(np.sum(np.clip(arm_power, 0, None)) * dt)  # clipped per joint
     positive_patient = float(np.sum(np.clip(patient_power, 0, None)) * dt)
     solve = log.allocator_time[np.isfinite(log.allocator_time)]
@@ -139,6 +173,8 @@ def common_metrics(log: SimLog, sim: Simulator, wall_time: float | None) -> dict
         "assistance_ratio": positive_exo / (positive_exo + positive_patient)
         if positive_exo + positive_patient > 0
         else None,
+        **arm_support_metrics(log, sim),
+        **cuff_metrics(log, sim),
         "stiffness_mean_Nm_per_rad": stiffness.mean(axis=0).tolist(),
         "stiffness_min_Nm_per_rad": stiffness.min(axis=0).tolist(),
         "stiffness_max_Nm_per_rad": stiffness.max(axis=0).tolist(),
@@ -151,6 +187,66 @@ def common_metrics(log: SimLog, sim: Simulator, wall_time: float | None) -> dict
         "tick_p99_us": float(np.percentile(ticks, 99) * 1e6) if ticks.size else None,
         "error": log.error,
     }
+
+
+def arm_gravity(sim: Simulator, log: SimLog) -> np.ndarray | None:
+    """The arm's own gravity torque ``g_arm`` at its joint angles [N·m] (N, n), or None
+    without an arm: Pinocchio on the arm alone (its chain with cuffs, else the welded
+    ``exo.arm_model``)."""
+    coupling = getattr(sim, "coupling", None)
+    exo = sim.exo
+    if coupling is not None:
+        model, q = coupling.arm_chain, log.arm_q
+        index = list(range(model.nv))
+    elif exo.arm_model is not None:
+        model, q, index = exo.arm_model, log.q, list(exo.v_indices)
+    else:
+        return None
+    data = model.createData()
+    out = np.empty((len(q), len(index)))
+    for k, config in enumerate(q):
+        out[k] = pin.computeGeneralizedGravity(model, data, config)[index]
+    return out
+
+
+def arm_support_metrics(log: SimLog, sim: Simulator) -> dict[str, float | None]:
+    """``torque_share`` and ``gravity_support_fraction`` (module docstring)."""
+    interaction, patient = log.interaction_torque, log.patient_torque
+    gravity = arm_gravity(sim, log)
+    if gravity is None or not np.isfinite(interaction).all() or len(log) == 0:
+        return {"torque_share": None, "gravity_support_fraction": None}
+    rms_exo = float(np.sqrt(np.mean(interaction**2)))
+    rms_patient = float(np.sqrt(np.mean(patient**2)))
+    share = rms_exo / (rms_exo + rms_patient) if rms_exo + rms_patient > 0.0 else None
+    weight = float(np.sum(gravity * gravity))
+    support = float(np.sum(interaction * gravity)) / weight if weight > 0.0 else None
+    return {"torque_share": share, "gravity_support_fraction": support}
+
+
+def cuff_metrics(log: SimLog, sim: Simulator) -> dict[str, Any]:
+    """Peak cuff forces and the body-region limit check (module docstring); None when the
+    arm is welded."""
+    coupling = getattr(sim, "coupling", None)
+    keys = (
+        "cuff_force_peak_N",
+        "cuff_force_limit_exceeded",
+        "cuff_quasi_static_exceeded_s",
+        "cuff_transient_exceeded",
+        "cuff_force_rms_N",
+        "cuff_moment_peak_Nm",
+    )
+    if coupling is None or len(log) == 0:
+        return dict.fromkeys(keys)
+    force = np.linalg.norm(log.cuff_force, axis=2)  # (N, n_cuffs)
+    moment = np.linalg.norm(log.cuff_moment, axis=2)
+    out = sim.settings.cuff_limits.check(coupling.cuffs, force, log.dt)
+    out["cuff_force_rms_N"] = {
+        c: float(np.sqrt(np.mean(force[:, i] ** 2))) for i, c in enumerate(coupling.cuffs)
+    }
+    out["cuff_moment_peak_Nm"] = {
+        c: float(moment[:, i].max()) for i, c in enumerate(coupling.cuffs)
+    }
+    return out
 
 
 def stop_deflections(actuators: Any, pivot: np.ndarray) -> np.ndarray:

@@ -5,8 +5,8 @@
 is built from it, the compiled kernels write the fields by name (:mod:`exo_vsa.sim.kernel`) and
 :meth:`Recorder.arrays` turns the buffer into the log's named arrays. Shapes: ``"tick"`` one
 value, ``"dof"`` one per velocity index (nv), ``"joint"`` one per actuated joint (n),
-``"hand"`` (3,), ``"matrix"`` (3, 3). Columns whose default is NaN start as NaN (a reference or
-a solve may be absent on a tick).
+``"hand"`` (3,), ``"matrix"`` (3, 3), ``"cuff"`` (2, 3) (one row per cuff). Columns whose
+default is NaN start as NaN (a reference or a solve may be absent on a tick).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ class Column:
 
     Attributes:
         name: Field name (and the log's array name unless merged, see :meth:`Recorder.arrays`).
-        shape: ``"tick"``, ``"dof"``, ``"joint"``, ``"hand"`` or ``"matrix"``.
+        shape: ``"tick"``, ``"dof"``, ``"joint"``, ``"hand"``, ``"matrix"`` or ``"cuff"``.
         unit: SI unit (``"-"`` for flags and counts).
         doc: What it is.
         fill: Initial value (NaN where a tick may not write it).
@@ -67,7 +67,12 @@ COLUMNS: tuple[Column, ...] = (
     Column("allocator_time", "tick", "s", "wall time of the solve", math.nan),
     Column("tick_time", "tick", "s", "wall time of the tick", math.nan),
     Column("cartesian_stiffness", "matrix", "N/m", "achieved at this solve", math.nan),
+    Column("cuff_force", "cuff", "N", "force on the arm at each cuff, world frame", math.nan),
+    Column("cuff_moment", "cuff", "N·m", "moment on the arm at each cuff, world", math.nan),
+    Column("cuff_joint_torque", "joint", "N·m", "the cuffs' torque on the arm's joints", math.nan),
 )
+#: Cuffs a log row holds (``"cuff"`` shape: (N_CUFFS, 3); the upper arm's, then the forearm's).
+N_CUFFS = 2
 
 #: Columns the log stores merged: ``current`` (N, 2n) is the M1 columns, then the M2 columns.
 MERGED = {"current": ("current_1", "current_2"), "motor_speed": ("motor_speed_1", "motor_speed_2")}
@@ -75,7 +80,14 @@ MERGED = {"current": ("current_1", "current_2"), "motor_speed": ("motor_speed_1"
 
 def row_dtype(n: int, nv: int) -> np.dtype:
     """The per-tick record of :data:`COLUMNS` for ``n`` actuated joints and ``nv`` dofs."""
-    shapes = {"tick": (), "dof": (nv,), "joint": (n,), "hand": (3,), "matrix": (3, 3)}
+    shapes = {
+        "tick": (),
+        "dof": (nv,),
+        "joint": (n,),
+        "hand": (3,),
+        "matrix": (3, 3),
+        "cuff": (N_CUFFS, 3),
+    }
     return record_dtype([(c.name, "f8", shapes[c.shape]) for c in COLUMNS])
 
 

@@ -45,6 +45,15 @@ time-step study does not change the controller.
 Range-of-motion stops: the URDF's joint limits are the exoskeleton's mechanical stops, stiff
 damped contacts on the link (explicit; ``SimSettings.limit_stiffness``), logged when touched.
 
+Cuffs (issue 14). When the exoskeleton carries the patient's arm (``exo.coupling``), the
+simulator integrates the physical model: exoskeleton and arm as two chains of one Pinocchio
+model (:mod:`exo_vsa.robot.coupling`), joined at the two cuffs by 6-D spring-dampers
+(:mod:`exo_vsa.sim.cuffs`; explicit, at the start of the tick and again at its midpoint, the
+stability argument is that module's docstring). The tasks, the allocator and the task's wrench
+see the exoskeleton's joints (their ``q``, ``v``: the controller's model ``exo.model``); the
+patient model sees and acts on the arm's joints. ``SimSettings.cuffs = False`` keeps the
+welded arm (the model before issue 14).
+
 Output rate: the controllers get the quantised output angle and the true output rate (a
 tachometer or a well-filtered encoder difference); documented simplification.
 """
@@ -68,6 +77,7 @@ from exo_vsa.exceptions import ExoVsaError, ParameterError, SimulationError
 from exo_vsa.patients import PatientModel, check_patient_model
 from exo_vsa.sim import kernel
 from exo_vsa.sim.bank import ActuatorBank
+from exo_vsa.sim.cuffs import CuffBank, CuffLimits, CuffParams
 from exo_vsa.sim.log import SimLog
 from exo_vsa.sim.metrics import finish_log
 from exo_vsa.sim.recorder import Recorder
@@ -113,6 +123,12 @@ class SimSettings:
             200: 44 times the actuator's nominal output speed (4.5 rad/s), unreachable by the
             physical system.
         progress: Show a progress bar; None = only when stderr is a terminal.
+        cuffs: True (default): the arm is its own chain, strapped to the exoskeleton by
+            compliant cuffs, when the model has one (``exo.coupling``); False: the arm welded
+            to the exoskeleton (the rigid model).
+        cuff: The cuffs' stiffness and damping (:class:`~exo_vsa.sim.cuffs.CuffParams`).
+        cuff_limits: Body-region force limits the metrics check the cuff forces against
+            (:class:`~exo_vsa.sim.cuffs.CuffLimits`: ISO/TS 15066 by default).
     """
 
     dt: float = 1e-3
@@ -129,6 +145,9 @@ class SimSettings:
     realtime: bool = False
     max_speed: float = 200.0
     progress: bool | None = None
+    cuffs: bool = True
+    cuff: CuffParams = CuffParams()
+    cuff_limits: CuffLimits = CuffLimits()
 
     def __post_init__(self) -> None:
         positive = ("dt", "control_period", "allocator_rate", "initial_pivot", "max_speed")
@@ -221,7 +240,8 @@ class Simulator:
         self.exo, self.task = exo, task
         self.settings = s = settings or SimSettings()
         self.on_tick = on_tick
-        model = exo.model
+        self.coupling = exo.coupling if s.cuffs else None
+        model = exo.model if self.coupling is None else self.coupling.model
         if model.nq != model.nv:
             raise ParameterError(
                 "model",
@@ -237,8 +257,8 @@ class Simulator:
         self.model, self.data = model, model.createData()
         self.n, self.dt, self.duration = len(exo.joint_names), s.dt, duration
         q0 = np.array(task.setup(exo, duration, s.dt), dtype=float)
-        if q0.shape != (model.nq,) or not np.isfinite(q0).all():
-            raise ParameterError("initial q", q0, f"({model.nq},) finite angles [rad]")
+        if q0.shape != (exo.model.nq,) or not np.isfinite(q0).all():
+            raise ParameterError("initial q", q0, f"({exo.model.nq},) finite angles [rad]")
         self.patient = check_patient_model(patient) if patient is not None else task.patient()
         self.patient.reset(exo)
         period = 1.0 / s.allocator_rate
@@ -251,14 +271,14 @@ class Simulator:
         self.dynamics = dynamics or DynamicsParams()
         self.gains = replace(gains or CascadeGains(), rate=1.0 / s.control_period)
         self.bank = ActuatorBank(exo.actuator_params, self.dynamics, self.gains)
+        self._index_state()
         self.joints = self._joint_records()
         self.kernel_settings = _settings_record(s)
         self.links = links = records(kernel.links_dtype(model.nv, self.n))
         self._q, self._v, self._tau, self._q_mid, self._v_mid = (
             links[name][0] for name in ("q", "v", "tau", "q_mid", "v_mid")
         )
-        self._q[:] = q0
-        self._v_index = np.array(exo.v_indices, dtype=int)
+        self._set_q0(q0)
         self.t, self.tick = 0.0, 0
         self.allocation: Allocation | None = None
         self.recorder = Recorder(self.n, model.nv, math.ceil(duration / s.dt))
@@ -266,18 +286,35 @@ class Simulator:
         self.timer = StageTimer()
         self._held: tuple[Any, Any] | None = None
         self._dof_names = _dof_names(model)
+        self.cuffs: CuffBank | None = None
+        if self.coupling is not None:
+            c = self.coupling
+            self.cuffs = CuffBank(model, c.exo_frames, c.arm_frames, s.cuff)
+            self._settle_arm()
+        self._split_state()
         self._start_in_equilibrium()
 
     # ------------------------------------------------------------------------------ state
     @property
     def q(self) -> np.ndarray:
-        """Configuration [rad] (a copy)."""
-        return self._q.copy()
+        """Configuration of the exoskeleton's model ``exo.model`` [rad] (a copy; with cuffs,
+        the exoskeleton's joints of the integrated model, the arm's are :attr:`arm_q`)."""
+        return self._q.copy() if self.coupling is None else self._q[self._exo_q]
 
     @property
     def v(self) -> np.ndarray:
-        """Velocity [rad/s] (a copy)."""
-        return self._v.copy()
+        """Velocity of the exoskeleton's model [rad/s] (a copy, as :attr:`q`)."""
+        return self._v.copy() if self.coupling is None else self._v[self._exo_v]
+
+    @property
+    def arm_q(self) -> np.ndarray | None:
+        """The arm's joint angles [rad] (its own chain; None when welded)."""
+        return None if self._arm_q is None else self._q[self._arm_q]
+
+    @property
+    def arm_v(self) -> np.ndarray | None:
+        """The arm's joint rates [rad/s] (None when welded)."""
+        return None if self._arm_v is None else self._v[self._arm_v]
 
     @property
     def stiffness(self) -> list[float]:
@@ -306,6 +343,63 @@ class Simulator:
         return array
 
     # ------------------------------------------------------------------------------ setup
+    def _index_state(self) -> None:
+        """Where the exoskeleton's joints (the tasks' state) and the arm's (the patient's) sit
+        in the integrated model's ``q`` and ``v``."""
+        exo, c = self.exo, self.coupling
+        self._exo_q = np.array(exo.q_indices if c is None else c.exo_q, dtype=int)
+        self._exo_v = np.array(exo.v_indices if c is None else c.exo_v, dtype=int)
+        self._arm_q = None if c is None else np.array(c.arm_q, dtype=int)
+        self._arm_v = None if c is None else np.array(c.arm_v, dtype=int)
+        self._v_index = self._exo_v
+
+    def _set_q0(self, q0: np.ndarray) -> None:
+        """The task's initial posture on the exoskeleton, and on the arm the same angles."""
+        if self.coupling is None:
+            self._q[:] = q0
+        else:
+            self._q[:] = self.coupling.full_q(q0)
+
+    def _split_state(self) -> None:
+        """This tick's state as the tasks see it (the exoskeleton's joints: the controller's
+        model) and as the patient model sees it (the arm's joints)."""
+        if self.coupling is None:
+            self._task_q, self._task_v = self._q, self._v
+            self._patient_q, self._patient_v = self._q, self._v
+            return
+        self._task_q, self._task_v = self._q[self._exo_q], self._v[self._exo_v]
+        self._patient_q, self._patient_v = self._q[self._arm_q], self._v[self._arm_v]
+
+    def _settle_arm(self, iterations: int = 8) -> None:
+        """Start the arm at rest in its cuffs: Newton's method on the arm's joints for
+        ``tau_cuffs + tau_gravity = 0`` with the exoskeleton held at the task's posture
+        (finite-difference Jacobian; the patient's own torques are left out: they act from
+        the first tick). Without it every run would start with the arm dropping into the cuffs
+        by its weight over the cuff stiffness (about 5 mm)."""
+        if self.cuffs is None or self._arm_q is None or self._arm_v is None:
+            return
+        model, data, cuffs = self.model, self.data, self.cuffs
+        arm_q, arm_v = self._arm_q, self._arm_v
+        zero_v = np.zeros(model.nv)
+
+        def residual(q: np.ndarray) -> np.ndarray:
+            gravity = pin.computeGeneralizedGravity(model, data, q)
+            return np.asarray((cuffs.evaluate(q, zero_v) - gravity)[arm_v])
+
+        q = self._q.copy()
+        step = 1e-6
+        for _ in range(iterations):
+            r = residual(q)
+            if float(np.abs(r).max()) < 1e-9:
+                break
+            jac = np.empty((len(arm_q), len(arm_q)))
+            for col, index in enumerate(arm_q):
+                probe = q.copy()
+                probe[index] += step
+                jac[:, col] = (residual(probe) - r) / step
+            q[arm_q] -= np.linalg.solve(jac, r)
+        self._q[:] = q
+
     def _joint_records(self) -> Any:
         """Per-joint indices, encoder resolution, stops, and the allocation before the first
         solve (the stiffness at ``initial_pivot``, the nominal torque)."""
@@ -313,7 +407,9 @@ class Simulator:
         joints = records(kernel.JOINT, self.n)
         for i, p in enumerate(exo.actuator_params):
             j = joints[i]
-            j["q_index"], j["v_index"] = exo.q_indices[i], exo.v_indices[i]
+            j["q_index"], j["v_index"] = self._exo_q[i], self._exo_v[i]
+            # the patient's torque acts on the arm's twin joint (the same joint when welded)
+            j["patient_index"] = self._exo_v[i] if self._arm_v is None else self._arm_v[i]
             resolution = s.motor_encoder_resolution
             j["encoder_resolution"] = p.encoder_resolution if resolution is None else resolution
             j["lower"], j["upper"] = float(exo.lower[i]), float(exo.upper[i])
@@ -324,12 +420,12 @@ class Simulator:
     def _start_in_equilibrium(self) -> None:
         """Pivots at ``initial_pivot``; internal gears pre-deflected to hold the task's
         feed-forward torque at t = 0, motors already carrying it (ring alpha, sun 1 - alpha)."""
-        _, torque = self.task.command(0.0, self._q, self._v)
+        _, torque = self.task.command(0.0, self._task_q, self._task_v)
         actuated = self.settings.actuators
         for i, p in enumerate(self.exo.actuator_params):
             a = self.bank.actuators[i]
             theta_pivot = laws.angle_of_pivot(a, self.settings.initial_pivot)
-            theta_pos = float(self._q[self.exo.q_indices[i]])
+            theta_pos = float(self._q[self._exo_q[i]])
             if actuated:
                 # torque on link = -k (q - theta_pos) = tau_ff  ->  theta_pos = q + tau_ff / k
                 stiffness = laws.series_stiffness(a, laws.pivot_of_angle(a, theta_pivot))
@@ -356,6 +452,7 @@ class Simulator:
         timer.start()
         k, t = self.tick, self.t
         recorder.reserve(k)
+        self._split_state()
         if k % self.allocate_every == 0:
             self._allocate(t, k)
         timer.lap(0)
@@ -375,6 +472,7 @@ class Simulator:
             sense,
         )
         self._external_wrench(t, k)
+        self._cuff_forces(k)
         timer.lap(2)
         self._integrate(t, k)
         timer.lap(3)
@@ -386,8 +484,8 @@ class Simulator:
     def _allocate(self, t: float, k: int) -> None:
         """One allocator solve; an invalid task target is held and recorded, never raised."""
         try:
-            target = self.task.target(t, self._q, self._v)
-            allocation = self.allocator.solve(self._q, target)
+            target = self.task.target(t, self._task_q, self._task_v)
+            allocation = self.allocator.solve(self._task_q, target)
         except ExoVsaError:
             self.rejected_targets += 1
             self.recorder.columns["allocator_status"][k] = 0.0
@@ -405,7 +503,7 @@ class Simulator:
         """The task's ``(q_eq, tau_ff)`` (on control ticks; held in between), its references
         (recorded) and the patient's torques, checked before the compiled loop reads them (it
         does not bounds-check)."""
-        q, v = self._q, self._v
+        q, v = self._task_q, self._task_v
         if sense or self._held is None:
             self._held = self.task.command(t, q, v)
         q_eq, torque_ff = self._held
@@ -414,7 +512,7 @@ class Simulator:
             self.recorder.columns["q_ref"][k] = q_ref
         if hand_ref is not None:
             self.recorder.columns["hand_ref"][k] = hand_ref
-        patient = self.patient.torque(t, q, v)
+        patient = self.patient.torque(t, self._patient_q, self._patient_v)
         inputs = (
             np.asarray(q_eq, dtype=float),
             np.asarray(torque_ff, dtype=float),
@@ -428,15 +526,37 @@ class Simulator:
 
     def _external_wrench(self, t: float, k: int) -> None:
         """The task's wrench at the hand as joint torques ``J^T F`` (added to the others)."""
-        wrench = self.task.external_wrench(t, self._q, self._v)
+        wrench = self.task.external_wrench(t, self._task_q, self._task_v)
         if wrench is None:
             return
+        # the exoskeleton's hand frame (the tasks' hand) in the integrated model
+        hand = self.exo.hand_frame_id if self.coupling is None else self.coupling.hand_frame_id
         jac = pin.computeFrameJacobian(
-            self.model, self.data, self._q, self.exo.hand_frame_id, pin.LOCAL_WORLD_ALIGNED
+            self.model, self.data, self._q, hand, pin.LOCAL_WORLD_ALIGNED
         )
         external = jac.T @ wrench
         self._tau += external
         self.recorder.columns["external_torque"][k] = external[self._v_index]
+
+    def _cuff_forces(self, k: int) -> None:
+        """The cuffs' spring-damper torques at the start of the tick (added to the others) and
+        their forces, moments and interaction torque on the arm's joints (recorded)."""
+        cuffs = self.cuffs
+        if cuffs is None or self._arm_v is None:
+            return
+        self._tau += cuffs.evaluate(self._q, self._v)
+        columns = self.recorder.columns
+        columns["cuff_force"][k] = cuffs.wrench[:, :3]
+        columns["cuff_moment"][k] = cuffs.wrench[:, 3:]
+        columns["cuff_joint_torque"][k] = cuffs.tau[self._arm_v]
+
+    def _cuffs_at_midpoint(self) -> None:
+        """Re-evaluate the cuffs at the step's midpoint (explicit midpoint: the second ``aba``
+        sees them there)."""
+        if self.cuffs is None:
+            return
+        self._tau -= self.cuffs.tau
+        self._tau += self.cuffs.evaluate(self._q_mid, self._v_mid)
 
     def _integrate(self, t: float, k: int) -> None:
         """The implicit spring solve, the explicit midpoint of the links and the actuators'
@@ -447,11 +567,13 @@ class Simulator:
         if self.settings.actuators:
             minv = pin.computeMinverse(model, data, self._q)
             self._check_springs(kernel.spring_solve(minv, acc, *springs), t)
+            self._cuffs_at_midpoint()
             acc = pin.aba(model, data, self._q_mid, self._v_mid, self._tau)
             corrected = kernel.spring_correct(minv, acc, self.bank.arrays, *springs[1:])
             self._check_springs(corrected, t)
         else:
             kernel.half_step(self.links, acc, self.kernel_settings)
+            self._cuffs_at_midpoint()
             acc = pin.aba(model, data, self._q_mid, self._v_mid, self._tau)
         diverged = kernel.advance(
             self.bank.arrays,
