@@ -34,6 +34,7 @@ KERNEL_SOURCES = (
     "actuator/laws.py",
     "actuator/kernels.py",
     "sim/kernel.py",
+    "sim/cuffs.py",
     "allocation/envelope.py",
     "allocation/kernel.py",
     "patients/kernels.py",

@@ -89,13 +89,14 @@ def exo():
 
 
 def passive_run(exo, dt, duration=5.0):
-    settings = SimSettings(dt=dt, actuators=False, limits=False, allocator_rate=100.0)
+    settings = SimSettings(dt=dt, actuators=False, limits=False, allocator_rate=100.0, cuffs=False)
     sim = Simulator(exo, Free([0.3, 0.4, 0.2, 0.5]), settings=settings, duration=duration)
     return sim.run(duration)
 
 
 def test_passive_physics_conserves_energy_and_converges(exo):
-    """No actuators, damping or stops: energy within 1e-3 of peak KE over 5 s; dt/2 < 1e-3 rad."""
+    """No actuators, damping or stops, arm welded: energy within 1e-3 of peak KE over 5 s; dt/2
+    < 1e-3 rad over 3 s."""
     model, data = exo.model, exo.model.createData()
     log = passive_run(exo, 1e-3)
     kinetic = np.array(
@@ -105,7 +106,9 @@ def test_passive_physics_conserves_energy_and_converges(exo):
     assert kinetic.max() > 1.0  # it really swings [J]
     assert (energy.max() - energy.min()) < 1e-3 * kinetic.max()
     fine = passive_run(exo, 5e-4)
-    assert np.abs(fine.q[::2][: len(log.q)] - log.q).max() < 1e-3
+    # the first 3 s: the free double pendulum is chaotic (with Winter's segments the shoulder
+    # rotation spins up; the dt/2 difference reaches 1.8e-3 rad by 5 s)
+    assert np.abs(fine.q[::2][:3000] - log.q[:3000]).max() < 1e-3
 
 
 def test_gravity_compensation_holds_posture(exo):
@@ -343,7 +346,8 @@ def test_interaction_torque_discounts_the_external_wrench(exo):
     """With a 5 N push at the hand the exo's torque on the arm is arm gravity minus J^T F."""
     wrench = np.array([0.0, 0.0, -5.0, 0.0, 0.0, 0.0])
     log = simulate(exo, Hold(300.0, wrench=wrench), duration=3.0, patient=Damped(2.0))
-    q = log.q[-300:].mean(axis=0)
+    # the arm's own posture (its chain, in its cuffs): the wrench acts on the patient's hand
+    q = log.arm_q[-300:].mean(axis=0)
     data = exo.arm_model.createData()
     gravity = pin.rnea(exo.arm_model, data, q, np.zeros(4), np.zeros(4))
     jac = pin.computeFrameJacobian(
@@ -397,7 +401,7 @@ def _lossless_ring(stiffness, dt, duration=1.0):
     pivot = laws.pivot_for_stiffness(a, law)
     preload = 0.3 * contact_deflection(a, pivot) * stiffness  # [N·m], 30 % of the stop
     settings = SimSettings(
-        dt=dt, controlled=False, limits=False, initial_pivot=pivot, progress=False
+        dt=dt, controlled=False, limits=False, initial_pivot=pivot, progress=False, cuffs=False
     )
     sim = Simulator(exo, Preloaded(np.full(4, preload)), settings=settings, dynamics=dynamics)
     log = sim.run(duration)

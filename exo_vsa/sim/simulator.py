@@ -525,18 +525,23 @@ class Simulator:
         return inputs
 
     def _external_wrench(self, t: float, k: int) -> None:
-        """The task's wrench at the hand as joint torques ``J^T F`` (added to the others)."""
+        """The task's wrench at the hand as joint torques ``J^T F`` (added to the others).
+
+        With cuffs it acts on the patient's hand (the arm chain's ``arm_hand`` frame: a push on
+        the hand, an object held) and ``external_torque`` is its torque on the arm's joints;
+        welded, on the combined model's hand frame."""
         wrench = self.task.external_wrench(t, self._task_q, self._task_v)
         if wrench is None:
             return
-        # the exoskeleton's hand frame (the tasks' hand) in the integrated model
-        hand = self.exo.hand_frame_id if self.coupling is None else self.coupling.hand_frame_id
+        c = self.coupling
+        hand = self.exo.hand_frame_id if c is None else c.arm_hand_frame_id
         jac = pin.computeFrameJacobian(
             self.model, self.data, self._q, hand, pin.LOCAL_WORLD_ALIGNED
         )
         external = jac.T @ wrench
         self._tau += external
-        self.recorder.columns["external_torque"][k] = external[self._v_index]
+        on = self._v_index if self._arm_v is None else self._arm_v
+        self.recorder.columns["external_torque"][k] = external[on]
 
     def _cuff_forces(self, k: int) -> None:
         """The cuffs' spring-damper torques at the start of the tick (added to the others) and
