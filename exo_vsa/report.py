@@ -27,7 +27,9 @@ def plot_run(log: Any, directory: str | Path, exo: Any | None = None) -> list[Pa
 
     ``joints.png`` (angles vs reference and equilibrium), ``stiffness.png`` (stiffness and
     pivot), ``torques.png`` (spring, feed-forward and patient torques), ``interaction.png``,
-    ``allocator.png`` (solve time and status), ``hand.png`` (hand path vs reference).
+    ``allocator.png`` (solve time and status), ``hand.png`` (hand path vs reference),
+    ``cuffs.png`` (cuff forces against the body-region limits, :func:`plot_cuffs`; runs with
+    cuffs only).
     """
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
@@ -106,4 +108,36 @@ def plot_run(log: Any, directory: str | Path, exo: Any | None = None) -> list[Pa
     axes[0].legend(fontsize=8)
     axes[-1].set_xlabel("time [s]")
     written.append(save(fig, out / "hand.png"))
+    written.extend(plot_cuffs(log, out))
     return written
+
+
+def plot_cuffs(log: Any, directory: str | Path) -> list[Path]:
+    """``cuffs.png``: each cuff's force magnitude on the skin against the body-region limits
+    (the default :class:`~exo_vsa.sim.cuffs.CuffLimits`, ISO/TS 15066), and its moment; nothing
+    for a run without cuffs (the arm welded)."""
+    from exo_vsa.sim.cuffs import CuffLimits
+
+    force = log.arrays.get("cuff_force")
+    if force is None or not np.isfinite(force).any():
+        return []
+    moment = log.arrays["cuff_moment"]
+    limits = CuffLimits()
+    quasi, transient = dict(limits.quasi_static), dict(limits.transient)
+    fig, axes = _figure(2, f"{log.task}: cuff forces on the arm")
+    for c, name in enumerate(("upper_arm", "forearm")):
+        line = axes[0].plot(log.t, np.linalg.norm(force[:, c], axis=1), label=name)[0]
+        colour = line.get_color()
+        axes[0].axhline(quasi[name], color=colour, ls="--", lw=0.8, label=f"{name} quasi-static")
+        axes[0].axhline(transient[name], color=colour, ls=":", lw=0.8, label=f"{name} transient")
+        axes[1].plot(log.t, np.linalg.norm(moment[:, c], axis=1), label=name)
+    peak = float(np.nanmax(np.linalg.norm(force, axis=2)))
+    # the quasi-static limits always in view, the transient ones when the force comes near
+    axes[0].set_ylim(0.0, max(1.2 * peak, 1.1 * max(quasi.values())))
+    axes[0].set_ylabel("|force| [N]\n(limits: ISO/TS 15066)")
+    axes[1].set_ylabel("|moment| [N·m]")
+    axes[0].legend(fontsize=7, ncol=3)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time [s]")
+    return [save(fig, Path(directory) / "cuffs.png")]

@@ -25,6 +25,8 @@ the library (the key's docstring in the parameter dataclass gives it)::
     name = "moderate"
     height = 1.68                  # [m]   } the body size (Anthropometry)
     mass = 70.0                    # [kg]  }
+    side = "left"                  # "right" (default) or "left": the arm in the exoskeleton
+    misalignment = "elbow=0,0,-0.02"  # exo joint centres off the anatomical ones [m, rad]
     impairment = 0.6               # overrides task.impairment for this patient
     model = "task"                 # "task": the task's default patient; "none": no patient
     spasticity = true              # or a table of SpasticityParams fields
@@ -73,6 +75,7 @@ from exo_vsa.allocation import AllocatorSettings
 from exo_vsa.exceptions import ParameterError, StudyError
 from exo_vsa.patients import NoPatient, PatientModel, SpasticityParams
 from exo_vsa.robot import Anthropometry
+from exo_vsa.robot.misalignment import Misalignment
 from exo_vsa.sim import SimSettings
 from exo_vsa.tasks import TASKS, Task
 
@@ -110,6 +113,8 @@ PATIENT_KEYS: dict[str, tuple[Any, str]] = {
     "name": ("", "a non-empty string without '/'"),
     "height": (None, "a stature in [1.2, 2.2] m"),
     "mass": (None, "a body mass in [35, 200] kg"),
+    "side": ("", "'right' or 'left'"),
+    "misalignment": ("", "e.g. 'elbow=0,0,-0.02;shoulder=0.01,0,0' [m] (tilts: *_tilt, rad)"),
     "impairment": (None, "a value in [0, 1]"),
     "model": ("task", "'task' (the task's default patient) or 'none'"),
     "spasticity": (None, "true, false or a table of SpasticityParams fields"),
@@ -509,9 +514,13 @@ def _patients(
         if values["model"] not in ("task", "none"):
             raise check.fail(f"{prefix}.model", values["model"], PATIENT_KEYS["model"][1])
         body = None
-        if values["height"] is not None or values["mass"] is not None:
-            sizes = {k: values[k] for k in ("height", "mass") if values[k] is not None}
+        if any(values[k] not in (None, "") for k in ("height", "mass", "side", "misalignment")):
+            sizes: dict[str, Any] = {
+                k: values[k] for k in ("height", "mass", "side") if values[k] not in (None, "")
+            }
             try:
+                if values["misalignment"]:
+                    sizes["misalignment"] = Misalignment.parse(values["misalignment"])
                 body = Anthropometry(**sizes)
             except ParameterError as error:
                 raise check.fail(f"{prefix}.{error.field}", error.value, error.valid) from None

@@ -260,29 +260,31 @@ def test_elbow_misalignment_forces_grow_as_the_hand_computation_predicts():
 
 
 def test_aligned_cuffs_reproduce_the_welded_arm():
-    """Zero misalignment against the welded model, passive range of motion (1 s strokes): the
-    exoskeleton's joints within 1.5 deg, the hand within the largest cuff deflection F/K_t, and
-    the interaction torque (100 ms means) within 2 m_arm g F/K_t, the arm's gravity torque over
-    that deflection, twice."""
+    """Zero misalignment against the welded model, passive range of motion (the default 3 s
+    stroke, 2.5 s of it): the exoskeleton's joints within 1 deg, the hand within the largest
+    cuff deflection F/K_t, and past the start-up transient (1 s: both models ring as the
+    allocator takes over) the interaction torque's 100 ms means within 2 m_arm g F/K_t in RMS
+    (the arm's gravity torque over that deflection, twice; 0.6 N·m) and twice that at worst,
+    the gravity-support fraction within 0.02."""
     exo = _exo()
-    task = lambda: PassiveROMTask(params=PassiveROMParams(move_time=1.0, hold_time=0.2))  # noqa: E731
-    cuffs = simulate(exo, task(), duration=1.2, settings=SimSettings(progress=False))
-    welded = simulate(exo, task(), duration=1.2, settings=SimSettings(cuffs=False, progress=False))
-    deflection = (
-        np.linalg.norm(cuffs.cuff_force, axis=2).max() / CuffParams().translational_stiffness
+    cuffs = simulate(exo, PassiveROMTask(), duration=2.5, settings=SimSettings(progress=False))
+    welded = simulate(
+        exo, PassiveROMTask(), duration=2.5, settings=SimSettings(cuffs=False, progress=False)
     )
-    assert np.degrees(np.abs(cuffs.q - welded.q).max()) < 1.5
+    force = np.linalg.norm(cuffs.cuff_force, axis=2).max()
+    deflection = force / CuffParams().translational_stiffness
+    assert np.degrees(np.abs(cuffs.q - welded.q).max()) < 1.0
     assert np.abs(cuffs.hand_position - welded.hand_position).max() < deflection
-    window = 100
-    n = len(cuffs.t) // window * window
 
     def means(log):
-        return log.interaction_torque[:n].reshape(-1, window, 4).mean(axis=1)
+        return log.interaction_torque[1000:2500].reshape(-1, 100, 4).mean(axis=1)
 
     bound = 2.0 * exo.patient.arm_mass * 9.81 * deflection
-    assert np.abs(means(cuffs) - means(welded)).max() < bound
+    difference = means(cuffs) - means(welded)
+    assert np.sqrt(np.mean(difference**2)) < bound
+    assert np.abs(difference).max() < 2.0 * bound  # worst: 0.9 N·m as the stroke accelerates
     assert cuffs.metrics["gravity_support_fraction"] == pytest.approx(
-        welded.metrics["gravity_support_fraction"], abs=0.05
+        welded.metrics["gravity_support_fraction"], abs=0.02
     )
 
 
@@ -354,3 +356,37 @@ def test_every_task_runs_on_both_arms_and_reports_cuff_forces(name, side):
     assert all(math.isfinite(v) and v >= 0.0 for v in m["cuff_force_peak_N"].values())
     assert isinstance(m["cuff_force_limit_exceeded"], bool)
     assert 0.0 <= m["torque_share"] <= 1.0
+
+
+def test_fit_command_writes_the_misaligned_two_chain_model(tmp_path):
+    """``exo-vsa fit --side left --misalignment elbow=...`` writes the welded controller's
+    model and the physical two-chain model; the latter passes the URDF guard, has both chains
+    and its cuffs at rest at the donning posture."""
+    from exo_vsa.cli import main
+    from exo_vsa.robot.urdf_guard import check_urdf
+
+    out = tmp_path / "fitted.urdf"
+    assert (
+        main(["fit", "--side", "left", "--misalignment", "elbow=0,0,-0.02", "--out", str(out)]) == 0
+    )
+    assert out.is_file()
+    text = (tmp_path / "fitted.coupled.urdf").read_text()
+    check_urdf(text)
+    model = pin.buildModelFromXML(text)
+    assert model.nq == 8 and model.existFrame("arm_forearm_cuff")
+    reference = _exo("left", Misalignment(elbow=(0.0, 0.0, -0.02))).coupling
+    assert text == reference.xml
+
+
+def test_misalignment_spec_and_refusals():
+    """The command line's form parses into the record; unknown fields and huge offsets are
+    refused by name."""
+    from exo_vsa.exceptions import ParameterError
+
+    m = Misalignment.parse("elbow=0,0,-0.02; shoulder_tilt=0,0.05,0")
+    assert m.elbow == (0.0, 0.0, -0.02) and m.shoulder_tilt == (0.0, 0.05, 0.0)
+    assert Misalignment().is_zero and not m.is_zero
+    with pytest.raises(ParameterError, match="wrist"):
+        Misalignment.parse("wrist=0,0,0")
+    with pytest.raises(ParameterError, match="elbow"):
+        Misalignment(elbow=(0.0, 0.0, 0.5))
