@@ -16,7 +16,7 @@ from exo_vsa.exceptions import (
     URDFError,
 )
 from exo_vsa.patients import PatientModel
-from exo_vsa.robot import Anthropometry, ExoModel, Patient, load_exoskeleton
+from exo_vsa.robot import Anthropometry, ExoModel, Misalignment, Patient, load_exoskeleton
 from exo_vsa.sim import SimLog, SimSettings, Simulator, simulate
 from exo_vsa.study import Study, load_study, run_study
 from exo_vsa.tasks import TASKS, ReferenceTask, Task
@@ -37,6 +37,7 @@ __all__ = [
     "ImpedanceTarget",
     "LogError",
     "OutputError",
+    "Misalignment",
     "MissingExtraError",
     "ParameterError",
     "Patient",

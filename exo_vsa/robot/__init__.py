@@ -3,7 +3,10 @@
 Modules: :mod:`~exo_vsa.robot.urdf_guard` (refuse bad URDFs before any parser),
 :mod:`~exo_vsa.robot.patient` (:class:`Anthropometry`: the patient's body size and arm
 segments; ``Patient`` is its deprecated name),
-:mod:`~exo_vsa.robot.fit` (segment lengths and arm attachment, with yourdfpy),
+:mod:`~exo_vsa.robot.anthropometry` (Winter's segment table),
+:mod:`~exo_vsa.robot.misalignment` (exoskeleton joint centres off the anatomical ones),
+:mod:`~exo_vsa.robot.coupling` (the physical model: exoskeleton and arm as two chains, cuffs),
+:mod:`~exo_vsa.robot.fit` (segment lengths and arm attachment, with yourdfpy; the left arm),
 :mod:`~exo_vsa.robot.loader` (:func:`load_exoskeleton`) and :mod:`~exo_vsa.robot.model`
 (:class:`ExoModel`).
 
@@ -43,6 +46,7 @@ and abduction actuator, which do not move). Segment lengths follow the patient
 """
 
 from exo_vsa.robot.loader import EXO_JOINTS, default_urdf_path, load_exoskeleton
+from exo_vsa.robot.misalignment import Misalignment
 from exo_vsa.robot.model import ExoModel
 from exo_vsa.robot.patient import Anthropometry, Patient
 
@@ -50,6 +54,7 @@ __all__ = [
     "EXO_JOINTS",
     "Anthropometry",
     "ExoModel",
+    "Misalignment",
     "Patient",
     "default_urdf_path",
     "load_exoskeleton",
