@@ -390,3 +390,28 @@ def test_misalignment_spec_and_refusals():
         Misalignment.parse("wrist=0,0,0")
     with pytest.raises(ParameterError, match="elbow"):
         Misalignment(elbow=(0.0, 0.0, 0.5))
+
+
+def test_a_static_hold_that_carries_the_arm_reads_as_full_gravity_support():
+    """The exoskeleton holds the passive arm (no muscle torque) still at its neutral posture:
+    gravity-support fraction 1 (2 %) and torque share 1, where the assistance ratio, built from
+    work, has nothing to measure."""
+
+    class Hold(Task):
+        name = "hold"
+
+        def setup(self, exo, duration, dt):
+            self.q0 = super().setup(exo, duration, dt)
+            return self.q0.copy()
+
+        def target(self, t, q, v):
+            return ImpedanceTarget(
+                joint_stiffness=np.full(4, 500.0), joint_torque=self.exo.gravity(q)
+            )
+
+        def command(self, t, q, v):
+            return self.q0, self.exo.gravity(q)
+
+    log = simulate(_exo(), Hold(), 1.0, NoPatient(), SimSettings(progress=False))
+    assert log.metrics["gravity_support_fraction"] == pytest.approx(1.0, abs=0.02)
+    assert log.metrics["torque_share"] == 1.0
