@@ -105,7 +105,9 @@ def mujoco_peer(duration: float) -> dict | None:
     model.opt.timestep = 1e-3
     data = mujoco.MjData(model)
     task = HoldTask()
-    sim = Simulator(exo, task, settings=SimSettings(progress=False, limits=False), duration=1.0)
+    # the welded arm on both sides: MuJoCo loads the welded URDF (the cuffs' two chains are ours)
+    welded = SimSettings(progress=False, limits=False, cuffs=False)
+    sim = Simulator(exo, task, settings=welded, duration=1.0)
     # the engines agree on the rigid-body model (the same URDF)
     q_test = np.array([0.3, 0.5, 0.2, 1.0])
     data.qpos[:] = q_test
@@ -142,7 +144,9 @@ def mujoco_peer(duration: float) -> dict | None:
         ticks.append(clock() - start)
     peer_error = float(np.abs(data.qpos - task.q0).max())
     # the Pinocchio simulator on the same hold (allocator at its default rate)
-    ours = Simulator(exo, HoldTask(), settings=SimSettings(progress=False), duration=duration)
+    ours = Simulator(
+        exo, HoldTask(), settings=SimSettings(progress=False, cuffs=False), duration=duration
+    )
     log = ours.run(duration)
     return {
         "mujoco_peer_us": float(np.median(ticks) * 1e6),
