@@ -185,13 +185,13 @@ def _log3(r) -> tuple[float, float, float]:  # noqa: ANN001
 
 
 @njit(cache=True)
-def cuff_wrenches(params, rotation, position, jacobian, v, tau, wrench) -> None:  # noqa: ANN001
+def cuff_wrenches(params, pose, jacobian, v, tau, wrench) -> None:  # noqa: ANN001
     """The cuffs' wrenches on the arm and their joint torques (module docstring's law).
 
     Args:
         params: :meth:`CuffParams.pack` (6,).
-        rotation: Frame rotations (2 n_cuffs, 3, 3): exoskeleton cuffs, then skin patches.
-        position: Frame positions (2 n_cuffs, 3) [m], same order.
+        pose: Frame placements in the world (2 n_cuffs, 4, 4), homogeneous [m]: exoskeleton
+            cuffs, then skin patches.
         jacobian: Frame Jacobians (2 n_cuffs, 6, nv), ``LOCAL_WORLD_ALIGNED``, same order.
         v: Generalised velocity (nv,) [rad/s].
         tau: Joint torques (nv,) [N·m]; overwritten with the cuffs' share.
@@ -221,18 +221,18 @@ def cuff_wrenches(params, rotation, position, jacobian, v, tau, wrench) -> None:
                 value += (jacobian[e, i, r] - jacobian[a, i, r]) * v[r]
             twist[i] = value  # cuff's twist relative to the patch (world axes)
         for i in range(3):
-            wrench[c, i] = k_t * (position[e, i] - position[a, i]) + c_t * twist[i]
+            wrench[c, i] = k_t * (pose[e, i, 3] - pose[a, i, 3]) + c_t * twist[i]
         for i in range(3):  # R_a^T R_e
             for j in range(3):
                 value = 0.0
                 for m in range(3):
-                    value += rotation[a, m, i] * rotation[e, m, j]
+                    value += pose[a, m, i] * pose[e, m, j]
                 relative[i, j] = value
         phi = _log3(relative)
         for i in range(3):  # relative angular velocity in the patch frame
             value = 0.0
             for m in range(3):
-                value += rotation[a, m, i] * twist[3 + m]
+                value += pose[a, m, i] * twist[3 + m]
             local[i] = value
         moment[0] = k_tilt * phi[0] + c_tilt * local[0]
         moment[1] = k_tilt * phi[1] + c_tilt * local[1]
@@ -240,7 +240,7 @@ def cuff_wrenches(params, rotation, position, jacobian, v, tau, wrench) -> None:
         for i in range(3):  # back to world axes
             value = 0.0
             for m in range(3):
-                value += rotation[a, i, m] * moment[m]
+                value += pose[a, i, m] * moment[m]
             wrench[c, 3 + i] = value
         for r in range(nv):
             value = 0.0
@@ -274,25 +274,20 @@ class CuffBank:
         self.frames = (*exo_frames, *arm_frames)
         self.params = params.pack()
         n_frames = len(self.frames)
-        self.rotation = np.zeros((n_frames, 3, 3))
-        self.position = np.zeros((n_frames, 3))
+        self.pose = np.zeros((n_frames, 4, 4))
         self.jacobian = np.zeros((n_frames, 6, model.nv))
         self.tau = np.zeros(model.nv)
         self.wrench = np.zeros((len(exo_frames), 6))
 
     def evaluate(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """The cuffs' joint torques at ``(q, v)`` [N·m] (:attr:`tau`, also :attr:`wrench`)."""
-        model, data = self.model, self.data
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
+        model, data, pose = self.model, self.data, self.pose
+        pin.computeJointJacobians(model, data, q)  # (forward kinematics included)
         for f, frame in enumerate(self.frames):
-            placement = data.oMf[frame]
-            self.rotation[f] = placement.rotation
-            self.position[f] = placement.translation
+            # one frame's placement, one conversion: data.oMf element access costs ~8 us each
+            pose[f] = pin.updateFramePlacement(model, data, frame).homogeneous
             self.jacobian[f] = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
-        cuff_wrenches(
-            self.params, self.rotation, self.position, self.jacobian, v, self.tau, self.wrench
-        )
+        cuff_wrenches(self.params, pose, self.jacobian, v, self.tau, self.wrench)
         return self.tau
 
     def energy(self, q: np.ndarray, params: CuffParams) -> float:

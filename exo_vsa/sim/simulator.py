@@ -372,19 +372,22 @@ class Simulator:
 
     def _settle_arm(self, iterations: int = 8) -> None:
         """Start the arm at rest in its cuffs: Newton's method on the arm's joints for
-        ``tau_cuffs + tau_gravity = 0`` with the exoskeleton held at the task's posture
-        (finite-difference Jacobian; the patient's own torques are left out: they act from
-        the first tick). Without it every run would start with the arm dropping into the cuffs
-        by its weight over the cuff stiffness (about 5 mm)."""
+        ``tau_cuffs + tau_patient - g = 0`` with the exoskeleton held at the task's posture
+        (finite-difference Jacobian; the patient's torques at t = 0 and rest). Without it every
+        run would start with the arm dropping into the cuffs by its weight over the cuff
+        stiffness (about 5 mm), or jumping when the patient's muscles switch on."""
         if self.cuffs is None or self._arm_q is None or self._arm_v is None:
             return
         model, data, cuffs = self.model, self.data, self.cuffs
         arm_q, arm_v = self._arm_q, self._arm_v
         zero_v = np.zeros(model.nv)
 
+        zero_arm = np.zeros(len(arm_v))
+
         def residual(q: np.ndarray) -> np.ndarray:
             gravity = pin.computeGeneralizedGravity(model, data, q)
-            return np.asarray((cuffs.evaluate(q, zero_v) - gravity)[arm_v])
+            patient = np.asarray(self.patient.torque(0.0, q[arm_q], zero_arm), dtype=float)
+            return np.asarray((cuffs.evaluate(q, zero_v) - gravity)[arm_v] + patient)
 
         q = self._q.copy()
         step = 1e-6
