@@ -47,7 +47,14 @@ JOINT_UNITS = {
     "envelope_cut": "flag",
     "rejected": "flag",
     "torque_cut": "flag",
+    "arm_q": "rad",
+    "arm_v": "rad_per_s",
+    "arm_a": "rad_per_s2",
+    "cuff_joint_torque": "Nm",
 }
+#: Per-cuff vectors (upper arm, forearm; x, y, z in the world) and their unit.
+CUFF_UNITS = {"cuff_force": "N", "cuff_moment": "Nm"}
+CUFF_NAMES = ("upper_arm", "forearm")
 #: Per-motor arrays (M1 columns of every joint, then M2) and their unit.
 MOTOR_UNITS = {"current": "A", "motor_speed": "rad_per_s"}
 #: Hand-frame vectors (x, y, z in the world) and their unit.
@@ -87,6 +94,11 @@ def column_units(log: Any) -> dict[str, tuple[np.ndarray, str]]:
             split(name, MOTOR_UNITS[name], array, [f"m{m}_{j}" for m in (1, 2) for j in joints])
         elif name in VECTOR_UNITS:
             split(name, VECTOR_UNITS[name], array, list(_AXES))
+        elif name in CUFF_UNITS and array.ndim == 3 and array.shape[1] == len(CUFF_NAMES):
+            for c, cuff in enumerate(CUFF_NAMES):
+                for k, axis in enumerate(_AXES):
+                    unit = CUFF_UNITS[name]
+                    out[f"{name}_{cuff}_{axis}_{unit}"] = (array[:, c, k], unit)
         elif name == "cartesian_stiffness":
             for r, row in enumerate(_AXES):
                 for c, col in enumerate(_AXES):

@@ -3,7 +3,7 @@
 import pytest
 
 from exo_vsa.robot import load_exoskeleton
-from exo_vsa.sim import simulate
+from exo_vsa.sim import SimSettings, simulate
 from exo_vsa.tasks import TASKS, PassiveROMTask, TransparentParams, TransparentTask
 
 #: Stated bounds (measured values in the comments, default exo and patient).
@@ -47,7 +47,12 @@ def test_every_task_runs_briefly(exo, name):
 def _spasm_run(exo, elbow_stiffness: float, muscle_stiffness: float):  # noqa: ANN202
     """Passive ROM with a 15 N·m elbow flexor spasm at t = 1 s (0.8 s long, 50 ms rise), the
     elbow asked for ``elbow_stiffness`` [N·m/rad] and the shoulder for 3000; returns the log
-    and the peak elbow interaction torque during the spasm [N·m]."""
+    and the peak elbow interaction torque during the spasm [N·m].
+
+    The arm welded (``SimSettings(cuffs=False)``): these tests isolate the drive's stiffness.
+    With the cuffs the forearm cuff (about 70 N·m/rad about the elbow) is a spring in series
+    and its ~6 Hz mode rings under the 50 ms rise: 21.8 N·m peak at the stiff drive; against
+    the yielding spasm the cuff's own compliance lowers the rigid drive's peak to 7.6 N·m."""
     import numpy as np
 
     from exo_vsa.patients import CompositePatient, RelaxedArm, SpasmEvent, SpasmParams
@@ -59,7 +64,7 @@ def _spasm_run(exo, elbow_stiffness: float, muscle_stiffness: float):  # noqa: A
     patient = CompositePatient([RelaxedArm(), SpasmEvent(spasm)])
     stiffness = (3000.0, 3000.0, 3000.0, elbow_stiffness)
     task = PassiveROMTask(params=PassiveROMParams(joint_stiffness=stiffness))
-    log = simulate(exo, task, 2.2, patient=patient)
+    log = simulate(exo, task, 2.2, patient=patient, settings=SimSettings(cuffs=False))
     during = (log.t >= 1.0) & (log.t <= 2.0)
     return log, float(np.abs(log.interaction_torque[during, 3]).max())
 

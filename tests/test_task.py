@@ -77,7 +77,7 @@ def test_custom_task_and_patient_run_through_the_public_api():
     assert task.stiffness_seen[0] > task.stiffness_seen[-1]
     relaxed = RelaxedArm()
     relaxed.reset(exo)
-    expected = relaxed.torque(0.0, log.q[0], log.v[0]).copy()
+    expected = relaxed.torque(0.0, log.arm_q[0], log.arm_v[0]).copy()  # it acts on the arm
     expected[-1] += 0.5  # the push adds to the relaxed arm's torques
     np.testing.assert_allclose(log.patient_torque[0], expected, atol=1e-9)
     hand_error = np.linalg.norm(log.hand - log.hand_ref, axis=1)
