@@ -149,7 +149,8 @@ def _actuate(bank, j, i, qi, vi, q_eq, ff, settings, row, sense) -> None:  # noq
         j.current_1, j.current_2, _ = kn.cascade_tick(
             a, s, j.stiffness, ff, q_eq, True, phi_1, phi_2, q_meas, vi
         )
-    current_1, current_2, flags = j.current_1, j.current_2, s.flags
+    current_1, current_2 = j.current_1, j.current_2
+    flags = s["flags"]  # not s.flags: a numpy record (NUMBA_DISABLE_JIT=1) has its own .flags
     acc_pos, acc_pivot, torque_link, contact, k_spring, c_spring = kn.plant_derivative(
         a,
         plant.theta_pos,
