@@ -53,13 +53,16 @@ transient exceedance.
 Integration (stability). The cuff forces are explicit: evaluated at the start of the step and
 again at its midpoint before the second ``aba`` (explicit midpoint, second order). The stiffest
 cuff mode is bounded in ``tests/test_cuffs.py`` from the generalised eigenvalues of the cuffs'
-joint-space stiffness ``sum J^T K J`` against the two-chain mass matrix, exoskeleton joints
-pinned or free: omega_max is 90-110 rad/s for the default body (the humerus twisting about its
-own axis in the torsion springs, elbow flexed), omega_max h = 0.1 at 1 ms. Explicit midpoint
-on an undamped oscillator grows by (omega h)^4 / 8 = 1.3e-5 per step, far below what the
-padding's damping removes (zeta omega h ~ 0.1 per step for zeta ~ 1 of that light mode): no
-implicit treatment and no substeps are needed at 1 ms; at 5 ms omega h would be 0.5 and the
-margin still positive. The VSA springs stay implicit (simulator module docstring).
+joint-space stiffness ``sum J^T K J`` against the two-chain mass matrix (exoskeleton links
+free, the worst case): omega_max is 86 rad/s at the donning posture and at most 94 rad/s over
+30 random postures for the default body, omega_max h = 0.094 at 1 ms. Explicit midpoint on
+an undamped oscillator grows by (omega h)^4 / 8 = 1e-5 per step; the padding's damping is
+stiffness-proportional (C = K * damping_time), zeta = omega * damping_time / 2 = 0.47 for that
+mode, and removes zeta omega h = 0.044 per step: no implicit treatment and no substeps are
+needed at 1 ms (at 5 ms, omega h = 0.47: growth 6e-3 per step against 0.22 removed, still
+stable). Measured: undamped cuffs keep the total energy within 3.5e-5 of the peak kinetic
+energy over 0.5 s (``tests/test_cuffs.py``). The VSA springs stay implicit (simulator module
+docstring).
 """
 
 from __future__ import annotations
