@@ -29,7 +29,8 @@ CAPTIONS: dict[str, str] = {
     "reference path.",
     "aan_stiffness.png": "Assist-as-needed stiffness the task asked for (Emken 2007 rule) and "
     "the hand stiffness the allocator achieved along its principal axes.",
-    "cuff_forces.png": "Force at each cuff against its body region's limit.",
+    "cuffs.png": "Force and moment at each cuff on the arm, against the body-region limits "
+    "(ISO/TS 15066: quasi-static dashed, transient dotted).",
     "torque_speed.png": "Output torque-speed envelope of one DSO-VSA at constant stiffness, "
     "with the nominal ratings and the run's operating points.",
     "torque_bode.png": "Torque loop frequency response (output held, small signal, simulated) "
@@ -38,7 +39,6 @@ CAPTIONS: dict[str, str] = {
 #: Body-region force limits [N] for the cuffs when the log carries none: ISO/TS 15066:2016
 #: Table A.2, maximum permissible quasi-static contact force (upper arm and elbow 150 N, lower
 #: arm and wrist 160 N, hand 140 N).
-CUFF_FORCE_LIMITS = {"upper_arm": 150.0, "forearm": 160.0, "lower_arm": 160.0, "hand": 140.0}
 #: Haptic tunnel walls drawn at the offset where the tunnel pushes back with this force [N].
 TUNNEL_WALL_FORCE = 10.0
 
@@ -61,8 +61,8 @@ def plot_run(
     ``allocator.png`` (status counts, solve- and tick-time distributions), ``hand.png`` (hand
     position vs reference over time), ``hand_path.png`` (:func:`plot_hand_path`). Drawn when
     their data exist: ``aan_stiffness.png`` (``task`` keeps a ``stiffness_history``,
-    :func:`plot_aan_stiffness`), ``cuff_forces.png`` (the log has ``cuff_force*`` arrays,
-    :func:`plot_cuff_forces`).
+    :func:`plot_aan_stiffness`), ``cuffs.png`` (cuff forces against the body-region limits,
+    runs with cuffs only, :func:`plot_cuffs`).
 
     Args:
         log: The run's :class:`~exo_vsa.sim.log.SimLog`.
@@ -137,8 +137,7 @@ def plot_run(
     written.append(plot_hand_path(log, out, task))
     if getattr(task, "stiffness_history", None):
         written.append(plot_aan_stiffness(log, task, out))
-    if cuff_force_arrays(log):
-        written.append(plot_cuff_forces(log, out))
+    written.extend(plot_cuffs(log, out))
     return written
 
 
@@ -260,51 +259,6 @@ def plot_aan_stiffness(log: Any, task: Any, directory: Path) -> Path:
     return save(fig, directory / "aan_stiffness.png")
 
 
-def cuff_force_arrays(log: Any) -> dict[str, np.ndarray]:
-    """The log's cuff force arrays (names starting ``cuff_force``, not limits), by name."""
-    arrays = getattr(log, "arrays", {})
-    return {
-        name: np.asarray(value, dtype=float)
-        for name, value in arrays.items()
-        if name.startswith("cuff_force") and "limit" not in name
-    }
-
-
-def _cuff_limit(log: Any, name: str) -> tuple[float, str] | None:
-    """(limit [N], source) for a cuff force array: the log's ``<name>_limit`` if any, else the
-    ISO/TS 15066 figure of the body region its name contains."""
-    arrays = getattr(log, "arrays", {})
-    if f"{name}_limit" in arrays:
-        return float(np.max(arrays[f"{name}_limit"])), "the log's limit"
-    for region, limit in CUFF_FORCE_LIMITS.items():
-        if region in name:
-            return limit, "ISO/TS 15066 quasi-static"
-    return None
-
-
-def plot_cuff_forces(log: Any, directory: Path) -> Path:
-    """``cuff_forces.png``: each cuff's force magnitude [N] against its body-region limit."""
-    arrays = cuff_force_arrays(log)
-    fig, axes = _figure(len(arrays), f"{log.task}: cuff forces")
-    for ax, (name, values) in zip(axes, arrays.items(), strict=True):
-        force = (
-            np.linalg.norm(values.reshape(len(values), -1), axis=1)
-            if values.ndim > 1
-            else np.abs(values)
-        )
-        ax.plot(log.t, force, label="|force|")
-        limit = _cuff_limit(log, name)
-        if limit is not None:
-            ax.axhline(
-                limit[0], color="tab:red", ls="--", label=f"limit {limit[0]:g} N ({limit[1]})"
-            )
-        ax.set_ylabel(f"{name}\n[N]")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc="upper right")
-    axes[-1].set_xlabel("time [s]")
-    return save(fig, directory / "cuff_forces.png")
-
-
 def plot_actuator(
     directory: str | Path, log: Any | None = None, exo: Any | None = None, params: Any | None = None
 ) -> list[Path]:
@@ -403,3 +357,34 @@ def plot_torque_bode(directory: Path, params: Any | None = None) -> Path:
         fontsize=7.5,
     )
     return save(fig, directory / "torque_bode.png", caption_lines=2)
+
+
+def plot_cuffs(log: Any, directory: str | Path) -> list[Path]:
+    """``cuffs.png``: each cuff's force magnitude on the skin against the body-region limits
+    (the default :class:`~exo_vsa.sim.cuffs.CuffLimits`, ISO/TS 15066), and its moment; nothing
+    for a run without cuffs (the arm welded)."""
+    from exo_vsa.sim.cuffs import CuffLimits
+
+    force = log.arrays.get("cuff_force")
+    if force is None or not np.isfinite(force).any():
+        return []
+    moment = log.arrays["cuff_moment"]
+    limits = CuffLimits()
+    quasi, transient = dict(limits.quasi_static), dict(limits.transient)
+    fig, axes = _figure(2, f"{log.task}: cuff forces on the arm")
+    for c, name in enumerate(("upper_arm", "forearm")):
+        line = axes[0].plot(log.t, np.linalg.norm(force[:, c], axis=1), label=name)[0]
+        colour = line.get_color()
+        axes[0].axhline(quasi[name], color=colour, ls="--", lw=0.8, label=f"{name} quasi-static")
+        axes[0].axhline(transient[name], color=colour, ls=":", lw=0.8, label=f"{name} transient")
+        axes[1].plot(log.t, np.linalg.norm(moment[:, c], axis=1), label=name)
+    peak = float(np.nanmax(np.linalg.norm(force, axis=2)))
+    # the quasi-static limits always in view, the transient ones when the force comes near
+    axes[0].set_ylim(0.0, max(1.2 * peak, 1.1 * max(quasi.values())))
+    axes[0].set_ylabel("|force| [N]\n(limits: ISO/TS 15066)")
+    axes[1].set_ylabel("|moment| [N·m]")
+    axes[0].legend(fontsize=7, ncol=3)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time [s]")
+    return [save(fig, Path(directory) / "cuffs.png")]

@@ -44,7 +44,12 @@ _DERIVED = {
     "current": ("motor", "A"),
     "motor_speed": ("motor", "rad_per_s"),
     "allocator_status": ("tick", "code"),
+    "arm_q": ("joint", "rad"),
+    "arm_v": ("joint", "rad_per_s"),
+    "arm_a": ("joint", "rad_per_s2"),
 }
+#: The cuffs of a ``"cuff"`` column, in its row order.
+CUFF_NAMES = ("upper_arm", "forearm")
 _AXES = "xyz"
 
 
@@ -83,6 +88,10 @@ def column_units(log: Any) -> dict[str, tuple[np.ndarray, str]]:
             split(name, unit, array, [f"m{m}_{j}" for m in (1, 2) for j in joints])
         elif shape == "hand":
             split(name, unit, array, list(_AXES))
+        elif shape == "cuff" and array.ndim == 3 and array.shape[1] == len(CUFF_NAMES):
+            for c, cuff in enumerate(CUFF_NAMES):
+                for k, axis in enumerate(_AXES):
+                    out[f"{name}_{cuff}_{axis}_{unit}"] = (array[:, c, k], unit)
         elif shape == "matrix":
             for r, row in enumerate(_AXES):
                 for c, col in enumerate(_AXES):

@@ -23,31 +23,14 @@ def runs():
 
 
 def test_plot_run_writes_each_figure_whose_data_exist(runs, tmp_path):
-    """assist-reaching with cuff force columns: the six plots plus hand_path.png,
-    aan_stiffness.png (the task keeps its stiffness history) and cuff_forces.png; every file a
-    PNG with a caption for the report."""
+    """assist-reaching with its cuffs: the six plots plus hand_path.png, aan_stiffness.png (the
+    task keeps its stiffness history) and cuffs.png; every file a PNG with a caption for the
+    report."""
     exo, logs = runs
     log, task = logs["assist-reaching"]
-    n = len(log.t)
-    extra = {
-        "cuff_force_upper_arm": np.tile([10.0, 0.0, 5.0], (n, 1)),
-        "cuff_force_forearm": np.tile([0.0, 20.0, 0.0], (n, 1)),
-        "cuff_force_forearm_limit": np.full(n, 90.0),
-    }
-    log.arrays.update(extra)
-    try:
-        assert set(report.cuff_force_arrays(log)) == {"cuff_force_upper_arm", "cuff_force_forearm"}
-        assert report._cuff_limit(log, "cuff_force_upper_arm") == (
-            150.0,
-            "ISO/TS 15066 quasi-static",
-        )
-        assert report._cuff_limit(log, "cuff_force_forearm")[0] == 90.0  # the log's own limit
-        names = {p.name for p in report.plot_run(log, tmp_path, exo, task)}
-    finally:
-        for key in extra:
-            log.arrays.pop(key)
+    names = {p.name for p in report.plot_run(log, tmp_path, exo, task)}
     assert {"allocator.png", "hand.png", "hand_path.png", "aan_stiffness.png"} <= names
-    assert "cuff_forces.png" in names
+    assert "cuffs.png" in names
     for name in names:
         assert (tmp_path / name).read_bytes()[:4] == PNG
         assert name in report.CAPTIONS

@@ -50,6 +50,8 @@ plots = false
 [sweep]
 "task.params.move_time" = [0.1, 0.15]
 """
+
+
 def physics(metrics):
     """A record's metrics without the wall-clock ones."""
     from exo_vsa.sim.metrics import TIMING_METRICS
