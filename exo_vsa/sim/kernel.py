@@ -44,6 +44,24 @@ JOINT = record_dtype(
         ("rhs", _F),  # right-hand side of the spring solve [N·m]
         ("spring", _F),  # the spring torque over the step, at the midpoint [N·m]
         ("torque", _F),  # explicit spring torque at t (on the link) [N·m]
+        # fault injection (exo_vsa.safety.faults; all zero: no fault)
+        ("fault_sensor", "i8"),  # 0 none, 1 output encoder, 2 motor encoder 1, 3 motor encoder 2
+        ("fault_mode", "i8"),  # 1 reads fault_value (NaN: stuck at the first faulty read), 2 adds
+        # uniform noise of amplitude fault_value [rad], 3 reads NaN
+        ("fault_value", _F),  # [rad]
+        ("fault_seed", "i8"),  # the noise's generator state (31-bit LCG)
+        ("current_loss_1", _F),  # fraction of M1's commanded current the driver loses [-]
+        ("current_loss_2", _F),  # (1: power lost)
+        ("current_cap", _F),  # driver current limit cut to this [A] (0: none)
+        # what the controller measured on the last control tick (the supervisor reads them)
+        ("measured_q", _F),  # output angle [rad] as read (after any fault)
+        ("measured_pos", _F),  # theta_pos from the motor encoders [rad]
+        ("measured_pivot", _F),  # pivot from the motor encoders [m]
+        ("commanded_1", _F),  # the cascade PI's current commands, before the driver [A]
+        ("commanded_2", _F),
+        # safety supervisor override (exo_vsa.safety.supervisor; 0: none)
+        ("substitute_output", "i8"),  # 1: the output encoder is replaced by theta_pos - tau/k
+        ("torque_mode", "i8"),  # 1: the cascade PI renders tau_ff alone (follows the link)
     ]
 )
 
@@ -160,9 +178,15 @@ def _actuate(bank, j, i, qi, vi, q_eq, ff, settings, row, sense) -> None:  # noq
         phi_1 = _quantise(a.ratio_ring * (plant.theta_pos + a.rho * plant.theta_pivot), res)
         phi_2 = _quantise(a.ratio_sun * (plant.theta_pos - plant.theta_pivot), res)
         q_meas = _quantise(qi, settings.output_resolution)
-        j.current_1, j.current_2, _ = kn.cascade_tick(
-            a, s, j.stiffness, ff, q_eq, True, phi_1, phi_2, q_meas, vi
+        if j.fault_sensor != 0:
+            phi_1, phi_2, q_meas = _sensor_fault(j, phi_1, phi_2, q_meas)
+        q_meas = _measure(a, j, phi_1, phi_2, q_meas, ff)
+        current_1, current_2, _ = kn.cascade_tick(
+            a, s, j.stiffness, ff, q_eq, j.torque_mode == 0, phi_1, phi_2, q_meas, vi
         )
+        j.commanded_1, j.commanded_2 = current_1, current_2
+        j.current_1 = _driver(current_1, j.current_loss_1, j.current_cap)
+        j.current_2 = _driver(current_2, j.current_loss_2, j.current_cap)
     current_1, current_2, flags = j.current_1, j.current_2, s.status_flags
     acc_pos, acc_pivot, torque_link, contact, k_spring, c_spring = kn.plant_derivative(
         a,
@@ -191,6 +215,62 @@ def _actuate(bank, j, i, qi, vi, q_eq, ff, settings, row, sense) -> None:  # noq
     row.envelope_cut[i] = 1.0 if flags & kn.FLAG_ENVELOPE_CUT else 0.0
     row.rejected[i] = 1.0 if flags & kn.FLAG_REJECTED else 0.0
     row.sensor_fault[i] = 1.0 if flags & kn.FLAG_SENSOR_FAULT else 0.0
+
+
+@njit(cache=True)
+def _sensor_fault(j, phi_1: float, phi_2: float, q_meas: float):  # noqa: ANN001, ANN202
+    """The readings ``(phi_1, phi_2, q_out)`` [rad] with joint ``j``'s injected encoder fault
+    (:data:`JOINT` ``fault_*``; :mod:`exo_vsa.safety.faults`)."""
+    sensor, mode = j.fault_sensor, j.fault_mode
+    reading = q_meas if sensor == 1 else (phi_1 if sensor == 2 else phi_2)
+    if mode == 1:
+        if math.isnan(j.fault_value):
+            j.fault_value = reading  # stuck: the first faulty read is held
+        reading = j.fault_value
+    elif mode == 2:
+        # uniform noise from a 31-bit linear congruential generator (the same in Python and
+        # compiled: the product stays below 2^63)
+        j.fault_seed = (j.fault_seed * 1103515245 + 12345) % 2147483648
+        reading += j.fault_value * (2.0 * j.fault_seed / 2147483648.0 - 1.0)
+    elif mode == 3:
+        reading = math.nan
+    if sensor == 1:
+        return phi_1, phi_2, reading
+    if sensor == 2:
+        return reading, phi_2, q_meas
+    return phi_1, reading, q_meas
+
+
+@njit(cache=True)
+def _measure(a, j, phi_1: float, phi_2: float, q_meas: float, ff: float) -> float:  # noqa: ANN001
+    """Store what the controller measured (DTM kinematics, as the cascade PI reads them) for
+    the supervisor, and return the output angle the controller gets: the encoder's, or, when
+    the supervisor replaced it (``substitute_output``), the motor-side estimate
+    ``theta_pos - tau_ff / k`` [rad] (the spring carries the feed-forward at rest)."""
+    theta_ring = phi_1 / a.ratio_ring
+    theta_sun = phi_2 / a.ratio_sun
+    theta_pos = a.alpha * theta_ring + (1.0 - a.alpha) * theta_sun
+    j.measured_q, j.measured_pos = q_meas, theta_pos
+    lever = math.nan
+    if math.isfinite(theta_ring) and math.isfinite(theta_sun):
+        lever = laws.pivot_of_angle(a, a.alpha * (theta_ring - theta_sun))
+    j.measured_pivot = lever
+    if j.substitute_output == 0:
+        return q_meas
+    stiffness = laws.series_stiffness(a, lever) if math.isfinite(lever) else 0.0
+    if not stiffness > 0.0:
+        return theta_pos
+    return theta_pos - ff / stiffness
+
+
+@njit(cache=True)
+def _driver(current: float, loss: float, cap: float) -> float:
+    """The current a motor driver delivers [A] from the command: ``loss`` of it lost (1: power
+    lost), limited to ``cap`` (0: no injected limit)."""
+    current *= 1.0 - loss
+    if cap > 0.0:
+        current = _clamp(current, cap)[0]
+    return current
 
 
 @njit(cache=True)

@@ -20,6 +20,8 @@ Common metrics (``metrics.json``; SI unless the key names a unit):
   ``torque_cut_ticks`` (feed-forward limited to the allocated envelope),
   ``rejected_command_ticks``, ``sensor_fault_ticks`` (a controller refused a measurement);
   ``tick_median_us``, ``tick_p99_us``
+- ``events``: the run's safety events (injected faults starting and ending, supervisor
+  detections and reactions; :class:`~exo_vsa.safety.events.SafetyEvent` as dicts)
 - ``log_stride``: ticks per logged sample (1 unless a long run was decimated to keep memory
   bounded, :class:`~exo_vsa.sim.recorder.Recorder`; event counts are then sample counts)
 """
@@ -154,6 +156,7 @@ def common_metrics(log: SimLog, sim: Simulator, wall_time: float | None) -> dict
         "tick_median_us": float(np.median(ticks) * 1e6) if ticks.size else None,
         "tick_p99_us": float(np.percentile(ticks, 99) * 1e6) if ticks.size else None,
         "log_stride": int(sim.recorder.stride),
+        "events": [event.as_dict() for event in getattr(sim, "events", ())],
         "error": log.error,
     }
 

@@ -54,7 +54,7 @@ from __future__ import annotations
 import math
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
@@ -66,6 +66,9 @@ from exo_vsa.actuator import CascadeGains, DynamicsParams, dtm, laws
 from exo_vsa.allocation import Allocation, AllocatorSettings, ImpedanceAllocator
 from exo_vsa.exceptions import ExoVsaError, ParameterError, SimulationError
 from exo_vsa.patients import PatientModel, check_patient_model
+from exo_vsa.safety.events import SafetyEvent
+from exo_vsa.safety.faults import Fault, FaultSchedule
+from exo_vsa.safety.supervisor import Supervisor, SupervisorSettings
 from exo_vsa.sim import kernel
 from exo_vsa.sim.bank import ActuatorBank
 from exo_vsa.sim.log import SimLog
@@ -195,6 +198,9 @@ class Simulator:
             here; it should return quickly).
         gains: Cascade PI gains for every joint (their ``rate`` is set to
             ``1 / control_period``); default :class:`~exo_vsa.actuator.CascadeGains`.
+        faults: Scheduled faults to inject (:mod:`exo_vsa.safety.faults`); None: none.
+        supervisor: Safety supervisor settings (:mod:`exo_vsa.safety.supervisor`); None: no
+            supervisor (the default).
 
     Attributes:
         bank: The actuators and their controllers (:class:`~exo_vsa.sim.bank.ActuatorBank`).
@@ -202,6 +208,9 @@ class Simulator:
         links: The links' workspace record (``q, v`` advance in place).
         recorder: The log buffer (:class:`~exo_vsa.sim.recorder.Recorder`).
         timer: Wall time per stage (:class:`StageTimer`).
+        events: The run's safety events (:class:`~exo_vsa.safety.events.SafetyEvent`: faults
+            starting and ending, supervisor detections), in time order.
+        allocator_blocked: No allocator solve returns while True (an injected timeout).
     """
 
     def __init__(
@@ -215,6 +224,8 @@ class Simulator:
         duration: float = 10.0,
         on_tick: Callable[[float, np.ndarray, dict[str, Any]], object] | None = None,
         gains: CascadeGains | None = None,
+        faults: Sequence[Fault] | None = None,
+        supervisor: SupervisorSettings | None = None,
     ) -> None:
         if not (math.isfinite(duration) and duration > 0.0):
             raise ParameterError("duration", duration, "a finite value > 0 s")
@@ -266,7 +277,11 @@ class Simulator:
         self.timer = StageTimer()
         self._held: tuple[Any, Any] | None = None
         self._dof_names = _dof_names(model)
+        self.events: list[SafetyEvent] = []
+        self.allocator_blocked = False
+        self.faults = FaultSchedule(faults, exo.joint_names, s.dt) if faults else None
         self._start_in_equilibrium()
+        self.supervisor = Supervisor(self, supervisor) if supervisor is not None else None
 
     # ------------------------------------------------------------------------------ state
     @property
@@ -356,11 +371,15 @@ class Simulator:
         timer.start()
         k, t = self.tick, self.t
         row = recorder.slot(k)
-        if k % self.allocate_every == 0:
+        if k % self.allocate_every == 0 and not self.allocator_blocked:
             self._allocate(t, row)
         timer.lap(0)
         sense = k % self.control_every == 0
         q_eq, torque_ff, patient = self._commands(t, row, sense)
+        if self.faults is not None:
+            q_eq, torque_ff, patient = self.faults.apply(self, t, q_eq, torque_ff, patient)
+        if self.supervisor is not None:
+            q_eq, torque_ff = self.supervisor.supervise(self, t, q_eq, torque_ff)
         timer.lap(1)
         bad_patient = kernel.control(
             self.bank.arrays,
@@ -591,6 +610,8 @@ def simulate(
     on_tick: Callable[[float, np.ndarray, dict[str, Any]], object] | None = None,
     dynamics: DynamicsParams | None = None,
     gains: CascadeGains | None = None,
+    faults: Sequence[Fault] | None = None,
+    supervisor: SupervisorSettings | None = None,
 ) -> SimLog:
     """Run ``task`` on ``exo`` for ``duration`` [s] (default: the task's) and return the log.
 
@@ -605,6 +626,8 @@ def simulate(
         on_tick: Per-tick callback (e.g. a viewer), see :class:`Simulator`.
         dynamics: Actuator dynamics parameters (every joint).
         gains: Cascade PI gains (every joint; the rate follows ``control_period``).
+        faults: Scheduled faults (:mod:`exo_vsa.safety.faults`).
+        supervisor: Safety supervisor settings (:mod:`exo_vsa.safety.supervisor`); None: off.
 
     Raises:
         SimulationError: On divergence (the partial log is kept on the exception as ``log``).
@@ -620,6 +643,8 @@ def simulate(
         duration=duration,
         on_tick=on_tick,
         gains=gains,
+        faults=faults,
+        supervisor=supervisor,
     )
     return run_and_save(sim, duration, out_dir)  # a diverged run saves its partial log too
 

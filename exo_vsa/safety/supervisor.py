@@ -1,0 +1,470 @@
+"""The safety supervisor: plausibility checks between the allocator and the controllers, and
+documented reactions, each a logged event.
+
+The simulator calls :meth:`Supervisor.supervise` once a tick, after the allocator and the task
+and before the cascade PIs (``Simulator(..., supervisor=SupervisorSettings())``). It reads what
+the controllers measured on the last control tick (the :data:`exo_vsa.sim.kernel.JOINT`
+``measured_*`` and ``commanded_*`` fields), runs its checks in one compiled loop
+(:func:`check`), and on a detection (Python, once per event) latches a reaction; the active
+reactions are then applied to the commands in a second compiled loop (:func:`enforce`).
+
+Checks (per joint unless said; thresholds in :class:`SupervisorSettings`) -> reaction:
+
+- ``sensor``: a reading is NaN, inf or absurd -> ``hold`` (output side) or ``ramp`` (motor side).
+- ``output_encoder``: the output encoder departs from the integrated tachometer -> ``hold``.
+- ``deflection_implausible``: the deflection implied by the motor encoders (DTM kinematics) and
+  the output encoder is beyond the spring's stop
+  (:func:`~exo_vsa.actuator.kernels.contact_deflection`) -> ``hold`` or ``ramp`` (as ``sensor``).
+- ``deflection_near_stop``: the deflection approaches the stop -> ``yield``.
+- ``torque_rate``: the filtered rate of the measured spring torque -> ``compliant``.
+- ``driver``: a driver delivers less current than commanded -> ``hold`` (a motor delivers
+  nothing: power lost) or ``compliant`` (less: a lowered current limit).
+- ``cuff_force`` (arm-wide): a cuff's force, estimated from the measured spring torques over
+  the cuffs' lever arms (:mod:`exo_vsa.safety.cuffs`), beyond its body region's quasi-static
+  limit -> ``yield`` on every joint.
+- ``command_age`` (arm-wide): the controllers' commands are stale (latency, jitter) -> ``hold``.
+- ``allocator`` (arm-wide): no allocation for several periods -> ``hold_allocation``.
+
+Reactions (latched until the run ends; a supervisor on hardware latches until a reset):
+
+- ``hold``: the joint's equilibrium is held at its last trusted position (the integrated
+  tachometer) and, when the output encoder is the faulty one, the controller's output encoder
+  is replaced by the motor-side estimate ``theta_pos - tau_ff / k``: the spring is mechanical,
+  so the stiffness is still rendered about the held posture without the faulty encoder.
+- ``compliant``: the stiffness drops to the safe compliant one (the softest whose torque
+  envelope still carries the feed-forward, at least ``safe_stiffness``); the task's equilibrium
+  is kept.
+- ``yield``: the cascade PI switches to torque mode with the task's feed-forward (gravity
+  compensation) alone: the internal gear follows the link, the joint gives way to the patient;
+  within ``yield_margin`` of a range-of-motion stop it holds at the margin instead.
+- ``ramp``: both motors' currents are ramped to zero over ``ramp_time`` (the motor side cannot
+  be trusted); the actuator is then a passive spring.
+- ``hold_allocation``: the last allocation is kept (it is valid; the allocator's torque bound
+  still applies).
+
+Each detection is a :class:`~exo_vsa.safety.events.SafetyEvent` (``kind="detected"``, the check,
+the reaction and the measured value in ``details``); the campaign reports its detection delay
+from the fault's start (:mod:`exo_vsa.safety.campaign`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+
+from exo_vsa._numba import njit, record_dtype, records
+from exo_vsa.actuator import kernels as kn
+from exo_vsa.actuator import laws
+from exo_vsa.safety.cuffs import CUFF_LIMITS, cuff_force_map, cuff_frames
+from exo_vsa.safety.events import SafetyEvent
+from exo_vsa.validation import check_finite_fields
+
+if TYPE_CHECKING:
+    from exo_vsa.sim.simulator import Simulator
+
+#: Check names, by code (:func:`check` returns ``joint * 16 + code``; joint -1 for arm-wide).
+CHECKS = (
+    "",
+    "sensor",
+    "output_encoder",
+    "deflection_implausible",
+    "deflection_near_stop",
+    "torque_rate",
+    "driver",
+    "cuff_force",
+    "command_age",
+    "allocator",
+)
+#: Reaction names, by code.
+REACTIONS = ("none", "hold", "compliant", "ramp", "yield", "hold_allocation")
+_HOLD, _COMPLIANT, _RAMP, _YIELD = 1, 2, 3, 4
+
+
+@dataclass(frozen=True)
+class SupervisorSettings:
+    """Thresholds of the supervisor's checks and parameters of its reactions (SI).
+
+    Attributes:
+        tachometer_tolerance: Output encoder vs integrated tachometer [rad]. Default 0.05 (2.9
+            deg: 130 output encoder counts, far above quantisation and integration drift).
+        implausible_margin: Implied deflection beyond this multiple of the stop deflection is
+            implausible [-]. Default 1.2 (the hard stop is stiff: a real deflection cannot go
+            20 % beyond it).
+        near_stop: Deflection beyond this fraction of the stop deflection trips
+            ``deflection_near_stop`` [-]. Default 0.85.
+        torque_rate_limit: Filtered spring torque rate limit [N·m/s]. Default 3000 (libfranka
+            limits the commanded rate to 1000; the measured rate here carries quantisation noise
+            of ~200 N·m/s after the filter).
+        torque_rate_filter: Time constant of the rate filter [s]. Default 0.02.
+        current_tolerance: Commanded minus delivered current [A] that counts as a driver
+            fault. Default 0.5.
+        current_time: For how long [s]. Default 0.005.
+        cuff_fraction: A cuff force beyond this fraction of its quasi-static limit trips
+            ``cuff_force`` [-]. Default 1.0 (the online estimate, from the measured spring
+            torques, runs above the logged one: the exoskeleton links' inertia is in it).
+        command_age_limit: Oldest acceptable command [s]. Default 0.02 (20 control periods).
+        allocation_age_limit: Oldest acceptable allocation [s]. Default 0.05 (5 periods).
+        safe_stiffness: Lowest stiffness of the ``compliant`` reaction [N·m/rad]. Default 20.
+        yield_rate: Fastest the ``yield`` reaction moves the equilibrium [rad/s]. Default 1.0
+            (the internal gear's reflected inertia, ~0.7 kg·m^2, must be stopped again).
+        yield_margin: ``yield`` keeps the equilibrium this far inside the range-of-motion stops
+            [rad]. Default 0.1.
+        ramp_time: Current ramp-down time of ``ramp`` [s]. Default 0.3.
+        settle_time: Checks start after this much of the run [s] (the start's transients).
+            Default 0.02.
+    """
+
+    tachometer_tolerance: float = 0.05
+    implausible_margin: float = 1.2
+    near_stop: float = 0.85
+    torque_rate_limit: float = 3000.0
+    torque_rate_filter: float = 0.02
+    current_tolerance: float = 0.5
+    current_time: float = 0.005
+    cuff_fraction: float = 1.0
+    command_age_limit: float = 0.02
+    allocation_age_limit: float = 0.05
+    safe_stiffness: float = 20.0
+    yield_rate: float = 5.0
+    yield_margin: float = 0.2
+    ramp_time: float = 0.3
+    settle_time: float = 0.02
+
+    def __post_init__(self) -> None:
+        check_finite_fields(self, 0.0, tuple(self.__dataclass_fields__), positive=("ramp_time",))
+
+
+#: Per joint: the supervisor's state and latched reaction.
+SUPERVISED_JOINT = record_dtype(
+    [
+        ("q_tach", "f8"),  # integrated tachometer [rad]
+        ("torque_prev", "f8"),  # last measured spring torque [N·m]
+        ("torque_rate", "f8"),  # its filtered rate [N·m/s]
+        ("mismatch_time", "f8"),  # how long a driver has delivered less than commanded [s]
+        ("tripped", "i8"),  # bit per check code: already reported
+        ("reaction", "i8"),  # latched reaction code
+        ("hold_q", "f8"),  # held equilibrium [rad]
+        ("value", "f8"),  # the value that tripped the last check
+    ]
+)
+
+#: The run's thresholds and the arm-wide state.
+SUPERVISED_ARM = record_dtype(
+    [
+        ("tachometer_tolerance", "f8"),
+        ("implausible_margin", "f8"),
+        ("near_stop", "f8"),
+        ("torque_rate_limit", "f8"),
+        ("rate_blend", "f8"),  # dt / torque_rate_filter
+        ("current_tolerance", "f8"),
+        ("current_time", "f8"),
+        ("output_resolution", "f8"),  # [rad]
+        ("safe_stiffness", "f8"),
+        ("yield_rate", "f8"),
+        ("yield_margin", "f8"),
+        ("dt", "f8"),
+        ("tripped", "i8"),  # bit per arm-wide check
+        ("value", "f8"),
+    ]
+)
+
+
+def cuff_dtype(n: int, cuffs: int) -> np.dtype:
+    """The cuff check's inputs, refreshed at the allocator's rate: the lever-arm map (6 * cuffs,
+    n) [1/m], the exoskeleton links' own gravity torques (n) [N·m] and each cuff's threshold
+    (cuffs) [N]."""
+    return record_dtype(
+        [
+            ("force_map", "f8", (max(1, 6 * cuffs), n)),
+            ("gravity_exo", "f8", (n,)),
+            ("threshold", "f8", (max(1, cuffs),)),
+            ("force", "f8", (max(1, cuffs),)),
+        ]
+    )
+
+
+@njit(cache=True)
+def check(joints, actuators, supervised, arm, cuff, v, t: float) -> int:  # noqa: ANN001
+    """Run every check once (module docstring) on the controllers' last measurements and the
+    tachometers ``v`` [rad/s] (the true rates, indexed by ``joints.v_index``).
+
+    Returns:
+        -1, or the first new detection as ``joint * 16 + check`` (``joint = -1`` for the
+        arm-wide ``cuff_force``: a negative value below -1); its bit is set so that it is
+        reported once.
+    """
+    a_rec, c_rec = arm[0], cuff[0]
+    n = joints.shape[0]
+    found = -1
+    cuff_torque = np.zeros(n)
+    for i in range(n):
+        j, s, a = joints[i], supervised[i], actuators[i]
+        vi = v[j.v_index]
+        s.q_tach += vi * a_rec.dt
+        q_meas, pos, pivot = j.measured_q, j.measured_pos, j.measured_pivot
+        finite = math.isfinite(q_meas) and math.isfinite(pos) and math.isfinite(pivot)
+        bound = kn.MEASUREMENT_BOUND
+        finite = finite and abs(q_meas) < bound and abs(pos) < bound
+        trusted = q_meas if (finite and j.substitute_output == 0) else s.q_tach
+        stiffness = laws.series_stiffness(a, pivot) if finite else 0.0
+        deflection = (trusted - pos) if finite else 0.0
+        torque = -stiffness * deflection
+        cuff_torque[i] = torque - c_rec.gravity_exo[i]
+        s.torque_rate += a_rec.rate_blend * ((torque - s.torque_prev) / a_rec.dt - s.torque_rate)
+        s.torque_prev = torque
+        delivered = min(abs(j.current_1 - j.commanded_1), abs(j.current_2 - j.commanded_2))
+        short = max(abs(j.commanded_1) - abs(j.current_1), abs(j.commanded_2) - abs(j.current_2))
+        if short > a_rec.current_tolerance:
+            s.mismatch_time += a_rec.dt
+        else:
+            s.mismatch_time = 0.0
+        _ = delivered
+        if found >= 0 or s.reaction != 0:
+            continue
+        code, value = 0, 0.0
+        stop = kn.contact_deflection(a, pivot) if finite else math.inf
+        if not finite:
+            code = 1
+        elif abs(q_meas - s.q_tach) > a_rec.tachometer_tolerance:
+            code, value = 2, q_meas - s.q_tach
+        elif abs(q_meas - pos) > a_rec.implausible_margin * stop + 3.0 * a_rec.output_resolution:
+            code, value = 3, (q_meas - pos) / stop
+        elif abs(q_meas - pos) > a_rec.near_stop * stop:
+            code, value = 4, (q_meas - pos) / stop
+        elif abs(s.torque_rate) > a_rec.torque_rate_limit:
+            code, value = 5, s.torque_rate
+        elif s.mismatch_time >= a_rec.current_time:
+            code, value = 6, short
+        if code != 0 and not (s.tripped >> code) & 1:
+            s.tripped |= 1 << code
+            s.value = value
+            found = i * 16 + code
+        elif finite:
+            # a slow pull toward the encoder keeps the integration drift bounded (1 s)
+            s.q_tach += a_rec.dt * (q_meas - s.q_tach)
+    if found >= 0:
+        return found
+    fm = c_rec.force_map
+    for c in range(c_rec.threshold.shape[0]):
+        total = 0.0
+        for r in range(6 * c, 6 * c + 6):
+            component = 0.0
+            for i in range(n):
+                component += fm[r, i] * cuff_torque[i]
+            total += component * component
+        c_rec.force[c] = math.sqrt(total)
+        over = c_rec.threshold[c] > 0.0 and c_rec.force[c] > c_rec.threshold[c]
+        if over and not (a_rec.tripped >> 7) & 1:
+            a_rec.tripped |= 1 << 7
+            a_rec.value = c_rec.force[c]
+            return -16 + 7
+    return -1
+
+
+@njit(cache=True)
+def enforce(joints, actuators, supervised, arm, q_eq, torque_ff) -> None:  # noqa: ANN001
+    """Apply the latched reactions to this tick's commands (in place): ``hold`` the held
+    equilibrium; ``compliant`` the safe stiffness and an equilibrium at the trusted position
+    (``ramp`` is the currents', applied by :class:`Supervisor`)."""
+    a_rec = arm[0]
+    for i in range(joints.shape[0]):
+        j, s, a = joints[i], supervised[i], actuators[i]
+        if s.reaction == _HOLD:
+            q_eq[i] = s.hold_q
+        elif s.reaction == _COMPLIANT or s.reaction == _YIELD:
+            if s.reaction == _YIELD:
+                trusted = j.measured_q
+                if j.substitute_output != 0 or not math.isfinite(trusted):
+                    trusted = s.q_tach
+                # follow the arm (torque mode: the feed-forward alone, the internal gear moving
+                # with the link) inside the range of motion; near a stop, hold at the margin
+                low, high = j.lower + a_rec.yield_margin, j.upper - a_rec.yield_margin
+                inside = low <= trusted <= high
+                j.torque_mode = 1 if inside else 0
+                s.hold_q = min(max(trusted, low), high)
+                q_eq[i] = s.hold_q
+                continue  # the pivot stays: the motors' speed goes to following
+            law = laws.stiffness_for_torque(a, abs(torque_ff[i]) / 0.8)
+            floor = laws.in_series(law, a.structural_stiffness)
+            safe = a_rec.safe_stiffness if a_rec.safe_stiffness > floor else floor
+            if j.stiffness > safe:
+                j.stiffness = safe
+            j.torque_limit = laws.torque_envelope(a, laws.law_for_series(a, j.stiffness))
+
+
+class Supervisor:
+    """The supervisor of one simulator run (module docstring).
+
+    Args:
+        sim: The simulator (its joints, bank and model; ``sim.events`` gets the detections).
+        settings: Thresholds and reaction parameters.
+    """
+
+    def __init__(self, sim: Simulator, settings: SupervisorSettings) -> None:
+        self.settings = s = settings
+        n = sim.n
+        self.supervised = records(SUPERVISED_JOINT, n)
+        for i in range(n):
+            q0 = float(sim.q[sim.exo.q_indices[i]])
+            self.supervised[i]["q_tach"] = q0
+            sim.joints[i]["measured_q"] = q0
+        arm = self.arm = records(SUPERVISED_ARM)
+        for name in (
+            "tachometer_tolerance",
+            "implausible_margin",
+            "near_stop",
+            "torque_rate_limit",
+            "current_tolerance",
+            "current_time",
+            "safe_stiffness",
+            "yield_rate",
+            "yield_margin",
+        ):
+            arm[0][name] = getattr(s, name)
+        arm[0]["rate_blend"] = min(1.0, sim.dt / s.torque_rate_filter)
+        arm[0]["output_resolution"] = sim.settings.output_encoder_resolution
+        arm[0]["dt"] = sim.dt
+        self.cuffs = cuff_frames(sim.exo)
+        self.cuff = records(cuff_dtype(n, len(self.cuffs)))
+        for c, name in enumerate(self.cuffs):
+            self.cuff[0]["threshold"][c] = s.cuff_fraction * CUFF_LIMITS[name].quasi_static
+        self._data = sim.model.createData()
+        self._arm_data = sim.exo.arm_model.createData() if sim.exo.arm_model is not None else None
+        self.active = False  # a reaction is latched (enforce runs)
+        self._ramps: list[tuple[int, float]] = []  # (joint, start time)
+        self._last_allocation: Any = None
+        self._allocation_time = 0.0
+        self._allocation_tripped = self._age_tripped = False
+        self._refresh_every = sim.allocate_every
+
+    def supervise(
+        self, sim: Simulator, t: float, q_eq: np.ndarray, torque_ff: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Check, react, and return the commands the controllers get (copies when changed)."""
+        self._last_q_eq = q_eq
+        if sim.tick % self._refresh_every == 0:
+            self._refresh(sim, t)
+        if t >= self.settings.settle_time:
+            joints, actuators = sim.joints, sim.bank.actuators
+            while True:
+                found = check(joints, actuators, self.supervised, self.arm, self.cuff, sim._v, t)
+                if found == -1:
+                    break
+                self._react(sim, t, found, torque_ff)
+        if self.active:
+            q_eq, torque_ff = q_eq.copy(), torque_ff.copy()
+            enforce(sim.joints, sim.bank.actuators, self.supervised, self.arm, q_eq, torque_ff)
+        for joint, start in self._ramps:
+            fraction = min(1.0, (t - start) / self.settings.ramp_time)
+            for motor in ("current_loss_1", "current_loss_2"):
+                sim.joints[joint][motor] = max(float(sim.joints[joint][motor]), fraction)
+        return q_eq, torque_ff
+
+    def _refresh(self, sim: Simulator, t: float) -> None:
+        """At the allocator's rate: the cuff check's lever arms and the exoskeleton's own
+        gravity at the present posture, and the allocation and command ages."""
+        q = sim._q
+        record = self.cuff[0]
+        if self.cuffs:
+            record["force_map"][:] = cuff_force_map(sim.exo, q, self._data)
+        if self._arm_data is not None:
+            zero = np.zeros(sim.model.nv)
+            total = pin.rnea(sim.model, self._data, q, zero, zero)
+            arm = pin.rnea(sim.exo.arm_model, self._arm_data, q, zero, zero)
+            record["gravity_exo"][:] = (total - arm)[list(sim.exo.v_indices)]
+        if sim.allocation is not self._last_allocation:
+            self._last_allocation, self._allocation_time = sim.allocation, t
+        age = t - self._allocation_time
+        if age > self.settings.allocation_age_limit and not self._allocation_tripped:
+            self._allocation_tripped = True
+            self._event(sim, t, None, "allocator", "hold_allocation", age)
+        command_age = float(getattr(sim.faults, "command_age", 0.0) or 0.0)
+        if command_age > self.settings.command_age_limit and not self._age_tripped:
+            self._age_tripped = True
+            for i in range(sim.n):
+                self._latch(sim, i, _HOLD)
+            self._event(sim, t, None, "command_age", "hold", command_age)
+
+    def _react(self, sim: Simulator, t: float, found: int, torque_ff: np.ndarray) -> None:
+        """Latch the reaction of a detection (module docstring's table) and log it."""
+        joint, code = divmod(found, 16)
+        name = CHECKS[code]
+        if joint < 0:
+            for i in range(sim.n):
+                self._latch(sim, i, _YIELD)
+            self._event(sim, t, None, name, "yield", float(self.arm[0]["value"]))
+            return
+        s, j = self.supervised[joint], sim.joints[joint]
+        output_agrees = (
+            math.isfinite(float(j["measured_q"]))
+            and abs(float(j["measured_q"]) - float(s["q_tach"]))
+            <= self.settings.tachometer_tolerance
+        )
+        if code in (1, 3):
+            reaction = _RAMP if output_agrees else _HOLD
+        elif code == 2:
+            reaction = _HOLD
+        elif code == 6:
+            delivered = max(abs(float(j["current_1"])), abs(float(j["current_2"])))
+            lost = min(abs(float(j["current_1"])), abs(float(j["current_2"]))) < 1e-9
+            reaction = _HOLD if lost or delivered < 1e-9 else _COMPLIANT
+        elif code == 4:
+            reaction = _YIELD
+        else:
+            reaction = _COMPLIANT
+        self._latch(sim, joint, reaction)
+        self._event(
+            sim, t, sim.exo.joint_names[joint], name, REACTIONS[reaction], float(s["value"])
+        )
+
+    def _latch(self, sim: Simulator, joint: int, reaction: int) -> None:
+        s, j = self.supervised[joint], sim.joints[joint]
+        if s["reaction"] == _RAMP or (s["reaction"] == _HOLD and reaction != _RAMP):
+            return  # a ramp is final; a held sensor fault stays held
+        s["reaction"] = reaction
+        s["hold_q"] = float(s["q_tach"]) if reaction != _YIELD else float(self._last_q_eq[joint])
+        if (
+            reaction == _HOLD
+            and not math.isfinite(float(j["measured_q"]))
+            or (
+                reaction == _HOLD
+                and abs(float(j["measured_q"]) - float(s["q_tach"]))
+                > 0.5 * self.settings.tachometer_tolerance
+            )
+        ):
+            j["substitute_output"] = 1
+        if reaction == _RAMP:
+            self._ramps.append((joint, sim.t))
+        self.active = True
+
+    def _event(
+        self,
+        sim: Simulator,
+        t: float,
+        joint: str | None,
+        check_name: str,
+        reaction: str,
+        value: float,
+    ) -> None:
+        sim.events.append(
+            SafetyEvent(
+                "detected", joint, t, {"check": check_name, "reaction": reaction, "value": value}
+            )
+        )
+
+
+__all__ = [
+    "CHECKS",
+    "REACTIONS",
+    "SUPERVISED_ARM",
+    "SUPERVISED_JOINT",
+    "Supervisor",
+    "SupervisorSettings",
+    "check",
+    "cuff_dtype",
+    "enforce",
+]
