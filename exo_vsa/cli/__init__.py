@@ -14,6 +14,7 @@ from exo_vsa.cli import (
     datasheet_cmd,
     demo_cmd,
     export_cmd,
+    faults_cmd,
     fit_cmd,
     reproduce_cmd,
     run_cmd,
@@ -23,7 +24,16 @@ from exo_vsa.cli._guarded import EXIT_SIGINT, EXIT_SIGTERM, Terminated, sigterm_
 from exo_vsa.exceptions import ExoVsaError
 
 #: Subcommand modules; each exposes ``register(subparsers)`` and sets ``func`` on its parser.
-COMMANDS = [datasheet_cmd, demo_cmd, export_cmd, fit_cmd, reproduce_cmd, run_cmd, view_cmd]
+COMMANDS = [
+    datasheet_cmd,
+    demo_cmd,
+    export_cmd,
+    faults_cmd,
+    fit_cmd,
+    reproduce_cmd,
+    run_cmd,
+    view_cmd,
+]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -10,11 +10,13 @@ reactions are then applied to the commands in a second compiled loop (:func:`enf
 
 Checks (per joint unless said; thresholds in :class:`SupervisorSettings`) -> reaction:
 
-- ``sensor``: a reading is NaN, inf or absurd -> ``hold`` (output side) or ``ramp`` (motor side).
-- ``output_encoder``: the output encoder departs from the integrated tachometer -> ``hold``.
+- ``sensor``: a reading is NaN, inf or absurd -> ``estimate`` (output side) or ``ramp``
+  (motor side).
+- ``output_encoder``: the output encoder departs from the integrated tachometer -> ``estimate``.
 - ``deflection_implausible``: the deflection implied by the motor encoders (DTM kinematics) and
   the output encoder is beyond the spring's stop
-  (:func:`~exo_vsa.actuator.kernels.contact_deflection`) -> ``hold`` or ``ramp`` (as ``sensor``).
+  (:func:`~exo_vsa.actuator.kernels.contact_deflection`) -> ``estimate`` or ``ramp`` (as
+  ``sensor``).
 - ``deflection_near_stop``: the deflection approaches the stop -> ``yield``.
 - ``torque_rate``: the filtered rate of the measured spring torque -> ``compliant``.
 - ``driver``: a driver delivers less current than commanded -> ``hold`` (a motor delivers
@@ -22,15 +24,17 @@ Checks (per joint unless said; thresholds in :class:`SupervisorSettings`) -> rea
 - ``cuff_force`` (arm-wide): a cuff's force, estimated from the measured spring torques over
   the cuffs' lever arms (:mod:`exo_vsa.safety.cuffs`), beyond its body region's quasi-static
   limit -> ``yield`` on every joint.
-- ``command_age`` (arm-wide): the controllers' commands are stale (latency, jitter) -> ``hold``.
+- ``command_age`` (arm-wide): the controllers' commands are stale (latency, jitter) -> ``report``
+  (holding the posture or softening made the forces larger than 50 ms late commands did).
 - ``allocator`` (arm-wide): no allocation for several periods -> ``hold_allocation``.
 
 Reactions (latched until the run ends; a supervisor on hardware latches until a reset):
 
+- ``estimate``: the controller's output encoder is replaced by the motor-side estimate
+  ``theta_pos - tau_ff / k``; the task's commands are kept. The spring is mechanical: the
+  stiffness is still rendered about the task's equilibrium without the faulty encoder.
 - ``hold``: the joint's equilibrium is held at its last trusted position (the integrated
-  tachometer) and, when the output encoder is the faulty one, the controller's output encoder
-  is replaced by the motor-side estimate ``theta_pos - tau_ff / k``: the spring is mechanical,
-  so the stiffness is still rendered about the held posture without the faulty encoder.
+  tachometer's).
 - ``compliant``: the stiffness drops to the safe compliant one (the softest whose torque
   envelope still carries the feed-forward, at least ``safe_stiffness``); the task's equilibrium
   is kept.
@@ -80,8 +84,8 @@ CHECKS = (
     "allocator",
 )
 #: Reaction names, by code.
-REACTIONS = ("none", "hold", "compliant", "ramp", "yield", "hold_allocation")
-_HOLD, _COMPLIANT, _RAMP, _YIELD = 1, 2, 3, 4
+REACTIONS = ("none", "hold", "compliant", "ramp", "yield", "estimate", "hold_allocation", "report")
+_HOLD, _COMPLIANT, _RAMP, _YIELD, _ESTIMATE = 1, 2, 3, 4, 5
 
 
 @dataclass(frozen=True)
@@ -89,8 +93,8 @@ class SupervisorSettings:
     """Thresholds of the supervisor's checks and parameters of its reactions (SI).
 
     Attributes:
-        tachometer_tolerance: Output encoder vs integrated tachometer [rad]. Default 0.05 (2.9
-            deg: 130 output encoder counts, far above quantisation and integration drift).
+        tachometer_tolerance: Output encoder vs integrated tachometer [rad]. Default 0.02 (1.1
+            deg: 52 output encoder counts, far above quantisation and integration drift).
         implausible_margin: Implied deflection beyond this multiple of the stop deflection is
             implausible [-]. Default 1.2 (the hard stop is stiff: a real deflection cannot go
             20 % beyond it).
@@ -113,12 +117,14 @@ class SupervisorSettings:
             (the internal gear's reflected inertia, ~0.7 kg·m^2, must be stopped again).
         yield_margin: ``yield`` keeps the equilibrium this far inside the range-of-motion stops
             [rad]. Default 0.1.
-        ramp_time: Current ramp-down time of ``ramp`` [s]. Default 0.3.
+        ramp_time: Current ramp-down time of ``ramp`` [s]. Default 0.02: the motor side is
+            not to be trusted, so its currents stop fast (0.3 s let the garbage currents throw
+            the arm: 581 N at the forearm cuff against 27 N with 20 ms, campaign).
         settle_time: Checks start after this much of the run [s] (the start's transients).
             Default 0.02.
     """
 
-    tachometer_tolerance: float = 0.05
+    tachometer_tolerance: float = 0.02
     implausible_margin: float = 1.2
     near_stop: float = 0.85
     torque_rate_limit: float = 3000.0
@@ -131,7 +137,7 @@ class SupervisorSettings:
     safe_stiffness: float = 20.0
     yield_rate: float = 5.0
     yield_margin: float = 0.2
-    ramp_time: float = 0.3
+    ramp_time: float = 0.02
     settle_time: float = 0.02
 
     def __post_init__(self) -> None:
@@ -209,9 +215,10 @@ def check(joints, actuators, supervised, arm, cuff, v, t: float) -> int:  # noqa
         finite = math.isfinite(q_meas) and math.isfinite(pos) and math.isfinite(pivot)
         bound = kn.MEASUREMENT_BOUND
         finite = finite and abs(q_meas) < bound and abs(pos) < bound
-        trusted = q_meas if (finite and j.substitute_output == 0) else s.q_tach
+        # the spring torque from the tachometer's position: a faulty output encoder must not
+        # read as a cuff force (it is caught by its own check)
         stiffness = laws.series_stiffness(a, pivot) if finite else 0.0
-        deflection = (trusted - pos) if finite else 0.0
+        deflection = (s.q_tach - pos) if finite else 0.0
         torque = -stiffness * deflection
         cuff_torque[i] = torque - c_rec.gravity_exo[i]
         s.torque_rate += a_rec.rate_blend * ((torque - s.torque_prev) / a_rec.dt - s.torque_rate)
@@ -384,10 +391,10 @@ class Supervisor:
             self._event(sim, t, None, "allocator", "hold_allocation", age)
         command_age = float(getattr(sim.faults, "command_age", 0.0) or 0.0)
         if command_age > self.settings.command_age_limit and not self._age_tripped:
+            # reported: holding the posture or softening the joints under 50 ms of latency made
+            # the cuff forces larger than the late commands did (the campaign measured both)
             self._age_tripped = True
-            for i in range(sim.n):
-                self._latch(sim, i, _HOLD)
-            self._event(sim, t, None, "command_age", "hold", command_age)
+            self._event(sim, t, None, "command_age", "report", command_age)
 
     def _react(self, sim: Simulator, t: float, found: int, torque_ff: np.ndarray) -> None:
         """Latch the reaction of a detection (module docstring's table) and log it."""
@@ -405,9 +412,9 @@ class Supervisor:
             <= self.settings.tachometer_tolerance
         )
         if code in (1, 3):
-            reaction = _RAMP if output_agrees else _HOLD
+            reaction = _RAMP if output_agrees else _ESTIMATE
         elif code == 2:
-            reaction = _HOLD
+            reaction = _ESTIMATE
         elif code == 6:
             delivered = max(abs(float(j["current_1"])), abs(float(j["current_2"])))
             lost = min(abs(float(j["current_1"])), abs(float(j["current_2"]))) < 1e-9
@@ -423,19 +430,11 @@ class Supervisor:
 
     def _latch(self, sim: Simulator, joint: int, reaction: int) -> None:
         s, j = self.supervised[joint], sim.joints[joint]
-        if s["reaction"] == _RAMP or (s["reaction"] == _HOLD and reaction != _RAMP):
-            return  # a ramp is final; a held sensor fault stays held
+        if s["reaction"] in (_RAMP, _ESTIMATE) and reaction != _RAMP:
+            return  # a ramp is final; a joint on its motor-side estimate stays on it
         s["reaction"] = reaction
         s["hold_q"] = float(s["q_tach"]) if reaction != _YIELD else float(self._last_q_eq[joint])
-        if (
-            reaction == _HOLD
-            and not math.isfinite(float(j["measured_q"]))
-            or (
-                reaction == _HOLD
-                and abs(float(j["measured_q"]) - float(s["q_tach"]))
-                > 0.5 * self.settings.tachometer_tolerance
-            )
-        ):
+        if reaction == _ESTIMATE:
             j["substitute_output"] = 1
         if reaction == _RAMP:
             self._ramps.append((joint, sim.t))

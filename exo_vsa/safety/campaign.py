@@ -1,0 +1,484 @@
+"""The fault campaign: every fault kind on two tasks, each scenario run three ways.
+
+For each scenario (a fault on a task, for each arm side and misalignment the model supports):
+
+1. the task without the fault (shared by the task's scenarios; also run with the supervisor on,
+   to count false detections),
+2. with the fault and the supervisor off,
+3. with the fault and the supervisor on.
+
+Each run is short (:data:`DURATION`, the fault at :data:`FAULT_TIME`) and the model is loaded
+once per arm variant. Cuff forces come from the cuff-force provider
+(:func:`exo_vsa.safety.cuffs.cuff_forces`). Rules (issue 15): with the supervisor on, no
+scenario exceeds a body-region limit (quasi-static: above it for longer than 0.5 s; transient:
+any sample above the transient limit) unless the run without the fault already does, and its
+peak is never above the supervisor-off peak. Samples where a patient fault drives the arm into
+a range-of-motion stop are the patient's own force: reported (``patient_stop_peak_N``), not
+counted (``counted_peak_N`` and ``limit_exceeded`` leave them out).
+
+Arm side and misalignment: passed to :func:`~exo_vsa.robot.load_exoskeleton` when it accepts
+them (``side`` / ``arm`` and ``misalignment`` keywords, or fields of
+:class:`~exo_vsa.robot.Anthropometry`); otherwise the campaign runs the right arm without
+misalignment and says so in each row's ``variant_note``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import json
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from exo_vsa.exceptions import SimulationError
+from exo_vsa.safety.cuffs import CUFF_LIMITS, cuff_forces, exceedances, peaks
+from exo_vsa.safety.faults import FAULT_KINDS, Fault
+from exo_vsa.safety.supervisor import SupervisorSettings
+
+#: Simulated time of each run [s].
+DURATION = 3.0
+#: Onset of every fault [s] (after the start's transients, before the task's motion ends).
+FAULT_TIME = 1.0
+#: The campaign's tasks (two, with different motions and impedances).
+TASKS = ("passive-rom", "assist-reaching")
+#: The contract keys of every row of ``faults.json`` (more keys follow them).
+CONTRACT_KEYS = (
+    "scenario",
+    "fault",
+    "task",
+    "detected",
+    "detection_delay_s",
+    "reaction",
+    "cuff_force_peak_N",
+    "supervisor_off_peak_N",
+    "no_fault_peak_N",
+    "limit_exceeded",
+    "completed",
+)
+
+#: Fault kind -> the fault the campaign injects (the joint where it matters most: the elbow,
+#: whose forearm cuff has the shortest lever; the gravity-loaded shoulder flexion for the
+#: current limit).
+CAMPAIGN_FAULTS: dict[str, Fault] = {
+    "encoder_dropout": Fault("encoder_dropout", "elbow_flexion", FAULT_TIME),
+    "encoder_stuck": Fault("encoder_stuck", "elbow_flexion", FAULT_TIME),
+    "encoder_noise": Fault("encoder_noise", "elbow_flexion", FAULT_TIME),
+    "encoder_nan": Fault("encoder_nan", "elbow_flexion", FAULT_TIME),
+    "motor_encoder_dropout": Fault(
+        "encoder_dropout", "shoulder_flexion", FAULT_TIME, sensor="motor_1"
+    ),
+    "motor_power_loss": Fault("motor_power_loss", "elbow_flexion", FAULT_TIME, motor=1),
+    "current_saturation": Fault("current_saturation", "shoulder_flexion", FAULT_TIME),
+    "command_latency": Fault("command_latency", "elbow_flexion", FAULT_TIME),
+    "command_jitter": Fault("command_jitter", "elbow_flexion", FAULT_TIME),
+    "allocator_timeout": Fault("allocator_timeout", "elbow_flexion", FAULT_TIME),
+    "patient_push": Fault("patient_push", "elbow_flexion", FAULT_TIME),
+    "patient_spasm": Fault("patient_spasm", "elbow_flexion", FAULT_TIME),
+}
+_PATIENT_FAULTS = ("patient_push", "patient_spasm")
+
+
+@dataclass(frozen=True)
+class Variant:
+    """An arm side and a misalignment of the exoskeleton's joint centres [m]."""
+
+    side: str = "right"
+    misalignment: float = 0.0
+
+    @property
+    def label(self) -> str:
+        """Short name, e.g. ``right`` or ``left+2cm``."""
+        extra = f"+{self.misalignment * 100:.0f}cm" if self.misalignment else ""
+        return self.side + extra
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One campaign scenario.
+
+    Attributes:
+        name: Unique name (``<fault>@<task>/<variant>``).
+        fault_name: The :data:`CAMPAIGN_FAULTS` key.
+        fault: The injected fault.
+        task: Task id (:data:`exo_vsa.tasks.TASKS`).
+        variant: Arm side and misalignment.
+    """
+
+    name: str
+    fault_name: str
+    fault: Fault
+    task: str
+    variant: Variant
+
+
+def supported_variants() -> tuple[list[Variant], str]:
+    """The arm variants the model supports and a note on what is not (module docstring)."""
+    side, misaligned = _variant_keywords()
+    variants = [Variant()]
+    missing = []
+    if side:
+        variants.append(Variant("left"))
+    else:
+        missing.append("left arm")
+    if misaligned:
+        variants += [Variant(v.side, 0.02) for v in list(variants)]
+    else:
+        missing.append("2 cm misalignment")
+    note = ""
+    if missing:
+        note = (
+            f"{' and '.join(missing)} not supported by load_exoskeleton/Anthropometry in this "
+            "build (issue 14): right arm, no misalignment"
+        )
+    return variants, note
+
+
+def _variant_keywords() -> tuple[str | None, str | None]:
+    """The keyword names ``load_exoskeleton`` or ``Anthropometry`` takes for the arm side and
+    the misalignment (None: not supported)."""
+    from exo_vsa.robot import Anthropometry, load_exoskeleton
+
+    names = set(inspect.signature(load_exoskeleton).parameters)
+    names |= {f.name for f in dataclasses.fields(Anthropometry)}
+    side = next((n for n in ("side", "arm", "arm_side") if n in names), None)
+    misaligned = next((n for n in ("misalignment", "joint_misalignment") if n in names), None)
+    return side, misaligned
+
+
+def load_variant(variant: Variant) -> Any:
+    """The exoskeleton for a variant (keywords to ``load_exoskeleton`` or ``Anthropometry``)."""
+    from exo_vsa.robot import Anthropometry, load_exoskeleton
+
+    side, misaligned = _variant_keywords()
+    loader = set(inspect.signature(load_exoskeleton).parameters)
+    body = {f.name for f in dataclasses.fields(Anthropometry)}
+    to_loader: dict[str, Any] = {}
+    to_body: dict[str, Any] = {}
+    for key, value in ((side, variant.side), (misaligned, variant.misalignment)):
+        if key is None or (key == side and value == "right" and key not in loader | body):
+            continue
+        (to_loader if key in loader else to_body)[key] = value
+    if to_body:
+        to_loader["anthropometry"] = Anthropometry(**to_body)
+    return load_exoskeleton(**to_loader)
+
+
+def scenarios(
+    kinds: Sequence[str] | None = None,
+    tasks: Sequence[str] = TASKS,
+    variants: Sequence[Variant] | None = None,
+) -> list[Scenario]:
+    """Every campaign fault (or ``kinds``, :data:`CAMPAIGN_FAULTS` keys) on every task and
+    variant."""
+    chosen = list(CAMPAIGN_FAULTS) if kinds is None else list(kinds)
+    variants = list(variants) if variants is not None else supported_variants()[0]
+    out = []
+    for variant in variants:
+        for task in tasks:
+            for name in chosen:
+                fault = CAMPAIGN_FAULTS[name]
+                out.append(Scenario(f"{name}@{task}/{variant.label}", name, fault, task, variant))
+    return out
+
+
+@dataclass
+class _Run:
+    """One simulated run's outcome."""
+
+    forces: dict[str, np.ndarray]
+    peaks: dict[str, float]
+    events: list[dict[str, Any]]
+    completed: bool
+    error: str | None
+    dt: float
+    patient_stop: np.ndarray  # samples where a patient fault pushes into a ROM stop
+    wall_s: float
+
+
+def _run(
+    exo: Any, task: str, faults: list[Fault] | None, supervisor: SupervisorSettings | None
+) -> _Run:
+    from exo_vsa.sim.simulator import SimSettings, simulate
+    from exo_vsa.tasks import TASKS as TASK_CLASSES
+
+    started = time.perf_counter()
+    settings = SimSettings(progress=False)
+    try:
+        log = simulate(
+            exo,
+            TASK_CLASSES[task](),
+            DURATION,
+            settings=settings,
+            faults=faults,
+            supervisor=supervisor,
+        )
+        completed, error = log.error is None, log.error
+    except SimulationError as failure:
+        log = failure.log  # type: ignore[attr-defined]
+        completed, error = False, str(failure)
+    forces = cuff_forces(exo, log)
+    stop = np.zeros(len(log), dtype=bool)
+    for fault in faults or ():
+        if fault.kind in _PATIENT_FAULTS:
+            t = np.asarray(log.t)
+            active = (t >= fault.start) & (t <= fault.end)
+            stop |= active & (np.asarray(log.limit_contact) > 0).any(axis=1)
+    return _Run(
+        forces,
+        peaks(forces),
+        list(log.metrics.get("events", [])),
+        completed,
+        error,
+        log.dt,
+        stop,
+        time.perf_counter() - started,
+    )
+
+
+def _limit_flags(run: _Run, counted: bool) -> dict[str, dict[str, bool]]:
+    mask = ~run.patient_stop if counted else None
+    return exceedances(run.forces, run.dt, mask)
+
+
+def _exceeded(flags: dict[str, dict[str, bool]]) -> bool:
+    return any(any(kinds.values()) for kinds in flags.values())
+
+
+def _counted_peaks(run: _Run) -> dict[str, float]:
+    return {
+        name: float(np.max(np.where(run.patient_stop, 0.0, values))) if len(values) else 0.0
+        for name, values in run.forces.items()
+    }
+
+
+def _stop_peaks(run: _Run) -> dict[str, float]:
+    return {
+        name: float(np.max(np.where(run.patient_stop, values, 0.0))) if len(values) else 0.0
+        for name, values in run.forces.items()
+    }
+
+
+def _round(values: dict[str, float]) -> dict[str, float]:
+    return {name: round(value, 1) for name, value in values.items()}
+
+
+def run_campaign(
+    selected: Sequence[Scenario] | None = None,
+    settings: SupervisorSettings | None = None,
+    progress: Callable[[str], object] | None = None,
+) -> list[dict[str, Any]]:
+    """Run the scenarios (default: :func:`scenarios`) three ways; one row per scenario
+    (:data:`CONTRACT_KEYS` first, then the details)."""
+    settings = settings or SupervisorSettings()
+    selected = list(selected) if selected is not None else scenarios()
+    _, note = supported_variants()
+    models: dict[Variant, Any] = {}
+    baselines: dict[tuple[Variant, str], tuple[_Run, _Run]] = {}
+    rows = []
+    for scenario in selected:
+        variant = scenario.variant
+        if variant not in models:
+            models[variant] = load_variant(variant)
+        exo = models[variant]
+        key = (variant, scenario.task)
+        if key not in baselines:
+            baselines[key] = (
+                _run(exo, scenario.task, None, None),
+                _run(exo, scenario.task, None, settings),
+            )
+        base, base_on = baselines[key]
+        faults = [scenario.fault]
+        off = _run(exo, scenario.task, faults, None)
+        on = _run(exo, scenario.task, faults, settings)
+        rows.append(_row(scenario, base, base_on, off, on, note))
+        if progress is not None:
+            progress(f"{scenario.name}: {rows[-1]['summary']}")
+    return rows
+
+
+def _row(
+    scenario: Scenario, base: _Run, base_on: _Run, off: _Run, on: _Run, note: str
+) -> dict[str, Any]:
+    fault = scenario.fault
+    detections = [
+        e for e in on.events if e["kind"] == "detected" and e["time"] >= fault.start - 1e-9
+    ]
+    first = detections[0] if detections else None
+    false_detections = [e for e in base_on.events if e["kind"] == "detected"]
+    counted_on = _counted_peaks(on)
+    limit_flags = _limit_flags(on, counted=True)
+    base_exceeded = _exceeded(_limit_flags(base, counted=False))
+    exceeded = _exceeded(limit_flags)
+    bounded = all(counted_on[name] <= off.peaks[name] + 1.0 for name in counted_on)
+    rule_kept = (not exceeded or base_exceeded) and bounded
+    row: dict[str, Any] = {
+        "scenario": scenario.name,
+        "fault": scenario.fault_name,
+        "task": scenario.task,
+        "detected": first is not None,
+        "detection_delay_s": round(first["time"] - fault.start, 4) if first else None,
+        "reaction": first["details"]["reaction"] if first else None,
+        "cuff_force_peak_N": _round(on.peaks),
+        "supervisor_off_peak_N": _round(off.peaks),
+        "no_fault_peak_N": _round(base.peaks),
+        "limit_exceeded": exceeded,
+        "completed": on.completed,
+        # details
+        "fault_kind": fault.kind,
+        "joint": fault.joint,
+        "fault_details": fault.describe(),
+        "arm": scenario.variant.side,
+        "misalignment_m": scenario.variant.misalignment,
+        "variant_note": note,
+        "detections": [
+            {
+                "time_s": e["time"],
+                "joint": e["joint"],
+                "check": e["details"]["check"],
+                "reaction": e["details"]["reaction"],
+            }
+            for e in detections
+        ],
+        "counted_peak_N": _round(counted_on),
+        "patient_stop_peak_N": _round(_stop_peaks(on)),
+        "limit_exceeded_detail": limit_flags,
+        "supervisor_off_limit_exceeded": _exceeded(_limit_flags(off, counted=True)),
+        "no_fault_limit_exceeded": base_exceeded,
+        "supervisor_off_completed": off.completed,
+        "error": on.error,
+        "supervisor_off_error": off.error,
+        "no_fault_false_detections": len(false_detections),
+        "rule_kept": rule_kept,
+        "limits_N": {
+            name: [CUFF_LIMITS[name].quasi_static, CUFF_LIMITS[name].transient] for name in on.peaks
+        },
+        "wall_s": round(off.wall_s + on.wall_s, 2),
+    }
+    row["summary"] = (
+        f"detected={row['detected']} delay={row['detection_delay_s']} "
+        f"reaction={row['reaction']} on={_short(on.peaks)} off={_short(off.peaks)} "
+        f"no-fault={_short(base.peaks)} exceeded={exceeded} rule_kept={rule_kept}"
+    )
+    return row
+
+
+def _short(values: dict[str, float]) -> str:
+    return "/".join(f"{value:.0f}" for value in values.values())
+
+
+def markdown(rows: Sequence[dict[str, Any]], wall_s: float | None = None) -> str:
+    """``faults.md``: the campaign table (the three peaks of every scenario)."""
+    cuffs = list(rows[0]["cuff_force_peak_N"]) if rows else []
+    cuff_label = " / ".join(name.replace("_cuff", "") for name in cuffs)
+    lines = [
+        "# Fault campaign (issue 15)",
+        "",
+        f"Each scenario: the task without the fault, with the fault and the supervisor off, and "
+        f"with the fault and the supervisor on; {DURATION:g} s runs, the fault at "
+        f"{FAULT_TIME:g} s (lasting to the end). Cuff forces [N] are {cuff_label}: estimated "
+        "from the joint torques the exoskeleton applies to the arm over the cuffs' lever arms "
+        "(`exo_vsa.safety.cuffs`, an estimate until the compliant cuffs of issue 14). Limits "
+        "(ISO/TS 15066 Annex A): upper arm 150 N quasi-static (> 0.5 s) / 300 N transient, "
+        "forearm 160 / 320 N. *Exceeded* counts the supervisor-on run, leaving out the samples "
+        "where a patient fault pushes the arm into a range-of-motion stop (the patient's own "
+        "force, reported in the last column). *Rule*: not exceeded unless the no-fault run "
+        "already is, and the counted peak not above the supervisor-off peak.",
+        "",
+    ]
+    notes = {row["variant_note"] for row in rows if row["variant_note"]}
+    for note in sorted(notes):
+        lines += [f"Variants: {note}.", ""]
+    lines += [
+        "| scenario | detected | delay [ms] | check -> reaction | peak on [N] | peak off [N] "
+        "| peak no-fault [N] | exceeded (on) | completed | rule | patient into stop [N] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for row in rows:
+        delay = row["detection_delay_s"]
+        first = row["detections"][0] if row["detections"] else None
+        reaction = f"{first['check']} -> {first['reaction']}" if first else "-"
+        stop = row["patient_stop_peak_N"]
+        lines.append(
+            "| {scenario} | {det} | {delay} | {reaction} | {on} | {off} | {base} | {exc} | "
+            "{done} | {rule} | {stop} |".format(
+                scenario=row["scenario"],
+                det="yes" if row["detected"] else "no",
+                delay="-" if delay is None else f"{delay * 1e3:.0f}",
+                reaction=reaction,
+                on=_short(row["cuff_force_peak_N"]),
+                off=_short(row["supervisor_off_peak_N"]),
+                base=_short(row["no_fault_peak_N"]),
+                exc="yes" if row["limit_exceeded"] else "no",
+                done="yes" if row["completed"] else "no",
+                rule="kept" if row["rule_kept"] else "BROKEN",
+                stop=_short(stop) if any(stop.values()) else "-",
+            )
+        )
+    off_exceeded = sum(row["supervisor_off_limit_exceeded"] for row in rows)
+    on_exceeded = sum(row["limit_exceeded"] for row in rows)
+    detected = sum(row["detected"] for row in rows)
+    false = {row["task"]: row["no_fault_false_detections"] for row in rows}
+    lines += [
+        "",
+        f"{len(rows)} scenarios: detected {detected}; a limit exceeded with the supervisor off "
+        f"in {off_exceeded}, on in {on_exceeded}; rule kept in "
+        f"{sum(row['rule_kept'] for row in rows)}. False detections without a fault "
+        f"(supervisor on): {false}.",
+    ]
+    if wall_s is not None:
+        lines.append(f"Campaign wall time: {wall_s:.0f} s.")
+    return "\n".join(lines) + "\n"
+
+
+def write_campaign(
+    out_dir: str | Path,
+    selected: Sequence[Scenario] | None = None,
+    progress: Callable[[str], object] | None = None,
+) -> tuple[list[dict[str, Any]], list[Path]]:
+    """Run the campaign and write ``out_dir/faults.json`` and ``out_dir/faults.md``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    rows = run_campaign(selected, progress=progress)
+    wall = time.perf_counter() - started
+    json_path, md_path = out / "faults.json", out / "faults.md"
+    clean = [{k: v for k, v in row.items() if k != "summary"} for row in rows]
+    json_path.write_text(json.dumps(_jsonable(clean), indent=2, allow_nan=False) + "\n")
+    md_path.write_text(markdown(rows, wall))
+    return rows, [md_path, json_path]
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {key: _jsonable(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(item) for item in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, np.generic):
+        return _jsonable(value.item())
+    return value
+
+
+__all__ = [
+    "CAMPAIGN_FAULTS",
+    "CONTRACT_KEYS",
+    "DURATION",
+    "FAULT_KINDS",
+    "FAULT_TIME",
+    "TASKS",
+    "Scenario",
+    "Variant",
+    "load_variant",
+    "markdown",
+    "run_campaign",
+    "scenarios",
+    "supported_variants",
+    "write_campaign",
+]
