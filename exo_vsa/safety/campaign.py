@@ -385,7 +385,8 @@ def markdown(rows: Sequence[dict[str, Any]], wall_s: float | None = None) -> str
         "from the joint torques the exoskeleton applies to the arm over the cuffs' lever arms "
         "(`exo_vsa.safety.cuffs`, an estimate until the compliant cuffs of issue 14). Limits "
         "(ISO/TS 15066 Annex A): upper arm 150 N quasi-static (> 0.5 s) / 300 N transient, "
-        "forearm 160 / 320 N. *Exceeded* counts the supervisor-on run, leaving out the samples "
+        "forearm 160 / 320 N. The peaks are the forces the patient felt; *counted* and "
+        "*exceeded* count the supervisor-on run, leaving out the samples "
         "where a patient fault pushes the arm into a range-of-motion stop (the patient's own "
         "force, reported in the last column). *Rule*: not exceeded unless the no-fault run "
         "already is, and the counted peak not above the supervisor-off peak.",
@@ -396,8 +397,9 @@ def markdown(rows: Sequence[dict[str, Any]], wall_s: float | None = None) -> str
         lines += [f"Variants: {note}.", ""]
     lines += [
         "| scenario | detected | delay [ms] | check -> reaction | peak on [N] | peak off [N] "
-        "| peak no-fault [N] | exceeded (on) | completed | rule | patient into stop [N] |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| peak no-fault [N] | counted on [N] | exceeded (on) | completed | rule "
+        "| patient into stop [N] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in rows:
         delay = row["detection_delay_s"]
@@ -405,8 +407,8 @@ def markdown(rows: Sequence[dict[str, Any]], wall_s: float | None = None) -> str
         reaction = f"{first['check']} -> {first['reaction']}" if first else "-"
         stop = row["patient_stop_peak_N"]
         lines.append(
-            "| {scenario} | {det} | {delay} | {reaction} | {on} | {off} | {base} | {exc} | "
-            "{done} | {rule} | {stop} |".format(
+            "| {scenario} | {det} | {delay} | {reaction} | {on} | {off} | {base} | {counted} | "
+            "{exc} | {done} | {rule} | {stop} |".format(
                 scenario=row["scenario"],
                 det="yes" if row["detected"] else "no",
                 delay="-" if delay is None else f"{delay * 1e3:.0f}",
@@ -414,6 +416,7 @@ def markdown(rows: Sequence[dict[str, Any]], wall_s: float | None = None) -> str
                 on=_short(row["cuff_force_peak_N"]),
                 off=_short(row["supervisor_off_peak_N"]),
                 base=_short(row["no_fault_peak_N"]),
+                counted=_short(row["counted_peak_N"]),
                 exc="yes" if row["limit_exceeded"] else "no",
                 done="yes" if row["completed"] else "no",
                 rule="kept" if row["rule_kept"] else "BROKEN",
