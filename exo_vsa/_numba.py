@@ -37,6 +37,7 @@ KERNEL_SOURCES = (
     "allocation/envelope.py",
     "allocation/kernel.py",
     "patients/kernels.py",
+    "safety/supervisor.py",
     "_numba.py",
 )
 
