@@ -63,7 +63,7 @@ from __future__ import annotations
 import math
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
@@ -76,6 +76,9 @@ from exo_vsa.actuator import kernels as actuator_kernels
 from exo_vsa.allocation import Allocation, AllocatorSettings, ImpedanceAllocator
 from exo_vsa.exceptions import ExoVsaError, ParameterError, SimulationError
 from exo_vsa.patients import PatientModel, check_patient_model
+from exo_vsa.safety.events import SafetyEvent
+from exo_vsa.safety.faults import Fault, FaultSchedule
+from exo_vsa.safety.supervisor import Supervisor, SupervisorSettings
 from exo_vsa.sim import kernel
 from exo_vsa.sim.bank import ActuatorBank
 from exo_vsa.sim.cuffs import CuffBank, CuffLimits, CuffParams
@@ -215,6 +218,9 @@ class Simulator:
             here; it should return quickly).
         gains: Cascade PI gains for every joint (their ``rate`` is set to
             ``1 / control_period``); default :class:`~exo_vsa.actuator.CascadeGains`.
+        faults: Scheduled faults to inject (:mod:`exo_vsa.safety.faults`); None: none.
+        supervisor: Safety supervisor settings (:mod:`exo_vsa.safety.supervisor`); None: no
+            supervisor (the default).
 
     Attributes:
         bank: The actuators and their controllers (:class:`~exo_vsa.sim.bank.ActuatorBank`).
@@ -222,6 +228,9 @@ class Simulator:
         links: The links' workspace record (``q, v`` advance in place).
         recorder: The log buffer (:class:`~exo_vsa.sim.recorder.Recorder`).
         timer: Wall time per stage (:class:`StageTimer`).
+        events: The run's safety events (:class:`~exo_vsa.safety.events.SafetyEvent`: faults
+            starting and ending, supervisor detections), in time order.
+        allocator_blocked: No allocator solve returns while True (an injected timeout).
     """
 
     def __init__(
@@ -235,6 +244,8 @@ class Simulator:
         duration: float = 10.0,
         on_tick: Callable[[float, np.ndarray, dict[str, Any]], object] | None = None,
         gains: CascadeGains | None = None,
+        faults: Sequence[Fault] | None = None,
+        supervisor: SupervisorSettings | None = None,
     ) -> None:
         if not (math.isfinite(duration) and duration > 0.0):
             raise ParameterError("duration", duration, "a finite value > 0 s")
@@ -294,7 +305,11 @@ class Simulator:
             self.cuffs = CuffBank(model, c.exo_frames, c.arm_frames, s.cuff)
             self._settle_arm()
         self._split_state()
+        self.events: list[SafetyEvent] = []
+        self.allocator_blocked = False
+        self.faults = FaultSchedule(faults, exo.joint_names, s.dt) if faults else None
         self._start_in_equilibrium()
+        self.supervisor = Supervisor(self, supervisor) if supervisor is not None else None
         #: Wall time of the construction [s] (the task's set-up, e.g. its IK reference).
         self.setup_time = time.perf_counter() - started
         #: Wall time of tick 0 [s]: it compiles (or loads from the cache) every kernel and
@@ -458,11 +473,15 @@ class Simulator:
         k, t = self.tick, self.t
         row = recorder.slot(k)
         self._split_state()
-        if k % self.allocate_every == 0:
+        if k % self.allocate_every == 0 and not self.allocator_blocked:
             self._allocate(t, row)
         timer.lap(0)
         sense = k % self.control_every == 0
         q_eq, torque_ff, patient = self._commands(t, row, sense)
+        if self.faults is not None:
+            q_eq, torque_ff, patient = self.faults.apply(self, t, q_eq, torque_ff, patient)
+        if self.supervisor is not None:
+            q_eq, torque_ff = self.supervisor.supervise(self, t, q_eq, torque_ff)
         timer.lap(1)
         bad_patient = kernel.control(
             self.bank.arrays,
@@ -725,6 +744,8 @@ def simulate(
     on_tick: Callable[[float, np.ndarray, dict[str, Any]], object] | None = None,
     dynamics: DynamicsParams | None = None,
     gains: CascadeGains | None = None,
+    faults: Sequence[Fault] | None = None,
+    supervisor: SupervisorSettings | None = None,
 ) -> SimLog:
     """Run ``task`` on ``exo`` for ``duration`` [s] (default: the task's) and return the log.
 
@@ -739,6 +760,8 @@ def simulate(
         on_tick: Per-tick callback (e.g. a viewer), see :class:`Simulator`.
         dynamics: Actuator dynamics parameters (every joint).
         gains: Cascade PI gains (every joint; the rate follows ``control_period``).
+        faults: Scheduled faults (:mod:`exo_vsa.safety.faults`).
+        supervisor: Safety supervisor settings (:mod:`exo_vsa.safety.supervisor`); None: off.
 
     Raises:
         SimulationError: On divergence (the partial log is kept on the exception as ``log``).
@@ -754,6 +777,8 @@ def simulate(
         duration=duration,
         on_tick=on_tick,
         gains=gains,
+        faults=faults,
+        supervisor=supervisor,
     )
     return run_and_save(sim, duration, out_dir)  # a diverged run saves its partial log too
 
