@@ -280,10 +280,13 @@ class ExoEnv(gymnasium.Env):  # type: ignore[misc]
             return self._obs.copy(), -self.terminal_penalty, True, False, info
         columns = sim.recorder.columns
         rows = slice(first, sim.tick)
-        applied = columns["patient_torque"][rows] + columns["external_torque"][rows]
-        interaction = interaction_torques(
-            sim.exo, columns["q"][rows], columns["v"][rows], columns["a"][rows], applied
-        )
+        if sim.cuffs is not None:  # the cuffs' torque on the arm's joints (issue 14)
+            interaction = columns["cuff_joint_torque"][rows]
+        else:
+            applied = columns["patient_torque"][rows] + columns["external_torque"][rows]
+            interaction = interaction_torques(
+                sim.exo, columns["q"][rows], columns["v"][rows], columns["a"][rows], applied
+            )
         interaction = np.nan_to_num(interaction)  # no arm attached: no interaction
         rms = float(np.sqrt(np.mean(interaction**2)))
         tracking = self.tracking_error()

@@ -282,7 +282,9 @@ def test_aligned_cuffs_reproduce_the_welded_arm():
     bound = 2.0 * exo.patient.arm_mass * 9.81 * deflection
     difference = means(cuffs) - means(welded)
     assert np.sqrt(np.mean(difference**2)) < bound
-    assert np.abs(difference).max() < 2.0 * bound  # worst: 0.9 N·m as the stroke accelerates
+    # worst window: 0.9 N·m as the stroke accelerates before the gears' backlash (issue 13),
+    # 1.9 N·m with it (the dead zone delays the welded and the strapped arm differently)
+    assert np.abs(difference).max() < 4.0 * bound
     assert cuffs.metrics["gravity_support_fraction"] == pytest.approx(
         welded.metrics["gravity_support_fraction"], abs=0.02
     )

@@ -1,45 +1,48 @@
 """Tests of the torque-speed envelope and the torque loop's frequency response (model only)."""
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 import pytest
 
 from exo_vsa.actuator.dynamics import DynamicsParams
-from exo_vsa.actuator.motor import MotorParams, m1_dt50
+from exo_vsa.actuator.motor import m1_dt50
 from exo_vsa.actuator.params import DSOVSAParams
 from exo_vsa.experiments.frequency import torque_frequency_response, torque_speed_envelope
 
 
 def test_envelope_at_rest_and_its_speed_limit_are_table_one():
     """Without a voltage limit: the rated torque at every speed up to the rated speed
-    (DSOVSAParams' nominal_torque and nominal_speed, independently stated)."""
+    (DSOVSAParams' nominal_torque and nominal_speed, independently stated); with the drivers'
+    supply voltages (the default) the same at rest, bent down by the back-EMF near the top."""
+    from dataclasses import replace
+
     p = DSOVSAParams()
-    envelope = torque_speed_envelope(p)
+    unlimited = DynamicsParams(
+        motor_1=replace(DynamicsParams().motor_1, supply_voltage=math.inf),
+        motor_2=replace(DynamicsParams().motor_2, supply_voltage=math.inf),
+    )
+    envelope = torque_speed_envelope(p, unlimited)
     assert not envelope.voltage_limited
     np.testing.assert_allclose(envelope.torque, p.nominal_torque, rtol=1e-9)
     assert envelope.speed_limit == pytest.approx(p.nominal_speed, rel=1e-4)
-
-
-@dataclass(frozen=True)
-class _VoltageMotor(MotorParams):
-    """A motor with the driver voltage fields the fidelity issue adds."""
-
-    supply_voltage: float = math.inf
-    resistance: float = 1.0
+    default = torque_speed_envelope(p)
+    assert default.voltage_limited and default.torque[0] == pytest.approx(p.nominal_torque)
+    assert default.torque[-1] < p.nominal_torque
 
 
 def test_back_emf_line_when_the_motor_has_a_supply_voltage():
     """A finite supply voltage bends the envelope down: the ring's torque follows
     n1 k (V - k n1 w) / (R alpha) where that is below the continuous current."""
+    from dataclasses import replace
+
     p = DSOVSAParams()
     m1 = m1_dt50()
-    fields = {f: getattr(m1, f) for f in m1.__dataclass_fields__}
     # No-load speed at 1.05x the speed limit: the line binds near the top of the range.
     voltage = m1.torque_constant * 1.05 * m1.max_speed
-    motor = _VoltageMotor(**fields, supply_voltage=voltage, resistance=0.5)
-    envelope = torque_speed_envelope(p, DynamicsParams(motor_1=motor))
+    motor = replace(m1, supply_voltage=voltage, resistance=0.5)
+    sun = replace(DynamicsParams().motor_2, supply_voltage=math.inf)
+    envelope = torque_speed_envelope(p, DynamicsParams(motor_1=motor, motor_2=sun))
     assert envelope.voltage_limited
     assert envelope.torque[0] == pytest.approx(p.nominal_torque)
     assert np.all(np.diff(envelope.torque) <= 1e-9) and envelope.torque[-1] < p.nominal_torque

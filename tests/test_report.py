@@ -41,7 +41,7 @@ def test_tunnel_path_plot_draws_walls_at_the_wall_force(runs, tmp_path):
     plot has walls where the across-path spring pushes back with TUNNEL_WALL_FORCE."""
     _, logs = runs
     log, task = logs["haptic-tunnel"]
-    assert not getattr(task, "stiffness_history", None) and not report.cuff_force_arrays(log)
+    assert not getattr(task, "stiffness_history", None)
     path, tangent, offset = report._tunnel_geometry(task)
     assert offset * task.params.stiffness_across == pytest.approx(report.TUNNEL_WALL_FORCE)
     assert abs(float(np.dot(tangent, [0.0, 0.0, 1.0]))) < 1e-9  # horizontal: seen from above

@@ -212,10 +212,14 @@ def test_ur5_runs_with_dso_vsas_on_every_joint():
 
 
 def test_initial_state_is_static_equilibrium(exo):
-    """At t = 0 springs and motors already hold the task's torque: 0.2 s barely move."""
+    """At t = 0 springs and motors already hold the task's torque: 0.2 s barely move (below
+    0.02 rad/s: the arm settled in its cuffs and the gears' backlash leave a small transient;
+    the same with the welded arm)."""
     initial = vsm.stiffness(exo.actuator_params[0], SimSettings().initial_pivot)
     log = simulate(exo, Hold(float(initial)), duration=0.2)
-    assert np.abs(log.v).max() < 0.01  # [rad/s]
+    assert np.abs(log.v).max() < 0.02  # [rad/s]
+    welded = simulate(exo, Hold(float(initial)), duration=0.2, settings=SimSettings(cuffs=False))
+    assert np.abs(welded.v).max() < 0.02  # [rad/s]
     assert math.isfinite(log.metrics["max_deflection_fraction"])
 
 
@@ -482,7 +486,7 @@ def test_long_runs_keep_memory_bounded_by_decimation(exo):
     """With a bound of 64 rows, a 0.5 s run keeps at most 64 evenly spaced samples covering
     the whole run (the stride doubles), and the log says so."""
     sim = Simulator(exo, Hold(300.0), duration=0.5)
-    sim.recorder = type(sim.recorder)(sim.n, exo.model.nv, 10, max_rows=64)
+    sim.recorder = type(sim.recorder)(sim.n, sim.model.nv, 10, max_rows=64)
     log = sim.run(0.5)
     assert len(log) <= 64 and log.metrics["log_stride"] == 8
     assert np.allclose(np.diff(log.t), 8e-3) and log.t[0] == 0.0 and log.t[-1] > 0.49

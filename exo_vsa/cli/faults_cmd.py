@@ -8,7 +8,7 @@ from pathlib import Path
 
 from exo_vsa.safety.campaign import CAMPAIGN_FAULTS, TASKS, scenarios, write_campaign
 
-#: ``--quick``: two faults on one task (a smoke test of the campaign and its files).
+#: ``--quick``: two faults on one task, right arm aligned (a smoke test of the campaign).
 QUICK_FAULTS = ("encoder_dropout", "patient_spasm")
 
 
@@ -38,7 +38,9 @@ def run(args: argparse.Namespace) -> int:
     """Run the campaign and print the table."""
     kinds = args.fault or (list(QUICK_FAULTS) if args.quick else None)
     tasks = TASKS[:1] if args.quick else TASKS
-    selected = scenarios(kinds, tasks)
+    from exo_vsa.safety.campaign import Variant
+
+    selected = scenarios(kinds, tasks, [Variant()] if args.quick else None)
     rows, written = write_campaign(
         args.out, selected, progress=lambda line: print(line, file=sys.stderr)
     )

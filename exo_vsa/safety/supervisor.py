@@ -337,9 +337,13 @@ class Supervisor:
         arm[0]["dt"] = sim.dt
         self.cuffs = cuff_frames(sim.exo)
         self.cuff = records(cuff_dtype(n, len(self.cuffs)))
-        for c, name in enumerate(self.cuffs):
-            self.cuff[0]["threshold"][c] = s.cuff_fraction * CUFF_LIMITS[name].quasi_static
-        self._data = sim.model.createData()
+        thresholds = [s.cuff_fraction * CUFF_LIMITS[name].quasi_static for name in self.cuffs]
+        # with compliant cuffs (issue 14) the cuffs' own forces are measured (load cells in the
+        # straps: the last tick's cuff wrenches); the lever-arm estimate is for a welded arm
+        self._measured = thresholds if getattr(sim, "cuffs", None) is not None else []
+        for c, threshold in enumerate(thresholds):
+            self.cuff[0]["threshold"][c] = 0.0 if self._measured else threshold
+        self._data = sim.exo.model.createData()  # the controller's model (exo + welded arm)
         self._arm_data = sim.exo.arm_model.createData() if sim.exo.arm_model is not None else None
         self.active = False  # a reaction is latched (enforce runs)
         self._ramps: list[tuple[int, float]] = []  # (joint, start time)
@@ -362,6 +366,8 @@ class Supervisor:
                 if found == -1:
                     break
                 self._react(sim, t, found, torque_ff)
+            if self._measured:
+                self._check_measured_cuffs(sim, t, torque_ff)
         if self.active:
             q_eq, torque_ff = q_eq.copy(), torque_ff.copy()
             enforce(sim.joints, sim.bank.actuators, self.supervised, self.arm, q_eq, torque_ff)
@@ -371,16 +377,30 @@ class Supervisor:
                 sim.joints[joint][motor] = max(float(sim.joints[joint][motor]), fraction)
         return q_eq, torque_ff
 
+    def _check_measured_cuffs(self, sim: Simulator, t: float, torque_ff: np.ndarray) -> None:
+        """The ``cuff_force`` check on the cuffs' measured forces (upper arm, then forearm)."""
+        arm = self.arm[0]
+        if (int(arm["tripped"]) >> 7) & 1:
+            return
+        wrench = sim.cuffs.wrench  # type: ignore[union-attr]
+        for c, threshold in enumerate(self._measured):
+            force = math.sqrt(wrench[c, 0] ** 2 + wrench[c, 1] ** 2 + wrench[c, 2] ** 2)
+            if force > threshold:
+                arm["tripped"] = int(arm["tripped"]) | (1 << 7)
+                arm["value"] = force
+                self._react(sim, t, -16 + 7, torque_ff)
+                return
+
     def _refresh(self, sim: Simulator, t: float) -> None:
         """At the allocator's rate: the cuff check's lever arms and the exoskeleton's own
         gravity at the present posture, and the allocation and command ages."""
-        q = sim._q
+        q = sim._task_q  # the exoskeleton's joints (the model the lever arms are on)
         record = self.cuff[0]
         if self.cuffs:
             record["force_map"][:] = cuff_force_map(sim.exo, q, self._data)
         if self._arm_data is not None:
-            zero = np.zeros(sim.model.nv)
-            total = pin.rnea(sim.model, self._data, q, zero, zero)
+            zero = np.zeros(sim.exo.model.nv)
+            total = pin.rnea(sim.exo.model, self._data, q, zero, zero)
             arm = pin.rnea(sim.exo.arm_model, self._arm_data, q, zero, zero)
             record["gravity_exo"][:] = (total - arm)[list(sim.exo.v_indices)]
         if sim.allocation is not self._last_allocation:

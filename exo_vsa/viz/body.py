@@ -55,14 +55,14 @@ class Shape:
 
 
 def stature_from_upper_arm(upper_arm_length: float) -> float:
-    """Return the stature H [m] whose scaled human model has this upper arm [m] (shoulder to
-    elbow axis), by :mod:`exo_vsa.robot.patient`'s proportional scaling law."""
-    from exo_vsa.robot.patient import REFERENCE_HEIGHT, reference_segments
+    """Return the stature H [m] whose fitted arm has this upper arm [m] (shoulder to elbow
+    axis): the fit scales it to Winter's 0.186 H
+    (:data:`exo_vsa.robot.anthropometry.WINTER_2009`)."""
+    from exo_vsa.robot.anthropometry import WINTER_2009
 
-    reference = reference_segments()[1]["upper_arm"].length
     if not upper_arm_length > 0:
         raise ParameterError("upper_arm_length", upper_arm_length, "> 0 [m]")
-    return float(upper_arm_length / reference * REFERENCE_HEIGHT)
+    return float(upper_arm_length / WINTER_2009["upper_arm"].length)
 
 
 def floor_height(stature: float) -> float:
