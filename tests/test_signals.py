@@ -47,7 +47,16 @@ def test_ctrl_c_during_the_yourdfpy_import_is_raised_after_it():
     assert "Ctrl-C lost" not in child.stdout and "KeyboardInterrupt" in child.stderr
 
 
-def test_signal_inside_the_section_waits_then_interrupts():
+@pytest.fixture
+def default_sigint():
+    """SIGINT as an interactive Python has it (a process started in the background from a
+    non-interactive shell inherits it ignored), restored after the test."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+def test_signal_inside_the_section_waits_then_interrupts(default_sigint):  # noqa: ARG001
     """SIGINT inside deferred_signals() lets the block finish, then raises KeyboardInterrupt."""
     finished = []
     with pytest.raises(KeyboardInterrupt), deferred_signals() as received:
@@ -56,7 +65,7 @@ def test_signal_inside_the_section_waits_then_interrupts():
     assert finished == [True] and received == [signal.SIGINT]
 
 
-def test_absorbing_section_swallows_the_signal():
+def test_absorbing_section_swallows_the_signal(default_sigint):  # noqa: ARG001
     """With reraise=False a signal received inside the block is recorded, not raised."""
     with deferred_signals(reraise=False) as received:
         os.kill(os.getpid(), signal.SIGINT)
