@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
+from _sim_tasks import Free
 
 from exo_vsa.allocation import ImpedanceTarget
 from exo_vsa.patients.model import NoPatient
@@ -288,25 +289,6 @@ def test_aligned_cuffs_reproduce_the_welded_arm():
     assert cuffs.metrics["gravity_support_fraction"] == pytest.approx(
         welded.metrics["gravity_support_fraction"], abs=0.02
     )
-
-
-class Free(Task):
-    """No stiffness, no torque: with the actuators removed the chains swing freely."""
-
-    name = "free"
-
-    def __init__(self, q0):
-        self.q0 = np.asarray(q0, float)
-
-    def setup(self, exo, duration, dt):
-        super().setup(exo, duration, dt)
-        return self.q0.copy()
-
-    def target(self, t, q, v):
-        return ImpedanceTarget()
-
-    def command(self, t, q, v):
-        return q.copy(), np.zeros(4)
 
 
 def _energies(c, bank, params, log):

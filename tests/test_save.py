@@ -1,30 +1,13 @@
 """Tests of ``run_and_save``: a run's log is saved however it ends, marked incomplete if early."""
 
-import numpy as np
 import pytest
+from _sim_tasks import Free
 
-from exo_vsa.allocation import ImpedanceTarget
 from exo_vsa.exceptions import OutputError, SimulationError
 from exo_vsa.robot import load_exoskeleton
 from exo_vsa.sim import SimLog, SimSettings, Simulator
 from exo_vsa.sim.save import run_and_save
-from exo_vsa.tasks import TASKS, Task
-
-
-class Free(Task):
-    """No stiffness, no torque: with the actuators removed the arm swings freely (diverges)."""
-
-    name = "free"
-
-    def setup(self, exo, duration, dt):
-        super().setup(exo, duration, dt)
-        return np.array([0.3, 0.4, 0.2, 0.5])
-
-    def target(self, t, q, v):
-        return ImpedanceTarget()
-
-    def command(self, t, q, v):
-        return q.copy(), np.zeros(4)
+from exo_vsa.tasks import TASKS
 
 
 @pytest.fixture(scope="module")
@@ -44,7 +27,7 @@ def test_complete_run_is_saved_complete(exo, tmp_path):
 def test_simulation_error_saves_the_partial_log(exo, tmp_path):
     """A diverging run saves its partial log, marked incomplete with the error, then raises."""
     settings = SimSettings(actuators=False, limits=False, max_speed=0.5)
-    sim = Simulator(exo, Free(), settings=settings, duration=2.0)
+    sim = Simulator(exo, Free([0.3, 0.4, 0.2, 0.5]), settings=settings, duration=2.0)
     with pytest.raises(SimulationError) as info:
         run_and_save(sim, 2.0, tmp_path / "run")
     assert info.value.saved_to == tmp_path / "run"
@@ -85,5 +68,5 @@ def test_simulate_out_dir_saves_the_partial_log_on_simulation_error(exo, tmp_pat
 
     settings = SimSettings(actuators=False, limits=False, max_speed=0.5)
     with pytest.raises(SimulationError):
-        simulate(exo, Free(), 2.0, settings=settings, out_dir=tmp_path)
+        simulate(exo, Free([0.3, 0.4, 0.2, 0.5]), 2.0, settings=settings, out_dir=tmp_path)
     assert not SimLog.load(tmp_path).complete

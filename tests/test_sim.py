@@ -9,6 +9,7 @@ import example_robot_data as erd
 import numpy as np
 import pinocchio as pin
 import pytest
+from _sim_tasks import Free
 
 from exo_vsa.actuator import vsm
 from exo_vsa.allocation import ImpedanceTarget
@@ -61,25 +62,6 @@ class Damped(PatientModel):
 
     def torque(self, t, q, v):
         return -self.damping * v[:4]
-
-
-class Free(Task):
-    """No stiffness, no torque: with the actuators removed the arm swings freely."""
-
-    name = "free"
-
-    def __init__(self, q0):
-        self.q0 = np.asarray(q0, float)
-
-    def setup(self, exo, duration, dt):
-        super().setup(exo, duration, dt)
-        return self.q0.copy()
-
-    def target(self, t, q, v):
-        return ImpedanceTarget()
-
-    def command(self, t, q, v):
-        return q.copy(), np.zeros(4)
 
 
 @pytest.fixture(scope="module")
