@@ -72,6 +72,53 @@ def symmetric_terms(
     return (z.T @ z) ** 2, linear, float(np.sum(target**2))
 
 
+def nominal_compliance(
+    jacobian: np.ndarray,
+    target: ImpedanceTarget,
+    demand: np.ndarray,
+    params: tuple[DSOVSAParams, ...],
+    settings: AllocatorSettings,
+) -> np.ndarray:
+    """The nominal compliance of the log pull: the target's, or ``1 / clip(j_i^T K_d j_i,
+    k_floor, k_max)`` with k_floor the lowest stiffness whose envelope min(delta theta_mech,
+    h sqrt(k_s delta)) holds |demand| / shrink, clipped to the pivot range [rad/(N·m)]."""
+    if target.nominal_stiffness is not None:
+        return 1.0 / target.nominal_stiffness
+    shrink = settings.envelope_use * (1.0 - settings.envelope_margin)
+    out = np.empty(len(params))
+    for i, p in enumerate(params):
+        column = jacobian[:3, i]
+        share = column @ target.cartesian_stiffness @ column
+        torque = abs(demand[i]) / shrink
+        floor = max(
+            torque / p.max_deflection_mech,
+            torque**2 / (p.spring_max_compression**2 * p.spring_constant),
+        )
+        value = max(share, floor)
+        low = compliance_of_pivot(p, settings.pivot_max)
+        high = compliance_of_pivot(p, settings.pivot_min)
+        out[i] = high if value <= 0.0 else min(max(1.0 / value, low), high)
+    return out
+
+
+def swivel_terms(
+    jacobian: np.ndarray, target: ImpedanceTarget, previous: np.ndarray
+) -> tuple[np.ndarray, float, float]:
+    """``(g, r, w)``: gradient of ln k_n in xc, residual ln(k_n / k_target) and weight of the
+    swivel term, k_n = n^T diag(1/c) n along the null vector n of the translational Jacobian
+    (``w = 0``: no term)."""
+    n = len(previous)
+    if target.swivel_stiffness is None or target.swivel_weight == 0.0 or n != 4 or target.rank < 3:
+        return np.zeros(n), 0.0, 0.0
+    _, sv, vt = np.linalg.svd(jacobian[:3])
+    if not sv[-1] > 1e-6 * sv[0]:
+        return np.zeros(n), 0.0, 0.0
+    null = vt[-1]
+    swivel = float(np.sum(null**2 / previous))
+    gradient = -(null**2 / previous) / swivel  # d ln k_n / d xc at xc = 1
+    return gradient, float(np.log(swivel / target.swivel_stiffness)), target.swivel_weight
+
+
 def build_problem(
     jacobian: np.ndarray,
     target: ImpedanceTarget,
@@ -102,6 +149,17 @@ def build_problem(
         linear -= 2.0 * w_sym * b2 * scale
         share = share + w_sym * scale * np.sqrt(np.diag(h2))
         constant += w_sym * c2
+    # log pull toward the nominal stiffness and the swivel residual, both linearised in
+    # xc = c / c_prev (ln c = ln c_prev + xc - 1): w (xc - 1 + d)^2 and w_s (r + g^T (xc - 1))^2
+    offset = np.log(previous / nominal_compliance(jacobian, target, demand, params, settings))
+    w_nom = target.nominal_weight
+    hessian += np.diag(np.full(n, 2.0 * w_nom))
+    linear += 2.0 * w_nom * (offset - 1.0)
+    constant += w_nom * float(np.sum((offset - 1.0) ** 2))
+    g, r, w_sw = swivel_terms(jacobian, target, previous)
+    hessian += 2.0 * w_sw * np.outer(g, g)
+    linear += 2.0 * w_sw * (r - g.sum()) * g
+    constant += w_sw * (r - g.sum()) ** 2
     curvature = np.diag(hessian).copy()
     if target.joint_stiffness is not None:
         w_joint = np.broadcast_to(np.asarray(target.joint_stiffness_weight, float), (n,))

@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -43,6 +43,7 @@ from exo_vsa._numba import records
 from exo_vsa.actuator import laws
 from exo_vsa.actuator.records import ACTUATOR, pack_actuator
 from exo_vsa.allocation import kernel
+from exo_vsa.allocation.hybrid import active_part, physical_part
 from exo_vsa.allocation.osqp_solver import INFINITY, OSQPSolver, Solution
 from exo_vsa.allocation.problem import (
     ROWS_PER_JOINT,
@@ -68,6 +69,8 @@ if TYPE_CHECKING:
     from exo_vsa.robot import ExoModel
 
 _isfinite = math.isfinite
+#: Largest multiplier of a joint's proximal weight (1e-2 x 100 = 1: half steps).
+PROXIMAL_GAIN_MAX = 100.0
 TORQUE_CUT_TOLERANCE = kernel.TORQUE_CUT_TOLERANCE
 #: The arrays of an :class:`Allocation` read from the command record (flags as bool).
 _COMMAND_ARRAYS = ("stiffness", "compliance", "torque", "pivot", "torque_demand")
@@ -87,17 +90,27 @@ class AllocatorSettings:
         pivot_max: Stiffest pivot allowed [m]; stiffness_max = stiffness(pivot_max). Default
             59 mm: about 1,100 N·m/deg (reference section 8), short of the rigid end.
         period: Time between two solves [s]; turns the pivot rate limit into per-solve bounds.
-            Default 5 ms (200 Hz).
+            Default 10 ms (100 Hz), the simulator's ``allocator_rate``.
         rate_limit: Apply the pivot rate limit (documented off-switch for tests/offline use).
         pivot_rate: Pivot speed limit [m/s]; ``None`` = stroke / stiffness_variation_time
             (0.06 m / 0.82 s = 0.073 m/s, paper Table I).
         softness_weight: Weight of the preference for compliance [-] (see ``problem``): free
             joints soften by up to ``softness_weight / (2 proximal_weight * 0.1)`` (a factor 1.5
-            to 2) per solve, within the rate limit.
+            to 2) per solve, within the rate limit. Default 0: the target's nominal pull
+            (``ImpedanceTarget.nominal_weight``) decides free joints, toward the softest
+            stiffness that holds their torque, without depending on the history.
         proximal_weight: Weight of the proximal term in relative compliance [-] (``problem``).
-        symmetric_weight: Weight of the stiffness-relative match [-] (``problem``): 0 (default)
-            is the reference's compliance-relative form; 1 weighs too stiff and too soft alike
-            (an unreachable target is then missed in both directions, in log terms).
+            Each joint's weight is multiplied by its ``proximal_gain`` (Levenberg-Marquardt
+            style): x4 whenever the joint's step reverses its direction, back toward 1 (x0.8 a
+            solve) otherwise, at most :data:`PROXIMAL_GAIN_MAX`. Without it the elbow's
+            stiffness ran a two-solve limit cycle between its rate bounds (x1.1 each way at
+            ``q = (0.3, 0.5, 0.2, 1.0)``), so the softest and the stiffest starts ended 11 %
+            apart; the gain does not move the fixed point, only damps the way there.
+        symmetric_weight: Weight of the stiffness-relative match [-] (``problem``): 1 (default)
+            weighs too stiff and too soft alike (an unreachable target is missed in both
+            directions, in log terms: the sum of the two errors is ``2 sum (ln lambda)^2`` to
+            second order); 0 is the reference's compliance-relative form, which sends every
+            miss to the stiff side (``tests/test_allocator.py`` measures both).
         envelope_use: Fraction of the torque envelope (spring travel, deflection stop, nominal
             torque) the commanded torque may use [-]; the rest is headroom for the deflection the
             impedance itself causes (``k (q_eq - q)``) and for disturbances. Default 0.8.
@@ -108,23 +121,24 @@ class AllocatorSettings:
         time_limit: OSQP wall-time limit per solve [s], or None (default): a wall-clock limit
             makes results depend on the machine's load (a simulation would not be
             reproducible); ``max_iter`` bounds the work deterministically.
-        initial_pivot: Pivot the allocator assumes before its first solve [m].
+        initial_pivot: Pivot the allocator assumes before its first solve [m]. Default 45 mm,
+            the simulator's ``SimSettings.initial_pivot`` (165 N·m/rad).
     """
 
     pivot_min: float = 0.003
     pivot_max: float = 0.059
-    period: float = 0.005
+    period: float = 0.010
     rate_limit: bool = True
     pivot_rate: float | None = None
-    softness_weight: float = 1e-2
+    softness_weight: float = 0.0
     proximal_weight: float = 1e-2
-    symmetric_weight: float = 0.0
+    symmetric_weight: float = 1.0
     envelope_use: float = 0.8
     envelope_margin: float = 1e-3
     eps: float = 1e-5
     max_iter: int = 4000
     time_limit: float | None = None
-    initial_pivot: float = 0.030
+    initial_pivot: float = 0.045
 
     def __post_init__(self) -> None:
         positive = ("pivot_min", "pivot_max", "period", "eps", "initial_pivot")
@@ -190,6 +204,8 @@ class Allocation:
             brought back onto it (should not happen; reported if it does).
         rate_limited: Per joint: the compliance sits on a rate-limit bound.
         singular: The achieved Cartesian compliance is (near) singular.
+        active_stiffness: Hand stiffness the motors render actively [N/m] (3, 3): zeros unless
+            the target has a ``physical_limit`` (:mod:`exo_vsa.allocation.hybrid`).
     """
 
     stiffness: np.ndarray
@@ -209,6 +225,7 @@ class Allocation:
     envelope_corrected: np.ndarray
     rate_limited: np.ndarray
     singular: bool
+    active_stiffness: np.ndarray
 
     @property
     def cut(self) -> bool:
@@ -277,6 +294,9 @@ class ImpedanceAllocator:
         self._last: Allocation | None = None
         self._envelope = np.zeros(n)  # true envelope at the last command [N·m]
         self._no_wrench, self._no_torque, self._no_x = np.zeros(6), np.zeros(n), np.zeros(2 * n)
+        self._no_active = np.zeros((3, 3))
+        self._no_active.setflags(write=False)  # shared by every all-physical allocation
+        self._physical: tuple[ImpedanceTarget, ImpedanceTarget] | None = None
         self.reset()
 
     # -- state --------------------------------------------------------------------------------
@@ -291,6 +311,8 @@ class ImpedanceAllocator:
                 raise ParameterError("stiffness", stiffness, f"({self.n},) finite values > 0")
             compliance = 1.0 / stiffness
         self.compliance = compliance
+        self.joints["proximal_gain"] = 1.0
+        self.joints["last_step"] = 0.0
         self.solver.discard_warm_start()
         self.failures = 0
 
@@ -368,6 +390,11 @@ class ImpedanceAllocator:
             self.joints["joint_stiffness"] = target.joint_stiffness
             constant += float(np.sum(weight))
         s["target_constant"] = constant
+        s["nominal_weight"] = target.nominal_weight
+        if target.nominal_stiffness is None:
+            self.joints["nominal_given"] = 0.0
+        else:
+            self.joints["nominal_given"] = 1.0 / target.nominal_stiffness
         w_tau = target.torque_weight * TORQUE_PRIORITY
         if w_tau != s["torque_weight"]:  # the torque weight rarely changes between targets
             s["torque_weight"] = w_tau
@@ -377,11 +404,13 @@ class ImpedanceAllocator:
         self._target = target
 
     def _fill(self, jacobian: np.ndarray, target: ImpedanceTarget) -> None:
-        """Assemble this tick's QP into the buffers (:func:`kernel.fill`), linearised at the
-        last command's compliance."""
+        """Assemble this tick's QP into the buffers (:func:`kernel.fill`), linearised at
+        ``self.compliance`` (the measured pivots if the caller gave them, else the last
+        command)."""
         if target is not self._target:
             self._load_target(target)
         self.joints["scale"] = self.compliance
+        self._swivel_terms(jacobian[:3], target)
         if self.settings.symmetric_weight > 0.0:
             weighted = target.sqrt_stiffness @ jacobian[:3]
             h2, b2, c2 = stiffness_relative_terms(weighted, self.compliance, self._projector)
@@ -399,9 +428,55 @@ class ImpedanceAllocator:
             self._no_torque if target.joint_torque is None else target.joint_torque,
         )
 
+    def _swivel_terms(self, translational: np.ndarray, target: ImpedanceTarget) -> None:
+        """The swivel residual and its gradient (``problem`` module) at ``self.compliance``:
+        ``k_n = sum n_i^2 / c_i`` along the unit null vector ``n`` of the translational
+        Jacobian (3, n). Off (weight 0) without a swivel target, unless K_d holds the hand in
+        all three directions (with a free direction the swivel is not the only motion left,
+        and with ``K_d = 0``, e.g. transparent mode, the patient should move freely), where
+        the null space is not one-dimensional, or near a singularity (no null vector)."""
+        s, joints = self._s, self.joints
+        s["swivel_weight"], s["swivel_residual"] = 0.0, 0.0
+        joints["swivel_gradient"] = 0.0
+        if target.swivel_stiffness is None or target.swivel_weight == 0.0:
+            return
+        if self.n != 4 or target.rank < 3:
+            return
+        _, singular_values, vectors = np.linalg.svd(translational)
+        if not singular_values[-1] > 1e-6 * singular_values[0]:
+            return
+        share = vectors[-1] ** 2 / self.compliance  # n_i^2 k_i [N·m/rad]
+        swivel = float(share.sum())
+        joints["swivel_gradient"] = -share / swivel
+        s["swivel_residual"] = math.log(swivel / target.swivel_stiffness)
+        s["swivel_weight"] = target.swivel_weight
+
+    def linearise_at(self, pivot: np.ndarray) -> None:
+        """Linearise the next solve (and its rate and envelope bounds) at measured pivots [m]
+        (n,), e.g. from the actuators' pivot encoders, instead of the last command.
+
+        Raises:
+            ParameterError: Wrong shape, or a pivot outside (0, stroke).
+        """
+        values = np.asarray(pivot, dtype=float)
+        strokes = self.actuators["stroke"]
+        if values.shape != (self.n,) or not ((values > 0.0) & (values < strokes)).all():
+            raise ParameterError("pivot", pivot, f"({self.n},) pivots in (0, stroke) [m]")
+        self.compliance = np.array(
+            [laws.compliance(a, p) for a, p in zip(self.actuators, values.tolist(), strict=True)]
+        )
+
     # -- solve --------------------------------------------------------------------------------
-    def solve(self, q: np.ndarray, target: ImpedanceTarget) -> Allocation:
+    def solve(
+        self, q: np.ndarray, target: ImpedanceTarget, pivot: np.ndarray | None = None
+    ) -> Allocation:
         """Allocate stiffness and torque for ``target`` at configuration ``q`` [rad].
+
+        Args:
+            q: Configuration [rad].
+            target: The impedance target.
+            pivot: The actuators' measured pivots [m] (n,), or None: linearise at them
+                (:meth:`linearise_at`) rather than at the last command.
 
         Raises:
             ParameterError: Before OSQP is called, for a wrongly shaped or non-finite ``q``, a
@@ -410,13 +485,36 @@ class ImpedanceAllocator:
         """
         start = time.perf_counter()
         self._check(q, target)
+        if pivot is not None:
+            self.linearise_at(pivot)
+        physical = self._physical_target(target)
         jacobian = self.jacobian(q, target.frame)
-        self._fill(jacobian, target)
+        self._fill(jacobian, physical)
         osqp_start = time.perf_counter()
         solution = self.solver.solve(*self._vectors)
         osqp_time = time.perf_counter() - osqp_start
         self.solution = solution
-        return self._command(jacobian, solution, start, osqp_time)
+        allocation = self._command(jacobian, solution, start, osqp_time)
+        if physical is not target:
+            active = active_part(target.cartesian_stiffness, allocation.cartesian_stiffness)
+            allocation.__dict__["active_stiffness"] = active
+        return allocation
+
+    def _physical_target(self, target: ImpedanceTarget) -> ImpedanceTarget:
+        """The target the springs are asked for: ``target`` itself, or for a hybrid field its
+        eigenvalues capped at ``physical_limit`` (:func:`~exo_vsa.allocation.hybrid.
+        physical_part`; cached per target object)."""
+        if target.physical_limit is None:
+            return target
+        cached = self._physical
+        if cached is None or cached[0] is not target:
+            capped = physical_part(target.cartesian_stiffness, target.physical_limit)
+            cached = (target, replace(target, cartesian_stiffness=capped, physical_limit=None))
+            self._physical = cached
+        return cached[1]
+
+    def _adapt_proximal(self, compliance: np.ndarray) -> None:
+        _adapt_proximal_gains(self.joints, compliance)
 
     def _command(
         self, jacobian: np.ndarray, solution: Solution, start: float, osqp_time: float
@@ -452,13 +550,26 @@ class ImpedanceAllocator:
             objective=objective,
             fallback=not accepted,
             singular=singular,
+            active_stiffness=self._no_active,
         )
+        if accepted:
+            self._adapt_proximal(fields["compliance"])
         fields["solve_time"] = time.perf_counter() - start
         allocation = _new_allocation(fields)
         self.compliance = fields["compliance"]
         self._envelope = out_array["envelope"][0]
         self._last = allocation
         return allocation
+
+
+def _adapt_proximal_gains(joints: Any, compliance: np.ndarray) -> None:
+    """Per joint: x4 the proximal gain when this solve's log step reverses the last one, else
+    x0.8 (bounded to [1, PROXIMAL_GAIN_MAX]); records the step (``AllocatorSettings``)."""
+    step = np.log(compliance / joints["scale"])
+    reversed_ = step * joints["last_step"] < -1e-18
+    gain = np.where(reversed_, 4.0 * joints["proximal_gain"], 0.8 * joints["proximal_gain"])
+    joints["proximal_gain"] = np.clip(gain, 1.0, PROXIMAL_GAIN_MAX)
+    joints["last_step"] = step
 
 
 def _new_allocation(fields: dict[str, Any]) -> Allocation:

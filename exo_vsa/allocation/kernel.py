@@ -51,20 +51,54 @@ def fill(joints, actuators, settings, buffers, sqrt_stiffness, jacobian, wrench,
         joint_torque: Joint torque feed-forward (n,) [N·m] (zeros: none).
     """
     n, s, qp = joints.shape[0], settings[0], buffers[0]
-    gram(qp, sqrt_stiffness, jacobian)
-    match_terms(joints, s, qp)
-    regularise(joints, s, qp)
-    constant = s.target_constant + s.symmetric_constant
     for i in range(n):
         demand = joint_torque[i]
         for k in range(6):
             demand += jacobian[k, i] * wrench[k]
         joints[i].demand = demand
+    gram(qp, sqrt_stiffness, jacobian)
+    nominal_compliances(joints, actuators, s, qp)
+    match_terms(joints, s, qp)
+    regularise(joints, s, qp)
+    constant = s.target_constant + s.symmetric_constant + determinacy_constant(joints, s)
+    for i in range(n):
+        demand = joints[i].demand
         qp.q[n + i] = (-2.0 * s.torque_weight / actuators[i].nominal_torque) * demand
         relative = demand / actuators[i].nominal_torque
         constant += s.torque_weight * relative * relative + joints[i].w_prox
         constraint_rows(joints[i], actuators[i], s, qp, i)
     s.constant = constant
+
+
+@njit(cache=True)
+def nominal_compliances(joints, actuators, s, qp) -> None:  # noqa: ANN001
+    """Each joint's nominal compliance of the log pull [rad/(N·m)]: the target's, or the
+    rule ``1 / clip(j_i^T K_d j_i, k_floor, k_max)`` (``target`` module) with ``k_floor`` the
+    softest stiffness whose envelope holds the demand (``laws.stiffness_for_torque``) and
+    ``j_i^T K_d j_i = gram[i, i]``."""
+    for i in range(joints.shape[0]):
+        j = joints[i]
+        if j.nominal_given > 0.0:
+            j.nominal = j.nominal_given
+            continue
+        floor = laws.stiffness_for_torque(actuators[i], abs(j.demand) / s.shrink)
+        value = qp.gram[i, i]
+        value = floor if value < floor else value
+        if not value > 0.0:  # no target, no torque: the softest end
+            j.nominal = j.compliance_max
+        else:
+            j.nominal = min(max(1.0 / value, j.compliance_min), j.compliance_max)
+
+
+@njit(cache=True)
+def determinacy_constant(joints, s) -> float:  # noqa: ANN001
+    """Constant of the nominal-pull and swivel terms (``problem`` module) [-]."""
+    constant = 0.0
+    for i in range(joints.shape[0]):
+        offset = math.log(joints[i].scale / joints[i].nominal) - 1.0
+        constant += s.nominal_weight * offset * offset
+    swivel = s.swivel_residual + 1.0
+    return constant + s.swivel_weight * swivel * swivel
 
 
 @njit(cache=True)
@@ -92,12 +126,14 @@ def match_terms(joints, s, qp) -> None:  # noqa: ANN001
     diagonal ``curvature``, the ``linear`` term and the ``share`` of constrained compliance
     (Cartesian, stiffness-relative and joint-stiffness matches, ``problem`` module)."""
     w_cart2, w_sym = 2.0 * s.cartesian_weight, s.symmetric_weight
+    w_swivel2, w_nominal2 = 2.0 * s.swivel_weight, 2.0 * s.nominal_weight
     for position in range(qp.pair_row.shape[0]):
         r, c = qp.pair_row[position], qp.pair_column[position]
         scales = joints[r].scale * joints[c].scale
         value = w_cart2 * qp.gram[r, c] * qp.gram[r, c] * scales
         if w_sym > 0.0:
             value += 2.0 * w_sym * qp.symmetric_hessian[r, c] * scales
+        value += w_swivel2 * joints[r].swivel_gradient * joints[c].swivel_gradient
         qp.px[position] = value
     for i in range(joints.shape[0]):
         j = joints[i]
@@ -112,6 +148,13 @@ def match_terms(joints, s, qp) -> None:  # noqa: ANN001
             curvature += 2.0 * j.joint_weight * gain * gain
             linear -= 2.0 * j.joint_weight * gain
             share += j.joint_weight * gain
+        # log pull w_n (ln c - ln c_nom)^2, ln c ~ ln c_prev + (xc - 1) (Gauss-Newton)
+        curvature += w_nominal2
+        linear += w_nominal2 * (math.log(j.scale / j.nominal) - 1.0)
+        # swivel w (r + g^T (xc - 1))^2 with sum(g) = -1: w (g^T xc + r + 1)^2
+        gradient = j.swivel_gradient
+        curvature += w_swivel2 * gradient * gradient
+        linear += w_swivel2 * (s.swivel_residual + 1.0) * gradient
         j.share, j.curvature, j.linear = share, curvature, linear
 
 
@@ -122,7 +165,7 @@ def regularise(joints, s, qp) -> None:  # noqa: ANN001
     for i in range(joints.shape[0]):
         j = joints[i]
         j.w_soft = s.softness_weight / (1.0 + (j.share / SOFTNESS_KAPPA) ** 4.0)
-        j.w_prox = s.proximal_weight * (j.curvature + PROXIMAL_FLOOR)
+        j.w_prox = s.proximal_weight * j.proximal_gain * (j.curvature + PROXIMAL_FLOOR)
         qp.px[j.diagonal_at] = j.curvature + 2.0 * j.w_prox
         qp.q[i] = j.linear - (j.w_soft + 2.0 * j.w_prox)
 

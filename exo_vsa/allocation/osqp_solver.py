@@ -77,6 +77,7 @@ class OSQPSolver:
         self._engine: Any = None
         self._zeros = (np.zeros(self.variables), np.zeros(self.constraints))
         self.cold = True
+        self.refreshes = 0
 
     @property
     def ready(self) -> bool:
@@ -94,7 +95,26 @@ class OSQPSolver:
 
         Warm-starts from the previous solution unless the previous solve failed or
         :meth:`discard_warm_start` was called. Never raises.
+
+        OSQP keeps the Ruiz scaling of its set-up data through later updates; when the data
+        have moved far from it (a K_d = 0 target after stiff ones: curvatures of 1e-2 against
+        torque weights of 1e4) it can stall at the iteration limit on a QP that a fresh set-up
+        solves in a few hundred iterations. A solve that stops at the limit is therefore
+        repeated once on a fresh set-up (new scaling) before it counts as a failure
+        (``refreshes`` counts them; their set-up time is in ``setup_time``).
         """
+        solution = self._solve_once(px, q, ax, lower, upper)
+        if solution.status == "maximum iterations reached":
+            self.refreshes += 1
+            self._osqp = self._engine = None
+            self.cold = True
+            solution = self._solve_once(px, q, ax, lower, upper)
+        return solution
+
+    def _solve_once(
+        self, px: np.ndarray, q: np.ndarray, ax: np.ndarray, lower: np.ndarray, upper: np.ndarray
+    ) -> Solution:
+        """One update-and-solve (set up first if needed); never raises."""
         setup_time = 0.0
         try:
             if self._osqp is None:

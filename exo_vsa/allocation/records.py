@@ -57,12 +57,17 @@ JOINT = record_dtype(
         # per target
         ("joint_weight", _F),  # joint-stiffness target weight [-]
         ("joint_stiffness", _F),  # joint-stiffness target [N·m/rad]
+        ("nominal_given", _F),  # the target's nominal compliance [rad/(N·m)] (0: the rule)
         # per solve
         ("scale", _F),  # previous compliance c_prev: scale and linearisation point
         ("demand", _F),  # torque demand [N·m]
         ("compliance_low", _F),  # compliance box (range and rate limit) [rad/(N·m)]
         ("compliance_high", _F),
         ("symmetric_linear", _F),  # b2 of the stiffness-relative match [-]
+        ("nominal", _F),  # this solve's nominal compliance of the log pull [rad/(N·m)]
+        ("swivel_gradient", _F),  # d ln k_n / d xc_i at the linearisation point [-]
+        ("proximal_gain", _F),  # multiplier of the proximal weight (reversal damping) [-]
+        ("last_step", _F),  # the last accepted solve's ln(c / c_prev) [-]
         ("w_soft", _F),  # regularisation weights of this solve [-]
         ("w_prox", _F),
         ("share", _F),  # scratch: share of the constrained compliance [-]
@@ -76,6 +81,9 @@ SETTINGS = record_dtype(
         ("cartesian_weight", _F),  # w_K [-]
         ("joint_target", _I),  # 1: the joint-stiffness target is active
         ("symmetric_weight", _F),  # w_S [-] (0: off)
+        ("nominal_weight", _F),  # w_n of the log pull toward the nominal stiffness [-]
+        ("swivel_weight", _F),  # weight of the swivel residual [-] (0: off this solve)
+        ("swivel_residual", _F),  # ln(k_n / k_n,target) at the linearisation point [-]
         ("softness_weight", _F),  # w_s [-]
         ("proximal_weight", _F),  # w_p [-]
         ("torque_weight", _F),  # w_tau TORQUE_PRIORITY [-]

@@ -98,6 +98,37 @@ class ImpedanceTarget:
         joint_stiffness_weight: Weight of each joint-stiffness target [-], scalar or (n,);
             0 disables a joint's target.
         torque_weight: Weight of the torque match, relative to the nominal torque [-].
+        nominal_stiffness: Joint stiffness [N·m/rad] (n,) the weak log pull draws toward, or
+            ``None`` (default): each joint's own share of the target,
+            ``clip(j_i^T K_d j_i, k_floor,i, k_max)`` with ``j_i`` the i-th column of the
+            translational Jacobian and ``k_floor,i`` the softest stiffness whose envelope holds
+            the demanded torque (``laws.stiffness_for_torque``); with ``K_d = 0`` that is the
+            softest stiffness that holds the torque (the old softness push).
+        nominal_weight: Weight of the pull ``w_n sum_i (ln k_i - ln k_nom,i)^2`` [-]. Default
+            1e-2: 1 % of a full log miss of one Cartesian axis, so it decides only what the
+            target leaves open (a flat direction, e.g. the abduction joint at the neutral
+            posture, where the hand lies 19 mm from its axis).
+        swivel_stiffness: Stiffness of the elbow swivel (the joint-space null direction ``n``
+            of the hand's translational Jacobian, unit norm) [N·m/rad], ``k_n = n^T K_q n``,
+            or ``None`` (no swivel term). Default 100 N·m/rad: the patient feels it when the
+            elbow is pushed sideways with the hand held; a human elbow holding a posture is
+            of that order (tens to a hundred N·m/rad), stiff enough that the swivel does not
+            flop, soft enough not to fight the patient's own elbow placement.
+        swivel_weight: Weight of the swivel residual ``w_n' ln(k_n / swivel_stiffness)^2`` [-].
+            Default 0.1.
+        damping_ratio: Damping ratio rendered on every mode of the joints' rendered stiffness
+            and the joint-space inertia [-] when no damping matrix is given
+            (:func:`~exo_vsa.allocation.damping.joint_damping`). Default 0.5: holds and pushes
+            settle in about one period with 16 % overshoot.
+        cartesian_damping: Hand damping D_x [N·s/m] (3, 3), symmetric PSD, or None; rendered
+            as ``J^T D_x J``. Given (or ``joint_damping`` given), it replaces the ratio.
+        joint_damping: Joint damping [N·m·s/rad] (n,), added to ``J^T D_x J``, or None.
+        physical_limit: Hybrid field [N/m], or None (default: all physical). The physical
+            springs are asked for K_d with its eigenvalues capped at this value; the rest,
+            the PSD part of ``K_d - K_x`` (K_x the springs' achieved hand stiffness), is
+            rendered actively by the motors every control tick
+            (``Allocation.active_stiffness``). The rule and its safety reason:
+            :mod:`exo_vsa.allocation.hybrid`.
     """
 
     cartesian_stiffness: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
@@ -108,6 +139,14 @@ class ImpedanceTarget:
     cartesian_weight: float = 1.0
     joint_stiffness_weight: float | np.ndarray = 1.0
     torque_weight: float = 1.0
+    nominal_stiffness: np.ndarray | None = None
+    nominal_weight: float = 1e-2
+    swivel_stiffness: float | None = 100.0
+    swivel_weight: float = 0.1
+    damping_ratio: float = 0.5
+    cartesian_damping: np.ndarray | None = None
+    joint_damping: np.ndarray | None = None
+    physical_limit: float | None = None
 
     def __post_init__(self) -> None:
         value = self.cartesian_stiffness
@@ -136,10 +175,11 @@ class ImpedanceTarget:
             if (target <= 0.0).any():
                 raise ParameterError("joint_stiffness", target.tolist(), "values > 0 [N·m/rad]")
             object.__setattr__(self, "joint_stiffness", target)
-        for name in ("cartesian_weight", "torque_weight"):
+        for name in ("cartesian_weight", "torque_weight", "nominal_weight", "swivel_weight"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ParameterError(name, value, "a finite value >= 0")
+        self._check_impedance_extras()
         weight = self.joint_stiffness_weight
         if isinstance(weight, (int, float)):
             if not (math.isfinite(weight) and weight >= 0.0):
@@ -148,6 +188,38 @@ class ImpedanceTarget:
             array = np.array(weight, dtype=float)
             if not (np.isfinite(array).all() and (array >= 0.0).all()):
                 raise ParameterError("joint_stiffness_weight", weight, ">= 0")
+
+    def _check_impedance_extras(self) -> None:
+        """Validate the nominal, swivel, damping and hybrid fields (SI, see the class)."""
+        if self.nominal_stiffness is not None:
+            nominal = _vector("nominal_stiffness", self.nominal_stiffness)
+            if (nominal <= 0.0).any():
+                raise ParameterError("nominal_stiffness", nominal.tolist(), "values > 0 [N·m/rad]")
+            object.__setattr__(self, "nominal_stiffness", nominal)
+        for name in ("swivel_stiffness", "physical_limit"):
+            value = getattr(self, name)
+            if value is not None and not (math.isfinite(value) and value > 0.0):
+                raise ParameterError(name, value, "None or a finite value > 0")
+        if not (math.isfinite(self.damping_ratio) and 0.0 <= self.damping_ratio <= 2.0):
+            raise ParameterError("damping_ratio", self.damping_ratio, "a value in [0, 2]")
+        if self.cartesian_damping is not None:
+            damping = _finite_array("cartesian_damping", self.cartesian_damping, (3, 3))
+            damping = 0.5 * (damping + damping.T)
+            if np.linalg.eigvalsh(damping).min() < -PSD_TOLERANCE * max(
+                1.0, float(np.abs(damping).max())
+            ):
+                raise ParameterError("cartesian_damping", damping.tolist(), "symmetric PSD [N·s/m]")
+            object.__setattr__(self, "cartesian_damping", damping)
+        if self.joint_damping is not None:
+            damping = _vector("joint_damping", self.joint_damping)
+            if (damping < 0.0).any():
+                raise ParameterError("joint_damping", damping.tolist(), "values >= 0 [N·m·s/rad]")
+            object.__setattr__(self, "joint_damping", damping)
+
+    @property
+    def damped_by_matrix(self) -> bool:
+        """Whether damping is given as a matrix (``cartesian_damping``/``joint_damping``)."""
+        return self.cartesian_damping is not None or self.joint_damping is not None
 
     @property
     def sqrt_stiffness(self) -> np.ndarray:
@@ -161,7 +233,7 @@ class ImpedanceTarget:
 
     def check_size(self, n: int) -> None:
         """Raise :class:`ParameterError` if a per-joint array does not have ``n`` entries."""
-        for name in ("joint_torque", "joint_stiffness"):
+        for name in ("joint_torque", "joint_stiffness", "nominal_stiffness", "joint_damping"):
             value = getattr(self, name)
             if value is not None and value.shape != (n,):
                 raise ParameterError(name, value.shape, f"shape ({n},), one per actuated joint")

@@ -1,0 +1,106 @@
+"""What the motors render on top of the physical springs: damping and the active stiffness.
+
+:class:`RenderedImpedance` is the simulator's small stateful part of the impedance (it holds
+only its velocity filter and the matrices of the last solve):
+
+- after every allocator solve, :meth:`RenderedImpedance.update` resolves the target's damping
+  (:func:`exo_vsa.allocation.damping.joint_damping`) against the rendered stiffness (the
+  springs' plus the active part ``J^T K_a J``) and the joint-space inertia at the posture
+  (Pinocchio ``crba``, the arm included);
+- on every control tick, :meth:`RenderedImpedance.torque` reads the modelled output encoders
+  (quantised to ``SimSettings.output_encoder_resolution``), differentiates and low-pass filters
+  them (first order, ``SimSettings.velocity_cutoff``) and returns the feed-forward torque
+  ``-D qdot_est + J^T K_a (x_eq - x)`` [N·m], with ``x`` the hand at the measured posture and
+  ``x_eq`` the hand at the task's equilibrium ``q_eq`` (the active part of a hybrid field,
+  :mod:`exo_vsa.allocation.hybrid`).
+
+The simulator adds it to the task's feed-forward, which the kernel bounds by the allocated
+envelope (``torque_cut`` logged). The true state is not used: the estimate lags the true rate
+by about ``1 / (2 pi cutoff)`` plus half a control period.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from exo_vsa.allocation.damping import joint_damping
+from exo_vsa.sim.kernel import _quantise
+
+if TYPE_CHECKING:
+    from exo_vsa.allocation import Allocation, ImpedanceTarget
+    from exo_vsa.robot import ExoModel
+
+
+class RenderedImpedance:
+    """Damping and active stiffness through the motors (module docstring).
+
+    Args:
+        exo: The exoskeleton (model, actuated indices, hand frame).
+        resolution: Output encoder resolution [rad/pulse] (0: ideal).
+        period: Control period [s].
+        cutoff: Velocity filter cut-off [Hz].
+
+    Attributes:
+        damping: Joint damping matrix of the last solve [N·m·s/rad] (n, n).
+        active_stiffness: Active hand stiffness of the last solve [N/m] (3, 3).
+        velocity: Filtered encoder velocity [rad/s] (n,).
+    """
+
+    def __init__(self, exo: ExoModel, resolution: float, period: float, cutoff: float) -> None:
+        self.model, self.data = exo.model, exo.model.createData()
+        self.q_index = np.array(exo.q_indices, dtype=int)
+        self.v_index = np.array(exo.v_indices, dtype=int)
+        self.frame = exo.hand_frame_id
+        self.resolution, self.period = resolution, period
+        self.blend = 1.0 - math.exp(-2.0 * math.pi * cutoff * period)
+        n = len(self.q_index)
+        self.damping = np.zeros((n, n))
+        self.active_stiffness = np.zeros((3, 3))
+        self.velocity = np.zeros(n)
+        self._previous: np.ndarray | None = None
+        self._measured = np.zeros(self.model.nq)
+
+    def update(self, q: np.ndarray, target: ImpedanceTarget, allocation: Allocation) -> None:
+        """Resolve the damping and take the active stiffness of a new solve at ``q`` [rad]."""
+        self.active_stiffness = allocation.active_stiffness
+        jacobian = self._jacobian(q)
+        stiffness = np.diag(allocation.stiffness) + jacobian.T @ self.active_stiffness @ jacobian
+        mass = pin.crba(self.model, self.data, q)
+        mass = 0.5 * (mass + mass.T)[np.ix_(self.v_index, self.v_index)]
+        self.damping = joint_damping(target, stiffness, mass, jacobian)
+
+    def _jacobian(self, q: np.ndarray) -> np.ndarray:
+        full = pin.computeFrameJacobian(
+            self.model, self.data, q, self.frame, pin.LOCAL_WORLD_ALIGNED
+        )
+        return full[:3][:, self.v_index]  # type: ignore[no-any-return]
+
+    def _hand(self, q: np.ndarray) -> np.ndarray:
+        pin.forwardKinematics(self.model, self.data, q)
+        return pin.updateFramePlacement(self.model, self.data, self.frame).translation.copy()  # type: ignore[no-any-return]
+
+    def torque(self, q: np.ndarray, q_eq: np.ndarray) -> np.ndarray:
+        """This control tick's rendered feed-forward [N·m] (n,) from the encoders at ``q``."""
+        measured = self._measured
+        measured[:] = q
+        for index in self.q_index.tolist():
+            measured[index] = _quantise(float(q[index]), self.resolution)
+        joints = measured[self.q_index]
+        if self._previous is not None:
+            raw = (joints - self._previous) / self.period
+            self.velocity += self.blend * (raw - self.velocity)
+        self._previous = joints.copy()
+        torque = -(self.damping @ self.velocity)
+        if self.active_stiffness.any():
+            equilibrium = measured.copy()
+            equilibrium[self.q_index] = q_eq
+            offset = self._hand(equilibrium) - self._hand(measured)
+            torque += self._jacobian(measured).T @ (self.active_stiffness @ offset)
+        return torque  # type: ignore[no-any-return]
+
+
+__all__ = ["RenderedImpedance"]

@@ -1,0 +1,198 @@
+"""The impedance the patient feels: symmetric miss, determined solution, measured pivots,
+hybrid split (allocator side; the simulator side is in ``tests/test_rendering.py``)."""
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from scipy.optimize import minimize
+
+from exo_vsa.actuator import laws
+from exo_vsa.allocation import ImpedanceAllocator, ImpedanceTarget
+from exo_vsa.allocation.hybrid import active_part, physical_part
+from exo_vsa.allocation.miss import axis_misses, worst_axis_miss
+from exo_vsa.robot import load_exoskeleton
+from exo_vsa.sim import SimSettings, Simulator
+from exo_vsa.tasks import AssistReachingTask
+
+SEED = 12
+
+
+@pytest.fixture(scope="module")
+def exo():
+    """The default exoskeleton with its patient's arm."""
+    return load_exoskeleton()
+
+
+def _hand_stiffness(translational, log_stiffness):
+    """``(J K_q^-1 J^T)^-1`` [N/m] for joint stiffness ``exp(log_stiffness)``."""
+    return np.linalg.inv((translational * np.exp(-log_stiffness)) @ translational.T)
+
+
+def minimax_miss(translational, asked, low, high, starts):
+    """scipy SLSQP on the epigraph ``min t, |ln lambda_i(K_x(x))| <= t`` over the log-stiffness
+    box [low, high] from several starts; the best worst-axis miss found [-]."""
+    eigenvalues, axes = np.linalg.eigh(asked)
+    root_inverse = axes / np.sqrt(eigenvalues)
+
+    def log_eigenvalues(z):
+        relative = root_inverse.T @ _hand_stiffness(translational, z[:-1]) @ root_inverse
+        return np.log(np.linalg.eigvalsh(relative))
+
+    best = math.inf
+    for start in starts:
+        start = np.clip(start, low, high)
+        first = float(np.abs(log_eigenvalues(np.append(start, 0.0))).max())
+        result = minimize(
+            lambda z: z[-1],
+            np.append(start, first),
+            method="SLSQP",
+            constraints=[
+                {"type": "ineq", "fun": lambda z: z[-1] - log_eigenvalues(z)},
+                {"type": "ineq", "fun": lambda z: z[-1] + log_eigenvalues(z)},
+            ],
+            bounds=[*zip(low, high, strict=True), (0.0, None)],
+            options={"maxiter": 500, "ftol": 1e-10},
+        )
+        found = np.clip(result.x[:-1], low, high)
+        found_miss = worst_axis_miss(asked, _hand_stiffness(translational, found))
+        best = min(best, first, found_miss)
+    return best
+
+
+@pytest.mark.slow  # about 40 s: 25 postures x 300 solves and scipy's minimax
+def test_worst_axis_miss_is_near_the_minimax_optimum(exo):
+    """25 postures away from singularities, random SPD targets (eigenvalues log-uniform in
+    100-3000 N/m, random axes), gravity demanded, 300 solves: the worst-axis miss is within
+    1.2x (median) and 1.5x (p90) of scipy's minimax over the same box and envelope floor."""
+    rng = np.random.default_rng(SEED)
+    model, data = exo.model, exo.model.createData()
+    ratios = []
+    while len(ratios) < 25:
+        q = rng.uniform(model.lowerPositionLimit, model.upperPositionLimit)
+        allocator = ImpedanceAllocator(exo)
+        translational = allocator.jacobian(q)[:3]
+        singular_values = np.linalg.svd(translational, compute_uv=False)
+        if singular_values[-1] < 0.15 * singular_values[0]:
+            continue  # near a singularity
+        axes = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+        asked = (axes * 10 ** rng.uniform(2.0, math.log10(3000.0), size=3)) @ axes.T
+        gravity = pin.computeGeneralizedGravity(model, data, q)[list(exo.v_indices)]
+        target = ImpedanceTarget(cartesian_stiffness=asked, joint_torque=gravity)
+        for _ in range(300):
+            allocation = allocator.solve(q, target)
+        assert allocation.status == "solved"
+        use, s = allocator.settings.envelope_use, allocator.settings
+        low = np.log(
+            [
+                max(laws.stiffness(a, s.pivot_min), laws.stiffness_for_torque(a, abs(t) / use))
+                for a, t in zip(allocator.actuators, gravity.tolist(), strict=True)
+            ]
+        )
+        high = np.log([laws.stiffness(a, s.pivot_max) for a in allocator.actuators])
+        starts = [np.log(allocation.stiffness)] + [rng.uniform(low, high) for _ in range(4)]
+        best = minimax_miss(translational, asked, low, high, starts)
+        achieved = worst_axis_miss(asked, allocation.cartesian_stiffness)
+        ratios.append(math.exp(achieved - best))
+    # measured: median 1.02, p90 1.10, max 1.13 (before: median 4.7, p90 444)
+    assert np.median(ratios) < 1.2
+    assert np.percentile(ratios, 90) < 1.5
+
+
+def test_isotropic_target_is_missed_symmetrically(exo):
+    """Isotropic 500 N/m at the neutral posture: misses on both sides (one axis softer, one
+    stiffer than asked), the worst within a factor 4, not the 11x of the compliance metric."""
+    allocator = ImpedanceAllocator(exo)
+    asked = 500.0 * np.eye(3)
+    target = ImpedanceTarget(cartesian_stiffness=asked)
+    for _ in range(300):
+        allocation = allocator.solve(exo.neutral(), target)
+    eigenvalues = np.linalg.eigvalsh(allocation.cartesian_stiffness)
+    assert eigenvalues.min() < 500.0 < eigenvalues.max()
+    assert worst_axis_miss(asked, allocation.cartesian_stiffness) < math.log(4.0)
+
+
+def test_axis_misses_are_along_the_target_axes():
+    """axis_misses: |ln(a^T K_x a / lambda)| on K_d's axes; zero target gives none."""
+    axes = np.linalg.qr(np.random.default_rng(1).normal(size=(3, 3)))[0]
+    asked = (axes * [100.0, 400.0, 1600.0]) @ axes.T
+    achieved = (axes * [200.0, 400.0, 400.0]) @ axes.T
+    np.testing.assert_allclose(
+        axis_misses(asked, achieved), [math.log(2), 0.0, math.log(4)], atol=1e-12
+    )
+    assert worst_axis_miss(asked, achieved) == pytest.approx(math.log(4))
+    assert axis_misses(np.zeros((3, 3)), achieved).size == 0
+
+
+def _converged(exo, q, target, stiffness=None, solves=300, settings=None):
+    allocator = ImpedanceAllocator(exo, settings)
+    if stiffness is not None:
+        allocator.reset(stiffness)
+    for _ in range(solves):
+        allocation = allocator.solve(q, target)
+    return allocation.stiffness
+
+
+def test_a_tiny_posture_change_moves_no_joint_stiffness(exo):
+    """1e-12 rad posture changes (and 0) move no joint stiffness by more than 0.1 % after
+    300 solves at the neutral posture (isotropic 500 N/m, gravity demanded)."""
+    model, data = exo.model, exo.model.createData()
+    q0 = exo.neutral()
+    gravity = pin.computeGeneralizedGravity(model, data, q0)[list(exo.v_indices)]
+    target = ImpedanceTarget(cartesian_stiffness=500.0 * np.eye(3), joint_torque=gravity)
+    reference = _converged(exo, q0, target)
+    for change in (1e-12, -1e-12):
+        for joint in range(model.nq):
+            q = q0.copy()
+            q[joint] += change
+            np.testing.assert_allclose(_converged(exo, q, target), reference, rtol=1e-3)
+
+
+def test_softest_and_stiffest_starts_end_alike(exo):
+    """300 solves from every pivot at 3 mm and at 59 mm end within 0.1 % of each other."""
+    q = np.array([0.3, 0.5, 0.2, 1.0])
+    target = ImpedanceTarget(cartesian_stiffness=np.diag([800.0, 300.0, 1500.0]))
+    allocator = ImpedanceAllocator(exo)
+    s = allocator.settings
+    soft = [laws.stiffness(a, s.pivot_min) for a in allocator.actuators]
+    stiff = [laws.stiffness(a, s.pivot_max) for a in allocator.actuators]
+    np.testing.assert_allclose(
+        _converged(exo, q, target, soft, 600), _converged(exo, q, target, stiff, 600), rtol=1e-3
+    )
+
+
+def test_measured_pivots_are_the_linearisation_point(exo):
+    """solve(q, target, pivot) builds the rate box around the measured pivots, not the last
+    command: the new pivot lies within one rate step of the measured one."""
+    allocator = ImpedanceAllocator(exo)
+    target = ImpedanceTarget(joint_stiffness=np.full(4, 5e4))
+    for _ in range(5):
+        allocator.solve(exo.neutral(), target)
+    measured = np.full(4, 0.020)  # [m] the actuators lag far behind the command
+    allocation = allocator.solve(exo.neutral(), target, pivot=measured)
+    p = exo.actuator_params[0]
+    step = p.stroke / p.stiffness_variation_time * allocator.settings.period
+    assert np.all(np.abs(allocation.pivot - measured) <= step * (1 + 1e-9))
+    with pytest.raises(Exception, match="pivot"):
+        allocator.solve(exo.neutral(), target, pivot=np.full(4, -1.0))
+
+
+def test_hybrid_split_is_capped_physically_and_adds_actively():
+    """physical_part caps eigenvalues (same axes); active_part is the PSD part of K_d - K_x."""
+    axes = np.linalg.qr(np.random.default_rng(2).normal(size=(3, 3)))[0]
+    asked = (axes * [20.0, 1000.0, 1000.0]) @ axes.T
+    physical = physical_part(asked, 300.0)
+    np.testing.assert_allclose(np.linalg.eigvalsh(physical), [20.0, 300.0, 300.0])
+    achieved = (axes * [30.0, 250.0, 400.0]) @ axes.T
+    active = active_part(asked, achieved)
+    np.testing.assert_allclose(np.sort(np.linalg.eigvalsh(active)), [0.0, 600.0, 750.0], atol=1e-9)
+
+
+@pytest.mark.slow  # the 10 s reaching demo
+def test_reaching_demo_never_visits_the_rigid_end(exo):
+    """The assist-reaching demo (10 s) keeps every joint below 1e4 N·m/rad."""
+    sim = Simulator(exo, AssistReachingTask(), settings=SimSettings(progress=False))
+    log = sim.run()
+    assert float(log.stiffness.max()) < 1e4
+    assert log.metrics["cartesian_stiffness_log_error_median"] <= math.log(4.0)
