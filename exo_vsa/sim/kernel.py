@@ -404,3 +404,19 @@ def advance(bank, joints, links, acc, settings, t: float, rows, tick: int) -> in
         if diverged < 0 and not abs(links.v[r]) < limit:
             diverged = n + r
     return diverged
+
+
+@njit(cache=True)
+def measured_pivots(bank, joints, out) -> None:  # noqa: ANN001
+    """Each actuator's pivot [m] as its quantised motor encoders give it (``out``, n): the
+    pivot gear angle ``(phi_1 / n_1 - phi_2 / n_2) / (1 + rho)`` (the encoders of
+    :func:`_actuate`) through the pivot law, kept strictly inside (0, stroke)."""
+    actuators, plants = bank[0], bank[2]
+    for i in range(joints.shape[0]):
+        a, plant, res = actuators[i], plants[i], joints[i].encoder_resolution
+        phi_1 = _quantise(a.ratio_ring * (plant.theta_pos + a.rho * plant.theta_pivot), res)
+        phi_2 = _quantise(a.ratio_sun * (plant.theta_pos - plant.theta_pivot), res)
+        angle = (phi_1 / a.ratio_ring - phi_2 / a.ratio_sun) / (1.0 + a.rho)
+        pivot = laws.pivot_of_angle(a, angle)
+        low, high = 1e-6 * a.stroke, (1.0 - 1e-6) * a.stroke
+        out[i] = low if pivot < low else (high if pivot > high else pivot)

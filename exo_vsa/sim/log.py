@@ -23,7 +23,10 @@ Arrays (N samples, n actuated joints; SI units):
 - ``allocator_status`` (N,) 1 = solved, 0 = safe command (solver failure, or a task target
   refused and the last stiffness held), -1 = no solve this tick;
   ``allocator_time`` (N,) [s] (NaN where not solved); ``cartesian_stiffness`` (N, 3, 3) [N/m]
-  achieved at the last solve; ``tick_time`` (N,) [s] wall time per tick
+  achieved at the last solve, ``target_stiffness`` (N, 3, 3) [N/m] the K_d asked for at it,
+  ``active_stiffness`` (N, 3, 3) [N/m] the part the motors render (hybrid fields);
+  ``rendered_torque`` (N, n) [N·m] damping and active torque added to the feed-forward;
+  ``tick_time`` (N,) [s] wall time per tick
 
 Metadata: ``task``, ``joint_names``, ``hand_frame``, ``urdf_xml``, ``dt``, and ``metrics``
 (``metrics["complete"]`` is False for a run stopped early, with ``metrics["incomplete_reason"]``).
@@ -107,6 +110,7 @@ PER_JOINT = (
     "envelope_cut",
     "rejected",
     "torque_cut",
+    "rendered_torque",
 )
 #: Arrays of two columns per actuated joint (M1 columns, then M2).
 PER_MOTOR = ("current", "motor_speed")
@@ -115,6 +119,8 @@ FIXED_WIDTH: dict[str, tuple[int, ...]] = {
     "hand_ref": (3,),
     "hand_position": (3,),
     "cartesian_stiffness": (3, 3),
+    "target_stiffness": (3, 3),
+    "active_stiffness": (3, 3),
     "allocator_status": (),
     "allocator_time": (),
     "tick_time": (),

@@ -16,6 +16,12 @@ Common metrics (``metrics.json``; SI unless the key names a unit):
   the patient's torques; ``assistance_ratio`` = exo positive work on the arm / (that + the
   patient's positive work), each clipped per joint before summing
 - ``stiffness_*``: per-joint mean, min, max [N·m/rad]
+- ``cartesian_stiffness_log_error_median`` / ``_p95`` / ``_max``: the per-axis miss
+  ``|ln(a^T K a / lambda)|`` of the hand stiffness the patient feels (the springs' K_x plus the
+  active part K_a of a hybrid field) along the principal axes of the target K_d
+  (:func:`exo_vsa.allocation.miss.axis_misses`), over every solve and axis (null without a
+  Cartesian target); a median beyond ln 2 is warned about (``warnings.warn``).
+  ``cartesian_stiffness_physical_log_error_*``: the same for the springs alone
 - events: ``hard_stop_ticks``, ``limit_contact_ticks``, ``envelope_cut_ticks``,
   ``torque_cut_ticks`` (feed-forward limited to the allocated envelope),
   ``rejected_command_ticks``; ``tick_median_us``, ``tick_p99_us``
@@ -23,12 +29,15 @@ Common metrics (``metrics.json``; SI unless the key names a unit):
 
 from __future__ import annotations
 
+import math
+import warnings
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
 
 from exo_vsa.actuator import kernels
+from exo_vsa.allocation.miss import axis_misses
 from exo_vsa.sim.log import SimLog
 
 if TYPE_CHECKING:
@@ -59,6 +68,8 @@ def finish_log(sim: Simulator, wall_time: float | None, error: str | None) -> Si
         error=error,
     )
     log.metrics = common_metrics(log, sim, wall_time)
+    log.metrics.update(stiffness_miss_metrics(log))
+    warn_about_the_miss(log.metrics, log.task)
     try:
         log.metrics.update(sim.task.metrics(log))
     except Exception as task_error:  # noqa: BLE001 - a task's extra metrics never lose the log
@@ -151,6 +162,49 @@ def common_metrics(log: SimLog, sim: Simulator, wall_time: float | None) -> dict
         "tick_p99_us": float(np.percentile(ticks, 99) * 1e6) if ticks.size else None,
         "error": log.error,
     }
+
+
+#: A median per-axis miss beyond this [-] (a factor 2) is warned about.
+MISS_WARNING = math.log(2.0)
+
+
+def stiffness_miss_metrics(log: SimLog) -> dict[str, Any]:
+    """The ``cartesian_stiffness_log_error_*`` contract keys (module docstring) from the
+    solves' ``target_stiffness`` and ``cartesian_stiffness`` (one sample per solve)."""
+    solved = np.flatnonzero(log.allocator_status == 1.0)
+    physical: list[np.ndarray] = []
+    rendered: list[np.ndarray] = []
+    for k in solved.tolist():
+        asked = log.target_stiffness[k]
+        if not np.isfinite(asked).all():
+            continue
+        achieved = log.cartesian_stiffness[k]
+        physical.append(axis_misses(asked, achieved))
+        active = log.active_stiffness[k]
+        rendered.append(axis_misses(asked, achieved + np.nan_to_num(active)))
+    out: dict[str, Any] = {}
+    for prefix, misses in (("physical_", physical), ("", rendered)):
+        values = np.concatenate(misses) if misses else np.zeros(0)
+        name = f"cartesian_stiffness_{prefix}log_error"
+        finite = values.size > 0
+        out[f"{name}_median"] = float(np.median(values)) if finite else None
+        out[f"{name}_p95"] = float(np.percentile(values, 95)) if finite else None
+        out[f"{name}_max"] = float(values.max()) if finite else None
+    return out
+
+
+def warn_about_the_miss(metrics: dict[str, Any], task: str) -> None:
+    """``warnings.warn`` when the hand stiffness the patient feels (the rendered one) misses
+    its target by more than :data:`MISS_WARNING` in the median."""
+    median = metrics.get("cartesian_stiffness_log_error_median")
+    if median is not None and median > MISS_WARNING:
+        warnings.warn(
+            f"{task}: the rendered hand stiffness misses its target by a median factor "
+            f"{math.exp(median):.1f} per axis (more than 2; see "
+            "cartesian_stiffness_log_error_* in metrics.json)",
+            RuntimeWarning,
+            stacklevel=3,
+        )
 
 
 def stop_deflections(actuators: Any, pivot: np.ndarray) -> np.ndarray:

@@ -67,6 +67,9 @@ COLUMNS: tuple[Column, ...] = (
     Column("allocator_time", "tick", "s", "wall time of the solve", math.nan),
     Column("tick_time", "tick", "s", "wall time of the tick", math.nan),
     Column("cartesian_stiffness", "matrix", "N/m", "achieved at this solve", math.nan),
+    Column("target_stiffness", "matrix", "N/m", "asked for at this solve (K_d)", math.nan),
+    Column("active_stiffness", "matrix", "N/m", "rendered by the motors (hybrid)", math.nan),
+    Column("rendered_torque", "joint", "N·m", "damping + active torque added to the feed-forward"),
 )
 
 #: Columns the log stores merged: ``current`` (N, 2n) is the M1 columns, then the M2 columns.
@@ -122,7 +125,8 @@ class Recorder:
         out = {column.name: np.array(rows[column.name]) for column in COLUMNS}
         for merged, parts in MERGED.items():
             out[merged] = np.concatenate([out.pop(part) for part in parts], axis=1)
-        out["cartesian_stiffness"] = _forward_fill(out["cartesian_stiffness"])
+        for name in ("cartesian_stiffness", "target_stiffness", "active_stiffness"):
+            out[name] = _forward_fill(out[name])
         return out
 
 

@@ -68,6 +68,7 @@ from exo_vsa.exceptions import ExoVsaError, ParameterError, SimulationError
 from exo_vsa.patients import PatientModel, check_patient_model
 from exo_vsa.sim import kernel
 from exo_vsa.sim.bank import ActuatorBank
+from exo_vsa.sim.impedance import RenderedImpedance
 from exo_vsa.sim.log import SimLog
 from exo_vsa.sim.metrics import finish_log
 from exo_vsa.sim.recorder import Recorder
@@ -113,6 +114,14 @@ class SimSettings:
             200: 44 times the actuator's nominal output speed (4.5 rad/s), unreachable by the
             physical system.
         progress: Show a progress bar; None = only when stderr is a terminal.
+        velocity_cutoff: Cut-off of the first-order filter on the output encoders' difference
+            that the rendered damping reads [Hz]. Default 40 Hz: the 14-bit encoder's 0.38 rad/s
+            steps at 1 kHz are smoothed to about 0.1 rad/s while the lag (4 ms) stays a small
+            phase at the link modes the motors can damp (below ~10 Hz).
+        measured_pivots: Hand the allocator the pivots the motor encoders measure (its
+            linearisation point, rate and envelope bounds); False: its own last command.
+        rendered_damping: Render the targets' damping through the motors (False: the springs
+            alone, for comparisons; a hybrid field's active stiffness is still rendered).
     """
 
     dt: float = 1e-3
@@ -129,9 +138,19 @@ class SimSettings:
     realtime: bool = False
     max_speed: float = 200.0
     progress: bool | None = None
+    velocity_cutoff: float = 40.0
+    measured_pivots: bool = True
+    rendered_damping: bool = True
 
     def __post_init__(self) -> None:
-        positive = ("dt", "control_period", "allocator_rate", "initial_pivot", "max_speed")
+        positive = (
+            "dt",
+            "control_period",
+            "allocator_rate",
+            "initial_pivot",
+            "max_speed",
+            "velocity_cutoff",
+        )
         others = ("output_encoder_resolution", "limit_stiffness", "limit_damping")
         check_finite_fields(self, 0.0, positive + others, positive=positive)
         if self.motor_encoder_resolution is not None:
@@ -263,6 +282,11 @@ class Simulator:
         self.allocation: Allocation | None = None
         self.recorder = Recorder(self.n, model.nv, math.ceil(duration / s.dt))
         self.failures = self.rejected_targets = 0
+        self.impedance = RenderedImpedance(
+            exo, s.output_encoder_resolution, s.control_period, s.velocity_cutoff
+        )
+        self._pivots = np.empty(self.n)
+        self._rendered = np.zeros(self.n)
         self.timer = StageTimer()
         self._held: tuple[Any, Any] | None = None
         self._dof_names = _dof_names(model)
@@ -361,6 +385,7 @@ class Simulator:
         timer.lap(0)
         sense = k % self.control_every == 0
         q_eq, torque_ff, patient = self._commands(t, k, sense)
+        torque_ff = self._render(q_eq, torque_ff, k, sense)
         timer.lap(1)
         kernel.control(
             self.bank.arrays,
@@ -385,9 +410,13 @@ class Simulator:
 
     def _allocate(self, t: float, k: int) -> None:
         """One allocator solve; an invalid task target is held and recorded, never raised."""
+        pivots = None
+        if self.settings.measured_pivots and self.settings.actuators:
+            kernel.measured_pivots(self.bank.arrays, self.joints, self._pivots)
+            pivots = self._pivots
         try:
             target = self.task.target(t, self._q, self._v)
-            allocation = self.allocator.solve(self._q, target)
+            allocation = self.allocator.solve(self._q, target, pivots)
         except ExoVsaError:
             self.rejected_targets += 1
             self.recorder.columns["allocator_status"][k] = 0.0
@@ -400,6 +429,21 @@ class Simulator:
         columns["allocator_status"][k] = 0.0 if allocation.fallback else 1.0
         columns["allocator_time"][k] = allocation.solve_time
         columns["cartesian_stiffness"][k] = allocation.cartesian_stiffness
+        columns["target_stiffness"][k] = target.cartesian_stiffness
+        columns["active_stiffness"][k] = allocation.active_stiffness
+        if self.settings.rendered_damping:
+            self.impedance.update(self._q, target, allocation)
+        else:
+            self.impedance.update(self._q, replace(target, damping_ratio=0.0), allocation)
+
+    def _render(self, q_eq: np.ndarray, torque_ff: np.ndarray, k: int, sense: bool) -> np.ndarray:
+        """The task's feed-forward plus what the motors render on top of the springs (damping,
+        active stiffness; :mod:`exo_vsa.sim.impedance`), new on control ticks, held between;
+        the kernel bounds the sum by the allocated envelope (``torque_cut``)."""
+        if sense and self.settings.actuators and self.settings.controlled:
+            self._rendered = self.impedance.torque(self._q, q_eq)
+        self.recorder.columns["rendered_torque"][k] = self._rendered
+        return torque_ff + self._rendered
 
     def _commands(self, t: float, k: int, sense: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The task's ``(q_eq, tau_ff)`` (on control ticks; held in between), its references
