@@ -27,9 +27,10 @@ class PushedHold(Task):
 
     name = "pushed-hold"
 
-    def __init__(self, target_of, direction) -> None:
+    def __init__(self, target_of, direction, force=PUSH) -> None:
         self.target_of = target_of  # (exo, gravity) -> ImpedanceTarget
         self.direction = np.asarray(direction, dtype=float) / np.linalg.norm(direction)
+        self.force = force  # [N]
 
     def setup(self, exo, duration, dt):  # noqa: ANN001, ANN201
         self.prepare(exo, duration, dt)
@@ -46,11 +47,11 @@ class PushedHold(Task):
 
     def external_wrench(self, t, q, v):  # noqa: ANN001, ANN201
         if PUSH_START <= t < PUSH_END:
-            return np.concatenate([PUSH * self.direction, np.zeros(3)])
+            return np.concatenate([self.force * self.direction, np.zeros(3)])
         return None
 
 
-def ring_down(log, direction):
+def ring_down(log, direction, force=PUSH):
     """``(stiffness [N/m], zeta [-])`` at the hand along ``direction``: the push's static
     displacement, and the logarithmic decrement of the release's successive extrema about
     the final rest position (the released displacement is the first extremum; successive
@@ -61,7 +62,7 @@ def ring_down(log, direction):
     before = float(np.mean(along[(t > PUSH_START - 0.1) & (t < PUSH_START)]))
     pushed = float(np.mean(along[(t > PUSH_END - 0.05) & (t < PUSH_END)]))
     rest = float(np.mean(along[t > t[-1] - 0.3]))
-    stiffness = PUSH / max(abs(pushed - before), 1e-12)
+    stiffness = force / max(abs(pushed - before), 1e-12)
     after = along[t >= PUSH_END] - rest
     extrema = [after[0]]
     threshold = 0.02 * abs(after[0])
@@ -150,3 +151,52 @@ def test_a_compliant_elbow_meets_a_yielding_spasm_more_softly(exo, dt):
     compliant, _ = _spasm_peak(exo, 120.0, 40.0, dt)
     stiff, _ = _spasm_peak(exo, rigid, 40.0, dt)
     assert compliant < stiff
+
+
+def _tunnel_push(exo, direction, force, physical_limit):
+    """Hold the neutral posture under the tunnel's field (1000 N/m across, 20 along, the
+    tangent of ``HapticTunnelTask``) and push; ``(stiffness [N/m], log)`` along ``direction``."""
+    from exo_vsa.tasks.haptic_tunnel import tunnel_stiffness
+
+    centre = exo.hand_position(exo.neutral())
+    tangent = np.cross([0.0, 0.0, 1.0], centre)
+    field = tunnel_stiffness(tangent, 1000.0, 20.0)
+
+    def target_of(exo, gravity):
+        return ImpedanceTarget(
+            cartesian_stiffness=field, joint_torque=gravity, physical_limit=physical_limit
+        )
+
+    task = PushedHold(target_of, direction, force)
+    log = simulate(exo, task, 2.5, settings=SimSettings(progress=False))
+    return ring_down(log, direction, force)[0], log
+
+
+@pytest.mark.slow
+def test_a_hybrid_tunnel_renders_the_across_stiffness_the_springs_cannot(exo):
+    """The tunnel at the neutral posture, a 3 N push straight up (across the path): with the
+    hybrid split (springs capped at 300 N/m) the hand measures within 1.5x of 1000 N/m, where
+    the springs alone give about 160 N/m; the active loop stays bounded (no stop contact,
+    rendered torque under 5 N·m). Measured (target 20 along / 1000 across): hybrid 152 along,
+    2815 radial, 1002 up; springs alone 93 / 2299 / 160."""
+    up = (0.0, 0.0, 1.0)
+    hybrid, log = _tunnel_push(exo, up, 3.0, 300.0)
+    assert 1000.0 / 1.5 < hybrid < 1.5 * 1000.0
+    assert log.metrics["hard_stop_ticks"] == 0
+    assert np.abs(log.rendered_torque).max() < 5.0
+    springs, _ = _tunnel_push(exo, up, 3.0, None)
+    assert springs < 0.5 * 1000.0
+
+
+def test_stiffness_ellipse_plot_is_written(exo, tmp_path):
+    """plot_stiffness_ellipses writes a PNG for a run with a Cartesian target (0.3 s of
+    assist-reaching), and nothing for a run without one (transparent)."""
+    from exo_vsa.report import plot_stiffness_ellipses
+    from exo_vsa.tasks import AssistReachingTask, TransparentTask
+
+    settings = SimSettings(progress=False)
+    log = simulate(exo, AssistReachingTask(), 0.3, settings=settings)
+    path = plot_stiffness_ellipses(log, tmp_path / "ellipses.png")
+    assert path is not None and path.stat().st_size > 10_000
+    plain = simulate(exo, TransparentTask(), 0.1, settings=settings)
+    assert plot_stiffness_ellipses(plain, tmp_path / "none.png") is None

@@ -69,6 +69,11 @@ if TYPE_CHECKING:
     from exo_vsa.robot import ExoModel
 
 _isfinite = math.isfinite
+#: Hand offset [m] whose active torque (``J^T K_a`` times it) the envelope keeps free on top
+#: of the demand in a hybrid field: the springs are kept stiff enough that their envelope
+#: also holds what the motors render for a 1 cm offset (a series-elastic drive passes every
+#: motor torque through the spring).
+ACTIVE_RANGE = 0.01
 #: Largest multiplier of a joint's proximal weight (1e-2 x 100 = 1: half steps).
 PROXIMAL_GAIN_MAX = 100.0
 TORQUE_CUT_TOLERANCE = kernel.TORQUE_CUT_TOLERANCE
@@ -498,6 +503,13 @@ class ImpedanceAllocator:
         if physical is not target:
             active = active_part(target.cartesian_stiffness, allocation.cartesian_stiffness)
             allocation.__dict__["active_stiffness"] = active
+            # the next solve keeps the active torque of an ACTIVE_RANGE hand offset free
+            rows = jacobian[:3].T @ active
+            self.joints["headroom"] = ACTIVE_RANGE * np.sqrt(np.sum(rows * rows, axis=1))
+            self.joints["stiffness_floor"] = np.einsum("ki,ki->i", rows.T, jacobian[:3])
+        else:
+            self.joints["headroom"] = 0.0
+            self.joints["stiffness_floor"] = 0.0
         return allocation
 
     def _physical_target(self, target: ImpedanceTarget) -> ImpedanceTarget:

@@ -10,6 +10,16 @@ nearly free along it) asked of the springs alone forces 105-287 N/m along the pa
    :math:`K_a = \mathrm{PSD}(K_d - K_x)` (:func:`active_part`), K_x the springs' achieved hand
    stiffness, negative eigenvalues dropped.
 
+3. Each spring is kept at least as stiff as the active stiffness it carries,
+   :math:`k_i \ge (J^T K_a J)_{ii}` (a floor in the allocator's compliance box, within the
+   rate limit), and its envelope keeps the active torque of a 1 cm hand offset free
+   (``allocator.ACTIVE_RANGE``). A series-elastic drive passes every motor torque through its
+   spring; rendering a virtual spring stiffer than the physical one is not passive (Vallery,
+   Ekkelenkamp, van der Kooij & Buss, "Passive and accurate torque control of series elastic
+   actuators", IROS 2007): in the simulator a 300 N/m cap with 7 N·m/rad joints and 700 N/m
+   active ran away to 155 N·m of rendered torque. The simulator also scales K_a down where a
+   joint's spring is still softer (:mod:`exo_vsa.sim.impedance`).
+
 Safety reason. The physical part is what protects the patient: it is there when the motors,
 the encoders or the controller fail, and it is the compliance an impact meets before any loop
 reacts. So the springs are never asked to be stiffer than the target in any direction, nor

@@ -202,15 +202,23 @@ def constraint_rows(j, a, s, qp, i: int) -> None:  # noqa: ANN001
     (:mod:`exo_vsa.allocation.envelope`)."""
     scale = j.scale
     low, high = compliance_box(j, a, s, scale)
+    if j.stiffness_floor > 0.0:  # the springs at least as stiff as the active joint stiffness
+        floor = 1.0 / j.stiffness_floor
+        high = low if floor < low else (floor if floor < high else high)
     j.compliance_low, j.compliance_high = low, high
     qp.l[i] = low / scale
     qp.u[i] = high / scale
     stop, spring = tangent_slopes(a, scale, s.shrink)
+    # headroom for torque rendered on top of the demand (a hybrid field's active part): the
+    # rows hold |tau| + headroom, at most what the box's stiffest end can hold at tau = 0
+    stiffest = low / scale
+    feasible = min(stop * (2.0 - stiffest), spring * (1.5 - 0.5 * stiffest))
+    headroom = min(j.headroom / a.nominal_torque, max(feasible, 0.0))
     for side in range(2):  # the rows of +tau and -tau
         qp.ax[j.stop_slope_at[side]] = stop
-        qp.u[j.stop_row[side]] = 2.0 * stop
+        qp.u[j.stop_row[side]] = 2.0 * stop - headroom
         qp.ax[j.spring_slope_at[side]] = 0.5 * spring
-        qp.u[j.spring_row[side]] = 1.5 * spring
+        qp.u[j.spring_row[side]] = 1.5 * spring - headroom
 
 
 # ============================================================================== command

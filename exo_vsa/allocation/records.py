@@ -66,6 +66,8 @@ JOINT = record_dtype(
         ("symmetric_linear", _F),  # b2 of the stiffness-relative match [-]
         ("nominal", _F),  # this solve's nominal compliance of the log pull [rad/(N·m)]
         ("swivel_gradient", _F),  # d ln k_n / d xc_i at the linearisation point [-]
+        ("stiffness_floor", _F),  # hybrid: spring >= active joint stiffness [N·m/rad] (0: none)
+        ("headroom", _F),  # torque the envelope rows keep free for active torque [N·m]
         ("proximal_gain", _F),  # multiplier of the proximal weight (reversal damping) [-]
         ("last_step", _F),  # the last accepted solve's ln(c / c_prev) [-]
         ("w_soft", _F),  # regularisation weights of this solve [-]

@@ -46,7 +46,9 @@ class RenderedImpedance:
 
     Attributes:
         damping: Joint damping matrix of the last solve [N·m·s/rad] (n, n).
-        active_stiffness: Active hand stiffness of the last solve [N/m] (3, 3).
+        active_stiffness: Active hand stiffness of the last solve [N/m] (3, 3), scaled by
+            ``active_scale`` [-] so that no joint renders more active stiffness
+            ``(J^T K_a J)_ii`` than its spring's (passivity, :mod:`exo_vsa.allocation.hybrid`).
         velocity: Filtered encoder velocity [rad/s] (n,).
     """
 
@@ -60,14 +62,21 @@ class RenderedImpedance:
         n = len(self.q_index)
         self.damping = np.zeros((n, n))
         self.active_stiffness = np.zeros((3, 3))
+        self.active_scale = 1.0
         self.velocity = np.zeros(n)
         self._previous: np.ndarray | None = None
         self._measured = np.zeros(self.model.nq)
 
     def update(self, q: np.ndarray, target: ImpedanceTarget, allocation: Allocation) -> None:
         """Resolve the damping and take the active stiffness of a new solve at ``q`` [rad]."""
-        self.active_stiffness = allocation.active_stiffness
         jacobian = self._jacobian(q)
+        active = allocation.active_stiffness
+        if active.any():  # no joint renders more active stiffness than its spring has
+            joint_active = np.einsum("ki,kl,li->i", jacobian, active, jacobian)
+            ratio = np.max(joint_active / allocation.stiffness)
+            self.active_scale = min(1.0, 1.0 / ratio) if ratio > 0.0 else 1.0
+            active = self.active_scale * active
+        self.active_stiffness = active
         stiffness = np.diag(allocation.stiffness) + jacobian.T @ self.active_stiffness @ jacobian
         mass = pin.crba(self.model, self.data, q)
         mass = 0.5 * (mass + mass.T)[np.ix_(self.v_index, self.v_index)]

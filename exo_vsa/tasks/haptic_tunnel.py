@@ -47,6 +47,11 @@ class TunnelParams:
             allocator keeps that direction compliant instead of treating it as "don't care".
         move_time: The patient's stroke from one end to the other [s]. Default 2.0 s.
         hold_time: Rest at each end [s]. Default 0.5 s.
+        physical_limit: Hybrid field [N/m] (``ImpedanceTarget.physical_limit``): the springs
+            carry the field's eigenvalues up to it, the motors the rest. Default 300 N/m: a
+            moderate physical stiffness (joint springs are then 25-170 N·m/rad), so an impact
+            or a fault meets springs of that order, not of the 1000 N/m across the path;
+            None: springs alone (they then force 105-287 N/m along the path).
     """
 
     half_length: float = 0.10
@@ -55,6 +60,7 @@ class TunnelParams:
     stiffness_along: float = 20.0
     move_time: float = 2.0
     hold_time: float = 0.5
+    physical_limit: float | None = 300.0
 
     def __post_init__(self) -> None:
         scalar("half_length", self.half_length, 1e-3, 0.3)
@@ -147,7 +153,11 @@ class HapticTunnelTask(ReferenceTask):
             torque,
             0.0,
             None,
-            lambda: ImpedanceTarget(cartesian_stiffness=self.stiffness, joint_torque=torque),
+            lambda: ImpedanceTarget(
+                cartesian_stiffness=self.stiffness,
+                joint_torque=torque,
+                physical_limit=self.params.physical_limit,
+            ),
         )
 
     def metrics(self, log: Any) -> dict[str, Any]:

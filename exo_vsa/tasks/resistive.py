@@ -144,7 +144,10 @@ class ResistiveTask(ReferenceTask):
             torque,
             0.0,
             None,
-            lambda: ImpedanceTarget(joint_torque=torque, joint_stiffness=self._floor),
+            # the task renders its own spring-damper through the torque: no modal damping on top
+            lambda: ImpedanceTarget(
+                joint_torque=torque, joint_stiffness=self._floor, damping_ratio=0.0
+            ),
         )
 
     def metrics(self, log: Any) -> dict[str, Any]:

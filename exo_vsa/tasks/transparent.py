@@ -117,5 +117,6 @@ class TransparentTask(ReferenceTask):
             lambda: ImpedanceTarget(
                 joint_torque=torque,
                 joint_stiffness=stiffness,
+                damping_ratio=0.0,  # transparent: no rendered damping resists the patient
             ),
         )
