@@ -75,6 +75,7 @@ def run(ticks: int) -> dict:
         "osqp_own_median_us": float(np.median(own[warm]) * 1e6),
         "iterations_median": float(np.median(iterations[warm])),
         "failures": failures,
+        "refreshes": int(getattr(allocator.solver, "refreshes", 0)),
     }
 
 
@@ -100,7 +101,8 @@ def main() -> None:
     )
     print(
         f"  pinocchio.aba: {result['aba_us']:.2f} us; iterations median "
-        f"{result['iterations_median']:.0f}; failures {result['failures']}"
+        f"{result['iterations_median']:.0f}; failures {result['failures']}; fresh OSQP set-ups "
+        f"after an iteration-limit stall {result['refreshes']}"
     )
 
 

@@ -61,6 +61,9 @@ class OSQPSolver:
         a_pattern: ``(rows, columns)`` of A's entries, in CSC order.
         shape: ``(variables, constraints)``.
         settings: OSQP settings (``eps_abs``, ``max_iter``, ...).
+
+    Attributes:
+        refreshes: Solves repeated on a fresh set-up after stopping at the iteration limit.
     """
 
     def __init__(
