@@ -47,7 +47,10 @@ JOINT_UNITS = {
     "envelope_cut": "flag",
     "rejected": "flag",
     "torque_cut": "flag",
+    "rendered_torque": "Nm",
 }
+#: Hand stiffness matrices (3x3 per tick) [N/m].
+MATRIX_NAMES = ("cartesian_stiffness", "target_stiffness", "active_stiffness")
 #: Per-motor arrays (M1 columns of every joint, then M2) and their unit.
 MOTOR_UNITS = {"current": "A", "motor_speed": "rad_per_s"}
 #: Hand-frame vectors (x, y, z in the world) and their unit.
@@ -87,7 +90,7 @@ def column_units(log: Any) -> dict[str, tuple[np.ndarray, str]]:
             split(name, MOTOR_UNITS[name], array, [f"m{m}_{j}" for m in (1, 2) for j in joints])
         elif name in VECTOR_UNITS:
             split(name, VECTOR_UNITS[name], array, list(_AXES))
-        elif name == "cartesian_stiffness":
+        elif name in MATRIX_NAMES:
             for r, row in enumerate(_AXES):
                 for c, col in enumerate(_AXES):
                     out[f"{name}_{row}{col}_N_per_m"] = (array[:, r, c], "N_per_m")

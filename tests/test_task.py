@@ -81,7 +81,9 @@ def test_custom_task_and_patient_run_through_the_public_api():
     expected[-1] += 0.5  # the push adds to the relaxed arm's torques
     np.testing.assert_allclose(log.patient_torque[0], expected, atol=1e-9)
     hand_error = np.linalg.norm(log.hand - log.hand_ref, axis=1)
-    assert np.nanmax(hand_error) < 0.02  # [m] guided by 100-800 N/m plus full weight support
+    # [m] guided by 100-800 N/m plus full weight support (measured 23 mm since the symmetric
+    # match stopped over-stiffening one axis, issue 12; 20 mm before)
+    assert np.nanmax(hand_error) < 0.03
 
 
 def test_base_task_prepare_sets_the_public_attributes():
