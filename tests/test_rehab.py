@@ -65,9 +65,12 @@ def _spasm_run(exo, elbow_stiffness: float, muscle_stiffness: float):  # noqa: A
 
 
 def test_a_spasm_is_carried_by_a_stiff_drive(exo):
-    """A 15 N·m torque-source elbow spasm at 3000 N·m/rad: peak interaction ~ spasm torque."""
+    """A 15 N·m torque-source elbow spasm at 3000 N·m/rad: the drive carries it (peak
+    interaction at least 85 % of the spasm) and, lightly damped, rings below the undamped step
+    response's 2x (measured 1.28x: the second-order spring step no longer adds the numerical
+    damping that held it within 15 % before)."""
     log, peak = _spasm_run(exo, 3000.0, 0.0)
-    assert 0.85 * 15.0 < peak < 1.15 * 15.0
+    assert 0.85 * 15.0 < peak < 1.5 * 15.0
     assert log.metrics["hard_stop_ticks"] == 0
 
 

@@ -14,9 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from exo_vsa.actuator import vsm
-from exo_vsa.actuator.controller import CascadePI
-from exo_vsa.actuator.coupled import CoupledCascadePI, CoupledVSA
+from exo_vsa.actuator import coupled, laws, vsm
+from exo_vsa.actuator.controller import TRACKING_GAINS, CascadeGains, CascadePI
+from exo_vsa.actuator.coupled import CoupledCascadePI, CoupledVSA, HVSAParams
 from exo_vsa.actuator.dynamics import DSOVSA, DynamicsParams, series_stiffness
 from exo_vsa.actuator.params import DSOVSAParams
 from exo_vsa.experiments.harness import Trace, run
@@ -30,7 +30,7 @@ def _pivot_angle(params: DSOVSAParams, pivot: float) -> float:
 
 
 def _at(params: DSOVSAParams, pivot: float, cls: type[DSOVSA] = DSOVSA) -> DSOVSA:
-    """An actuator at rest with its pivot at ``pivot`` [m]."""
+    """An actuator at rest with its pivot at ``pivot`` [m] (its class's default dynamics)."""
     return cls(params, state=[0.0, _pivot_angle(params, pivot), 0.0, 0.0])
 
 
@@ -128,12 +128,17 @@ def calibration(params: DSOVSAParams | None = None, sweep_time: float = 1.0) -> 
     return {"calibration": metrics, "stiffness_law": law}, series
 
 
-def stiffness_regulation(params: DSOVSAParams | None = None, duration: float = 5.0) -> Result:
+def stiffness_regulation(
+    params: DSOVSAParams | None = None, duration: float = 5.0, gains: CascadeGains | None = None
+) -> Result:
     """Zero torque demand, output held: l_s = 30 + 30 sin(pi t) mm (0.5 Hz; the peaks are the
     rigid mode) -> RMS pivot error over t >= 1 s; and a 0 -> 60 mm step at t = 0.1 s (the end
-    is the rigid mode) -> 90 % rise time and the stroke time (to l_t - 0.05 mm)."""
+    is the rigid mode) -> 90 % rise time and the stroke time (to l_t - 0.05 mm). ``gains``:
+    the cascade's, default :data:`~exo_vsa.actuator.controller.TRACKING_GAINS` (the pivot's
+    reference-rate feed-forward on: the protocol is a trajectory)."""
     p = params or DSOVSAParams()
     dyn = DynamicsParams()
+    gains = gains or TRACKING_GAINS
     half = 0.5 * p.stroke
 
     def target(t: float) -> float:
@@ -143,11 +148,11 @@ def stiffness_regulation(params: DSOVSAParams | None = None, duration: float = 5
         lever = min(max(target(t), 0.0), p.stroke)
         return series_stiffness(p, dyn, lever), 0.0, 0.0
 
-    sine = run(_at(p, half), CascadePI(p, dyn), command, duration)
+    sine = run(_at(p, half), CascadePI(p, dyn, gains), command, duration)
     reference = np.array([target(t - 1e-3) for t in sine.time])
     mask = sine.time >= 1.0
     rms = float(np.sqrt(np.mean((sine.pivot[mask] - reference[mask]) ** 2)))
-    step, start = _stroke_step(p, dyn)
+    step, start = _stroke_step(p, dyn, gains)
     rise = crossing_time(step.time, step.pivot, start, 0.9 * p.stroke)
     stroke = crossing_time(step.time, step.pivot, start, p.stroke - 5e-5)
     metrics = {"sine_rms_error_mm": to_mm(rms), "step_rise_time_s": rise}
@@ -155,12 +160,14 @@ def stiffness_regulation(params: DSOVSAParams | None = None, duration: float = 5
     return {"stiffness_regulation": metrics}, series
 
 
-def _stroke_step(p: DSOVSAParams, dyn: DynamicsParams) -> tuple[Any, float]:
+def _stroke_step(
+    p: DSOVSAParams, dyn: DynamicsParams, gains: CascadeGains | None = None
+) -> tuple[Any, float]:
     """A 0 -> 60 mm pivot step at t = 0.1 s (its end is the rigid mode), output held."""
     start = 0.1
     step = run(
         _at(p, 0.0),
-        CascadePI(p, dyn),
+        CascadePI(p, dyn, gains),
         lambda t: (math.inf if t >= start else 0.0, 0.0, 0.0),
         1.5,
     )
@@ -168,11 +175,11 @@ def _stroke_step(p: DSOVSAParams, dyn: DynamicsParams) -> tuple[Any, float]:
 
 
 def stiffness_variation_time(params: DSOVSAParams | None = None) -> float:
-    """Simulated full-stroke time [s]: pivot 0 -> l_t - 0.05 mm under the cascade PI (the
-    paper's 0.82 s, Table I)."""
+    """Simulated stiffness variation time [s]: the 90 % rise time of the 0 -> 60 mm pivot step
+    under the cascade PI (the paper's 0.82 s, Table I)."""
     p = params or DSOVSAParams()
     step, start = _stroke_step(p, DynamicsParams())
-    return crossing_time(step.time, step.pivot, start, p.stroke - 5e-5)
+    return crossing_time(step.time, step.pivot, start, 0.9 * p.stroke)
 
 
 def torque_control(params: DSOVSAParams | None = None, duration: float = 4.0) -> Result:
@@ -211,22 +218,26 @@ def torque_control(params: DSOVSAParams | None = None, duration: float = 4.0) ->
 
 
 def decoupling(params: DSOVSAParams | None = None, duration: float = 3.0) -> Result:
-    """Constant stiffness (l_s = 40 mm), output held, 7 N·m sine at 1 Hz: the DSO-VSA against
-    the coupled baseline (:mod:`exo_vsa.actuator.coupled`), same motors and cascade. Pivot
-    standard deviation and torque RMS error over t >= 1 s."""
+    """Constant stiffness, output held, 7 N·m sine at 1 Hz: the DSO-VSA (l_s = 40 mm,
+    1.28 N·m/deg: 7 N·m is half its envelope) against the coupled baseline, the paper's HVSA
+    (:mod:`exo_vsa.actuator.coupled`), commanded the same stiffness (inside its 0.070-2.200
+    N·m/deg; 7 N·m is inside its 8.5 N·m, so the torque is not scaled) under the same cascade.
+    Its stiffness falls with the deflection (``k0 cos 2 phi``), so its controller must move
+    the pivot to hold it. Pivot standard deviation and torque RMS error over t >= 1 s."""
     p = params or DSOVSAParams()
     dyn = DynamicsParams()
-    pivot = 0.040
-    stiffness = series_stiffness(p, dyn, pivot)
+    stiffness = series_stiffness(p, dyn, 0.040)
+    hvsa = HVSAParams()
+    hvsa_pivot = float(laws.pivot_for_stiffness(coupled.record(hvsa), stiffness))
     metrics: dict[str, Any] = {}
     series: dict[str, Any] = {}
     for name, plant, control in (
-        ("dso_vsa", DSOVSA, CascadePI),
-        ("coupled", CoupledVSA, CoupledCascadePI),
+        ("dso_vsa", _at(p, 0.040), CascadePI(p, dyn)),
+        ("coupled", _at(hvsa, hvsa_pivot, CoupledVSA), CoupledCascadePI(hvsa)),
     ):
         trace = run(
-            _at(p, pivot, plant),
-            control(p, dyn),
+            plant,
+            control,
             lambda t: (stiffness, 7.0 * math.sin(2.0 * math.pi * t), 0.0),
             duration,
         )

@@ -94,18 +94,11 @@ def comparison_rows(metrics: dict[str, Any], stroke_time_s: float | None) -> lis
             "stiffness regulation",
             "0 -> 60 mm rise time (90 %)",
             m["stiffness_regulation"]["step_rise_time_s"],
-            None,
-            "",
-            "s",
-        ),
-        (
-            "stiffness regulation",
-            "full stroke time",
-            stroke_time_s,
             TABLE_I["stiffness_variation_time_s"],
             "Table I",
             "s",
         ),
+        ("stiffness regulation", "full stroke time", stroke_time_s, None, "", "s"),
     ]
     for name, entry in m["torque_control"].items():
         label = f"torque control ({entry['pivot_mm']} mm)"

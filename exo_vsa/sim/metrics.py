@@ -2,7 +2,9 @@
 
 Common metrics (``metrics.json``; SI unless the key names a unit):
 
-- ``task``, ``duration_s``, ``real_time_factor`` (simulated time / wall time)
+- ``task``, ``duration_s``, ``real_time_factor`` (simulated time / wall time of the stepping
+  loop, tick 0 left out: it compiles or loads the kernels), ``first_tick_s`` (that tick's wall
+  time), ``setup_s`` (the simulator's construction: the task's set-up, e.g. its IK reference)
 - ``tracking_rms_joint_rad``: RMS over time and joints of ``q - q_ref`` (null without a
   reference); ``tracking_rms_hand_m``: RMS distance of the hand to ``hand_ref``
 - ``interaction_torque_peak_Nm`` / ``interaction_torque_rms_Nm``: torque the exoskeleton applies
@@ -24,7 +26,10 @@ Common metrics (``metrics.json``; SI unless the key names a unit):
   ``cartesian_stiffness_physical_log_error_*``: the same for the springs alone
 - events: ``hard_stop_ticks``, ``limit_contact_ticks``, ``envelope_cut_ticks``,
   ``torque_cut_ticks`` (feed-forward limited to the allocated envelope),
-  ``rejected_command_ticks``; ``tick_median_us``, ``tick_p99_us``
+  ``rejected_command_ticks``, ``sensor_fault_ticks`` (a controller refused a measurement);
+  ``tick_median_us``, ``tick_p99_us``
+- ``log_stride``: ticks per logged sample (1 unless a long run was decimated to keep memory
+  bounded, :class:`~exo_vsa.sim.recorder.Recorder`; event counts are then sample counts)
 """
 
 from __future__ import annotations
@@ -64,7 +69,7 @@ def finish_log(sim: Simulator, wall_time: float | None, error: str | None) -> Si
         joint_names=tuple(exo.joint_names),
         hand_frame=exo.hand_frame,
         urdf_xml=getattr(exo, "urdf_xml", "") or "",
-        dt=sim.dt,
+        dt=sim.dt * sim.recorder.stride,  # the sample period (long runs are decimated)
         error=error,
     )
     log.metrics = common_metrics(log, sim, wall_time)
@@ -134,7 +139,9 @@ def common_metrics(log: SimLog, sim: Simulator, wall_time: float | None) -> dict
     return {
         "task": log.task,
         "duration_s": duration,
-        "real_time_factor": duration / wall_time if wall_time else None,
+        "real_time_factor": _real_time_factor(sim, duration, wall_time),
+        "first_tick_s": sim.first_tick_time,
+        "setup_s": sim.setup_time,
         "tracking_rms_joint_rad": tracking_joint,
         "tracking_rms_hand_m": tracking_hand,
         "interaction_torque_peak_Nm": float(np.abs(finite).max()) if finite.size else None,
@@ -150,16 +157,18 @@ def common_metrics(log: SimLog, sim: Simulator, wall_time: float | None) -> dict
         "assistance_ratio": positive_exo / (positive_exo + positive_patient)
         if positive_exo + positive_patient > 0
         else None,
-        "stiffness_mean_Nm_per_rad": stiffness.mean(axis=0).tolist(),
-        "stiffness_min_Nm_per_rad": stiffness.min(axis=0).tolist(),
-        "stiffness_max_Nm_per_rad": stiffness.max(axis=0).tolist(),
+        "stiffness_mean_Nm_per_rad": _per_joint(np.mean, stiffness),
+        "stiffness_min_Nm_per_rad": _per_joint(np.min, stiffness),
+        "stiffness_max_Nm_per_rad": _per_joint(np.max, stiffness),
         "hard_stop_ticks": int(log.hard_stop.sum()),
         "limit_contact_ticks": int(log.limit_contact.sum()),
         "envelope_cut_ticks": int(log.envelope_cut.sum()),
         "torque_cut_ticks": int(log.torque_cut.sum()),
         "rejected_command_ticks": int(log.rejected.sum()),
+        "sensor_fault_ticks": int(log.sensor_fault.sum()) if "sensor_fault" in log.arrays else 0,
         "tick_median_us": float(np.median(ticks) * 1e6) if ticks.size else None,
         "tick_p99_us": float(np.percentile(ticks, 99) * 1e6) if ticks.size else None,
+        "log_stride": int(sim.recorder.stride),
         "error": log.error,
     }
 
@@ -205,6 +214,25 @@ def warn_about_the_miss(metrics: dict[str, Any], task: str) -> None:
             RuntimeWarning,
             stacklevel=3,
         )
+
+
+def _real_time_factor(sim: Simulator, duration: float, wall_time: float | None) -> float | None:
+    """Simulated time over the stepping loop's wall time, without tick 0 (compile or cache
+    load of the kernels, first allocator solve; ``first_tick_s``)."""
+    if not wall_time:
+        return None
+    first = sim.first_tick_time or 0.0
+    loop = wall_time - first
+    simulated = duration - (sim.dt if sim.first_tick_time is not None else 0.0)
+    return simulated / loop if loop > 0.0 and simulated > 0.0 else None
+
+
+def _per_joint(statistic: Any, samples: np.ndarray) -> list[float | None]:
+    """``statistic`` over time of each joint's column (None for a run without samples, e.g. one
+    stopped on its first tick)."""
+    if len(samples) == 0:
+        return [None] * samples.shape[1]
+    return [float(x) for x in statistic(samples, axis=0)]
 
 
 def stop_deflections(actuators: Any, pivot: np.ndarray) -> np.ndarray:

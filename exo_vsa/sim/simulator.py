@@ -62,7 +62,8 @@ import numpy as np
 import pinocchio as pin
 
 from exo_vsa._numba import records
-from exo_vsa.actuator import CascadeGains, DynamicsParams, dtm, laws
+from exo_vsa.actuator import CascadeGains, DynamicsParams, laws
+from exo_vsa.actuator import kernels as actuator_kernels
 from exo_vsa.allocation import Allocation, AllocatorSettings, ImpedanceAllocator
 from exo_vsa.exceptions import ExoVsaError, ParameterError, SimulationError
 from exo_vsa.patients import PatientModel, check_patient_model
@@ -156,7 +157,7 @@ class SimSettings:
         if self.motor_encoder_resolution is not None:
             check_finite_fields(self, 0.0, ("motor_encoder_resolution",))
         ratio = self.control_period / self.dt
-        if not (ratio >= 1.0 - 1e-9 and abs(ratio - round(ratio)) < 1e-6):
+        if not (ratio >= 1.0 - 1e-6 and abs(ratio - round(ratio)) < 1e-6 * ratio):
             raise ParameterError(
                 "control_period", self.control_period, f"an integer multiple of dt = {self.dt} s"
             )
@@ -237,6 +238,7 @@ class Simulator:
     ) -> None:
         if not (math.isfinite(duration) and duration > 0.0):
             raise ParameterError("duration", duration, "a finite value > 0 s")
+        started = time.perf_counter()
         self.exo, self.task = exo, task
         self.settings = s = settings or SimSettings()
         self.on_tick = on_tick
@@ -291,6 +293,11 @@ class Simulator:
         self._held: tuple[Any, Any] | None = None
         self._dof_names = _dof_names(model)
         self._start_in_equilibrium()
+        #: Wall time of the construction [s] (the task's set-up, e.g. its IK reference).
+        self.setup_time = time.perf_counter() - started
+        #: Wall time of tick 0 [s]: it compiles (or loads from the cache) every kernel and
+        #: runs the first allocator solve; ``real_time_factor`` leaves it out.
+        self.first_tick_time: float | None = None
 
     # ------------------------------------------------------------------------------ state
     @property
@@ -346,25 +353,20 @@ class Simulator:
         return joints
 
     def _start_in_equilibrium(self) -> None:
-        """Pivots at ``initial_pivot``; internal gears pre-deflected to hold the task's
-        feed-forward torque at t = 0, motors already carrying it (ring alpha, sun 1 - alpha)."""
+        """Pivots at ``initial_pivot``; internal gears deflected to hold the task's feed-forward
+        torque at t = 0 and the motors already carrying it, the pivot's back-drive included
+        (:func:`exo_vsa.actuator.kernels.holding_state`): the run starts in static
+        equilibrium."""
         _, torque = self.task.command(0.0, self._q, self._v)
-        actuated = self.settings.actuators
-        for i, p in enumerate(self.exo.actuator_params):
+        for i in range(self.n):
             a = self.bank.actuators[i]
             theta_pivot = laws.angle_of_pivot(a, self.settings.initial_pivot)
             theta_pos = float(self._q[self.exo.q_indices[i]])
-            if actuated:
-                # torque on link = -k (q - theta_pos) = tau_ff  ->  theta_pos = q + tau_ff / k
-                stiffness = laws.series_stiffness(a, laws.pivot_of_angle(a, theta_pivot))
-                theta_pos += float(torque[i]) / stiffness
-                ring, sun = dtm.torque_split(p, float(torque[i]))
-                m1, m2 = self.dynamics.motor_1, self.dynamics.motor_2
-                self.bank.preload(
-                    i,
-                    ring / p.ratio_ring / m1.torque_constant,
-                    sun / p.ratio_sun / m2.torque_constant,
+            if self.settings.actuators:
+                theta_pos, current_1, current_2 = actuator_kernels.holding_state(
+                    a, float(torque[i]), theta_pos, theta_pivot
                 )
+                self.bank.preload(i, current_1, current_2)
             self.bank.set_plant_state(i, [theta_pos, theta_pivot, 0.0, 0.0])
 
     # ------------------------------------------------------------------------------ one tick
@@ -379,15 +381,15 @@ class Simulator:
         timer, recorder = self.timer, self.recorder
         timer.start()
         k, t = self.tick, self.t
-        recorder.reserve(k)
+        row = recorder.slot(k)
         if k % self.allocate_every == 0:
-            self._allocate(t, k)
+            self._allocate(t, row)
         timer.lap(0)
         sense = k % self.control_every == 0
-        q_eq, torque_ff, patient = self._commands(t, k, sense)
-        torque_ff = self._render(q_eq, torque_ff, k, sense)
+        q_eq, torque_ff, patient = self._commands(t, row, sense)
+        torque_ff = self._render(q_eq, torque_ff, row, sense)
         timer.lap(1)
-        kernel.control(
+        bad_patient = kernel.control(
             self.bank.arrays,
             self.joints,
             self.links,
@@ -396,19 +398,23 @@ class Simulator:
             patient,
             self.kernel_settings,
             recorder.rows,
-            k,
+            row,
             sense,
         )
-        self._external_wrench(t, k)
+        if bad_patient >= 0:
+            self._patient_fault(bad_patient, t, patient)
+        self._external_wrench(t, row)
         timer.lap(2)
-        self._integrate(t, k)
+        self._integrate(t, row)
         timer.lap(3)
-        recorder.columns["tick_time"][k] = timer.tick
+        recorder.columns["tick_time"][row] = timer.tick
+        if k == 0:
+            self.first_tick_time = timer.tick
         self.tick, self.t = k + 1, (k + 1) * self.dt
         if self.on_tick is not None:
             self._notify(self.on_tick)
 
-    def _allocate(self, t: float, k: int) -> None:
+    def _allocate(self, t: float, row: int) -> None:
         """One allocator solve; an invalid task target is held and recorded, never raised."""
         pivots = None
         if self.settings.measured_pivots and self.settings.actuators:
@@ -419,33 +425,35 @@ class Simulator:
             allocation = self.allocator.solve(self._q, target, pivots)
         except ExoVsaError:
             self.rejected_targets += 1
-            self.recorder.columns["allocator_status"][k] = 0.0
+            self.recorder.columns["allocator_status"][row] = 0.0
             return
         self.allocation = allocation
         self.joints["stiffness"] = allocation.stiffness
         self.joints["torque_limit"] = self.allocator.torque_limit(allocation)
         self.failures += int(allocation.fallback)
         columns = self.recorder.columns
-        columns["allocator_status"][k] = 0.0 if allocation.fallback else 1.0
-        columns["allocator_time"][k] = allocation.solve_time
-        columns["cartesian_stiffness"][k] = allocation.cartesian_stiffness
-        columns["target_stiffness"][k] = target.cartesian_stiffness
-        columns["active_stiffness"][k] = allocation.active_stiffness
+        columns["allocator_status"][row] = 0.0 if allocation.fallback else 1.0
+        columns["allocator_time"][row] = allocation.solve_time
+        columns["cartesian_stiffness"][row] = allocation.cartesian_stiffness
+        columns["target_stiffness"][row] = target.cartesian_stiffness
+        columns["active_stiffness"][row] = allocation.active_stiffness
         if self.settings.rendered_damping:
             self.impedance.update(self._q, target, allocation)
         else:
             self.impedance.update(self._q, replace(target, damping_ratio=0.0), allocation)
 
-    def _render(self, q_eq: np.ndarray, torque_ff: np.ndarray, k: int, sense: bool) -> np.ndarray:
+    def _render(self, q_eq: np.ndarray, torque_ff: np.ndarray, row: int, sense: bool) -> np.ndarray:
         """The task's feed-forward plus what the motors render on top of the springs (damping,
         active stiffness; :mod:`exo_vsa.sim.impedance`), new on control ticks, held between;
         the kernel bounds the sum by the allocated envelope (``torque_cut``)."""
         if sense and self.settings.actuators and self.settings.controlled:
             self._rendered = self.impedance.torque(self._q, q_eq)
-        self.recorder.columns["rendered_torque"][k] = self._rendered
+        self.recorder.columns["rendered_torque"][row] = self._rendered
         return torque_ff + self._rendered
 
-    def _commands(self, t: float, k: int, sense: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _commands(
+        self, t: float, row: int, sense: bool
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The task's ``(q_eq, tau_ff)`` (on control ticks; held in between), its references
         (recorded) and the patient's torques, checked before the compiled loop reads them (it
         does not bounds-check)."""
@@ -455,9 +463,9 @@ class Simulator:
         q_eq, torque_ff = self._held
         q_ref, hand_ref = self.task.reference(t)
         if q_ref is not None:
-            self.recorder.columns["q_ref"][k] = q_ref
+            self.recorder.columns["q_ref"][row] = q_ref
         if hand_ref is not None:
-            self.recorder.columns["hand_ref"][k] = hand_ref
+            self.recorder.columns["hand_ref"][row] = hand_ref
         patient = self.patient.torque(t, q, v)
         inputs = (
             np.asarray(q_eq, dtype=float),
@@ -470,7 +478,7 @@ class Simulator:
                 raise ParameterError(name, value.shape, f"shape {shape}, one per joint")
         return inputs
 
-    def _external_wrench(self, t: float, k: int) -> None:
+    def _external_wrench(self, t: float, row: int) -> None:
         """The task's wrench at the hand as joint torques ``J^T F`` (added to the others)."""
         wrench = self.task.external_wrench(t, self._q, self._v)
         if wrench is None:
@@ -480,9 +488,9 @@ class Simulator:
         )
         external = jac.T @ wrench
         self._tau += external
-        self.recorder.columns["external_torque"][k] = external[self._v_index]
+        self.recorder.columns["external_torque"][row] = external[self._v_index]
 
-    def _integrate(self, t: float, k: int) -> None:
+    def _integrate(self, t: float, row: int) -> None:
         """The implicit spring solve, the explicit midpoint of the links and the actuators'
         update (module docstring); checks for NaN and divergence."""
         model, data, h = self.model, self.data, self.dt
@@ -505,10 +513,19 @@ class Simulator:
             self.kernel_settings,
             t,
             self.recorder.rows,
-            k,
+            row,
         )
         if diverged >= 0:
             self._diverged(diverged, t + h)
+
+    def _patient_fault(self, joint: int, t: float, patient: np.ndarray) -> None:
+        name = self.exo.joint_names[joint]
+        raise SimulationError(
+            f"joint {name!r}: the patient model's torque is {float(patient[joint])!r} at "
+            f"t = {t:.4f} s ({type(self.patient).__name__})",
+            joint=name,
+            time=t,
+        )
 
     def _check_springs(self, failed: int, t: float) -> None:
         if failed >= 0:
