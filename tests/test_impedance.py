@@ -196,3 +196,23 @@ def test_reaching_demo_never_visits_the_rigid_end(exo):
     log = sim.run()
     assert float(log.stiffness.max()) < 1e4
     assert log.metrics["cartesian_stiffness_log_error_median"] <= math.log(4.0)
+
+
+def test_cuff_damping_cap_bounds_each_link_and_keeps_the_matrix_passive(exo):
+    """cap_damping: every D_ii <= DAMPED_FREQUENCY * I_ii of the exoskeleton's own links, D
+    stays symmetric PSD, and a joint already under its cap keeps its damping."""
+    from exo_vsa.allocation.damping import DAMPED_FREQUENCY, cap_damping, modal_damping
+    from exo_vsa.sim.impedance import link_inertia
+
+    coupling = exo.coupling
+    q = exo.neutral()
+    links = link_inertia(coupling, coupling.model.createData(), q)
+    welded = pin.crba(exo.model, exo.model.createData(), q)
+    damping = modal_damping(np.diag(np.full(4, 300.0)), 0.5 * (welded + welded.T), 0.5)
+    capped = cap_damping(damping, links)
+    assert np.all(np.diag(capped) <= DAMPED_FREQUENCY * np.diag(links) * (1 + 1e-12))
+    assert np.allclose(capped, capped.T)
+    assert np.linalg.eigvalsh(capped).min() >= -1e-12
+    under = np.diag(damping) <= DAMPED_FREQUENCY * np.diag(links)
+    assert under.any() and np.allclose(np.diag(capped)[under], np.diag(damping)[under])
+    assert np.diag(links)[3] < 0.5 * welded[3, 3]  # the arm is most of the elbow's inertia

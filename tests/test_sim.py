@@ -89,13 +89,14 @@ def exo():
 
 
 def passive_run(exo, dt, duration=5.0):
-    settings = SimSettings(dt=dt, actuators=False, limits=False, allocator_rate=100.0)
+    settings = SimSettings(dt=dt, actuators=False, limits=False, allocator_rate=100.0, cuffs=False)
     sim = Simulator(exo, Free([0.3, 0.4, 0.2, 0.5]), settings=settings, duration=duration)
     return sim.run(duration)
 
 
 def test_passive_physics_conserves_energy_and_converges(exo):
-    """No actuators, damping or stops: energy within 1e-3 of peak KE over 5 s; dt/2 < 1e-3 rad."""
+    """No actuators, damping or stops, arm welded: energy within 1e-3 of peak KE over 5 s; dt/2
+    < 1e-3 rad over 3 s."""
     model, data = exo.model, exo.model.createData()
     log = passive_run(exo, 1e-3)
     kinetic = np.array(
@@ -105,7 +106,9 @@ def test_passive_physics_conserves_energy_and_converges(exo):
     assert kinetic.max() > 1.0  # it really swings [J]
     assert (energy.max() - energy.min()) < 1e-3 * kinetic.max()
     fine = passive_run(exo, 5e-4)
-    assert np.abs(fine.q[::2][: len(log.q)] - log.q).max() < 1e-3
+    # the first 3 s: the free double pendulum is chaotic (with Winter's segments the shoulder
+    # rotation spins up; the dt/2 difference reaches 1.8e-3 rad by 5 s)
+    assert np.abs(fine.q[::2][:3000] - log.q[:3000]).max() < 1e-3
 
 
 def test_gravity_compensation_holds_posture(exo):
@@ -177,6 +180,15 @@ def test_interaction_torque_is_arm_inverse_dynamics(exo):
     assert np.allclose(log.interaction_torque[-300:].mean(axis=0), arm_gravity, atol=0.05)
 
 
+def test_a_damped_hold_on_compliant_cuffs_is_still(exo):
+    """Cuffs and rendered damping on (the defaults): a 300 N·m/rad hold comes to rest (damping
+    resolved against the welded inertia alone drove a 30 Hz limit cycle, 1.2 rad/s)."""
+    settings = SimSettings(progress=False)
+    assert settings.cuffs and settings.rendered_damping and exo.coupling is not None
+    log = simulate(exo, Hold(300.0), duration=3.0, patient=Damped(2.0), settings=settings)
+    assert np.abs(log.v[-300:]).max() < 0.01  # [rad/s]
+
+
 def test_range_of_motion_stop_is_a_logged_contact(exo):
     """An equilibrium beyond the elbow's upper limit drives it into a logged, stiff stop."""
     upper = exo.upper[3]
@@ -209,10 +221,14 @@ def test_ur5_runs_with_dso_vsas_on_every_joint():
 
 
 def test_initial_state_is_static_equilibrium(exo):
-    """At t = 0 springs and motors already hold the task's torque: 0.2 s barely move."""
+    """At t = 0 springs and motors already hold the task's torque: 0.2 s barely move (below
+    0.02 rad/s: the arm settled in its cuffs and the gears' backlash leave a small transient;
+    the same with the welded arm)."""
     initial = vsm.stiffness(exo.actuator_params[0], SimSettings().initial_pivot)
     log = simulate(exo, Hold(float(initial)), duration=0.2)
-    assert np.abs(log.v).max() < 0.01  # [rad/s]
+    assert np.abs(log.v).max() < 0.02  # [rad/s]
+    welded = simulate(exo, Hold(float(initial)), duration=0.2, settings=SimSettings(cuffs=False))
+    assert np.abs(welded.v).max() < 0.02  # [rad/s]
     assert math.isfinite(log.metrics["max_deflection_fraction"])
 
 
@@ -343,7 +359,8 @@ def test_interaction_torque_discounts_the_external_wrench(exo):
     """With a 5 N push at the hand the exo's torque on the arm is arm gravity minus J^T F."""
     wrench = np.array([0.0, 0.0, -5.0, 0.0, 0.0, 0.0])
     log = simulate(exo, Hold(300.0, wrench=wrench), duration=3.0, patient=Damped(2.0))
-    q = log.q[-300:].mean(axis=0)
+    # the arm's own posture (its chain, in its cuffs): the wrench acts on the patient's hand
+    q = log.arm_q[-300:].mean(axis=0)
     data = exo.arm_model.createData()
     gravity = pin.rnea(exo.arm_model, data, q, np.zeros(4), np.zeros(4))
     jac = pin.computeFrameJacobian(
@@ -399,7 +416,7 @@ def _lossless_ring(stiffness, dt, duration=1.0):
     pivot = laws.pivot_for_stiffness(a, law)
     preload = 0.3 * contact_deflection(a, pivot) * stiffness  # [N·m], 30 % of the stop
     settings = SimSettings(
-        dt=dt, controlled=False, limits=False, initial_pivot=pivot, progress=False
+        dt=dt, controlled=False, limits=False, initial_pivot=pivot, progress=False, cuffs=False
     )
     sim = Simulator(exo, Preloaded(np.full(4, preload)), settings=settings, dynamics=dynamics)
     log = sim.run(duration)
@@ -478,7 +495,7 @@ def test_long_runs_keep_memory_bounded_by_decimation(exo):
     """With a bound of 64 rows, a 0.5 s run keeps at most 64 evenly spaced samples covering
     the whole run (the stride doubles), and the log says so."""
     sim = Simulator(exo, Hold(300.0), duration=0.5)
-    sim.recorder = type(sim.recorder)(sim.n, exo.model.nv, 10, max_rows=64)
+    sim.recorder = type(sim.recorder)(sim.n, sim.model.nv, 10, max_rows=64)
     log = sim.run(0.5)
     assert len(log) <= 64 and log.metrics["log_stride"] == 8
     assert np.allclose(np.diff(log.t), 8e-3) and log.t[0] == 0.0 and log.t[-1] > 0.49

@@ -18,6 +18,15 @@ Above the torque loop's bandwidth (the deflection loop, about 60 s^-1) rendered 
 a stiff joint's link mode (about 11 Hz at 3000 N·m/rad) is not reached by the motors alone.
 :data:`DAMPED_FREQUENCY` caps the modal frequency used for D (so the rendered damping torque
 stays inside what the loop can follow); a mode above it gets proportionally less than zeta.
+
+With compliant cuffs (issue 14) the motors' damping torque acts on the exoskeleton's links,
+which hold the arm only through the cuffs' springs (about 3 kN/m): above the cuff modes the
+damped joint carries the exoskeleton link alone (the elbow's 0.012 kg·m^2 instead of the
+welded 0.089). Resolved against the welded inertia, the elbow's 4.7 N·m·s/rad damped that link
+at 400 s^-1, far past the torque loop and the 40 Hz velocity filter, and with their lag it
+pumped the exoskeleton-on-cuff mode into a 30 Hz limit cycle (1.2 rad/s on a 300 N·m/rad
+hold). :func:`cap_damping` applies the same ceiling to that mode: no joint's damping rate on
+its own link ``D_ii / I_link,ii`` exceeds :data:`DAMPED_FREQUENCY`.
 """
 
 from __future__ import annotations
@@ -58,6 +67,25 @@ def modal_damping(
     return 2.0 * ratio * root @ ((vectors * frequencies) @ vectors.T) @ root
 
 
+def cap_damping(
+    damping: np.ndarray, link_inertia: np.ndarray, ceiling: float = DAMPED_FREQUENCY
+) -> np.ndarray:
+    """``D`` [N·m·s/rad] (n, n) scaled so that ``D_ii <= ceiling * I_ii`` on every joint
+    (module docstring: the cuffs' rule): ``S D S`` with ``S_ii = min(1, sqrt(ceiling I_ii /
+    D_ii))``, which keeps D symmetric positive semi-definite and caps its diagonal exactly.
+
+    Args:
+        damping: Joint damping matrix D [N·m·s/rad] (n, n).
+        link_inertia: Joint-space inertia of the links the motors drive [kg·m^2] (n, n)
+            (the exoskeleton's own, without the arm strapped to it).
+        ceiling: Highest damping rate on a link [s^-1].
+    """
+    diagonal = np.diag(damping)
+    limit = ceiling * np.diag(link_inertia)
+    scale = np.sqrt(np.minimum(1.0, limit / np.maximum(diagonal, 1e-300)))
+    return scale[:, None] * damping * scale[None, :]  # type: ignore[no-any-return]
+
+
 def joint_damping(
     target: ImpedanceTarget,
     stiffness: np.ndarray,
@@ -86,4 +114,4 @@ def joint_damping(
     return modal_damping(stiffness, mass, target.damping_ratio)
 
 
-__all__ = ["DAMPED_FREQUENCY", "joint_damping", "modal_damping"]
+__all__ = ["DAMPED_FREQUENCY", "cap_damping", "joint_damping", "modal_damping"]

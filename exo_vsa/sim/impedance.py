@@ -6,7 +6,10 @@ only its velocity filter and the matrices of the last solve):
 - after every allocator solve, :meth:`RenderedImpedance.update` resolves the target's damping
   (:func:`exo_vsa.allocation.damping.joint_damping`) against the rendered stiffness (the
   springs' plus the active part ``J^T K_a J``) and the joint-space inertia at the posture
-  (Pinocchio ``crba``, the arm included);
+  (Pinocchio ``crba``, the arm included); with compliant cuffs (``coupling``) each joint's
+  damping is then capped by :func:`~exo_vsa.allocation.damping.cap_damping` against the
+  exoskeleton links' own inertia (the motors act on those links, strapped to the arm only
+  through the cuffs' springs);
 - on every control tick, :meth:`RenderedImpedance.torque` reads the modelled output encoders
   (quantised to ``SimSettings.output_encoder_resolution``), differentiates and low-pass filters
   them (first order, ``SimSettings.velocity_cutoff``) and returns the feed-forward torque
@@ -27,12 +30,21 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from exo_vsa.allocation.damping import joint_damping
+from exo_vsa.allocation.damping import cap_damping, joint_damping
 from exo_vsa.sim.kernel import _quantise
 
 if TYPE_CHECKING:
     from exo_vsa.allocation import Allocation, ImpedanceTarget
     from exo_vsa.robot import ExoModel
+    from exo_vsa.robot.coupling import CoupledModel
+
+
+def link_inertia(coupling: CoupledModel, data: pin.Data, q: np.ndarray) -> np.ndarray:
+    """The exoskeleton links' own joint-space inertia [kg·m^2] (n, n) at the encoders' posture
+    ``q`` [rad]: the exoskeleton block of the two-chain model's ``crba`` (the arm at the same
+    angles), without the arm the welded model adds."""
+    full = pin.crba(coupling.model, data, coupling.full_q(q))
+    return 0.5 * (full + full.T)[np.ix_(coupling.exo_v, coupling.exo_v)]  # type: ignore[no-any-return]
 
 
 class RenderedImpedance:
@@ -43,6 +55,8 @@ class RenderedImpedance:
         resolution: Output encoder resolution [rad/pulse] (0: ideal).
         period: Control period [s].
         cutoff: Velocity filter cut-off [Hz].
+        coupling: The two-chain model when the arm is strapped in by compliant cuffs (the
+            simulator's ``coupling``), None when it is welded (no cap on the damping).
 
     Attributes:
         damping: Joint damping matrix of the last solve [N·m·s/rad] (n, n).
@@ -52,8 +66,16 @@ class RenderedImpedance:
         velocity: Filtered encoder velocity [rad/s] (n,).
     """
 
-    def __init__(self, exo: ExoModel, resolution: float, period: float, cutoff: float) -> None:
+    def __init__(
+        self,
+        exo: ExoModel,
+        resolution: float,
+        period: float,
+        cutoff: float,
+        coupling: CoupledModel | None = None,
+    ) -> None:
         self.model, self.data = exo.model, exo.model.createData()
+        self._coupled = None if coupling is None else (coupling, coupling.model.createData())
         self.q_index = np.array(exo.q_indices, dtype=int)
         self.v_index = np.array(exo.v_indices, dtype=int)
         self.frame = exo.hand_frame_id
@@ -81,6 +103,8 @@ class RenderedImpedance:
         mass = pin.crba(self.model, self.data, q)
         mass = 0.5 * (mass + mass.T)[np.ix_(self.v_index, self.v_index)]
         self.damping = joint_damping(target, stiffness, mass, jacobian)
+        if self._coupled is not None:  # the motors damp the exoskeleton's links, not the arm
+            self.damping = cap_damping(self.damping, link_inertia(*self._coupled, q))
 
     def _jacobian(self, q: np.ndarray) -> np.ndarray:
         full = pin.computeFrameJacobian(
@@ -112,4 +136,4 @@ class RenderedImpedance:
         return torque  # type: ignore[no-any-return]
 
 
-__all__ = ["RenderedImpedance"]
+__all__ = ["RenderedImpedance", "link_inertia"]
