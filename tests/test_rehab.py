@@ -49,7 +49,10 @@ def _spasm_run(exo, elbow_stiffness: float, muscle_stiffness: float):  # noqa: A
     elbow asked for ``elbow_stiffness`` [N·m/rad] and the shoulder for 3000; returns the log
     and the peak elbow interaction torque during the spasm [N·m].
 
-    The arm welded (``SimSettings(cuffs=False)``): these tests isolate the drive's stiffness.
+    The arm welded and no rendered damping (``SimSettings(cuffs=False,
+    rendered_damping=False)``): these tests isolate the drive's stiffness (the damped spasms
+    are in ``tests/test_rendering.py``; with issue 12's damping the 40 N·m/rad elbow against
+    the yielding spasm touches its deflection stop for 2 ticks, a 65 N·m peak, an open issue).
     With the cuffs the forearm cuff (about 70 N·m/rad about the elbow) is a spring in series
     and its ~6 Hz mode rings under the 50 ms rise: 21.8 N·m peak at the stiff drive; against
     the yielding spasm the cuff's own compliance lowers the rigid drive's peak to 7.6 N·m."""
@@ -64,7 +67,9 @@ def _spasm_run(exo, elbow_stiffness: float, muscle_stiffness: float):  # noqa: A
     patient = CompositePatient([RelaxedArm(), SpasmEvent(spasm)])
     stiffness = (3000.0, 3000.0, 3000.0, elbow_stiffness)
     task = PassiveROMTask(params=PassiveROMParams(joint_stiffness=stiffness))
-    log = simulate(exo, task, 2.2, patient=patient, settings=SimSettings(cuffs=False))
+    log = simulate(
+        exo, task, 2.2, patient=patient, settings=SimSettings(cuffs=False, rendered_damping=False)
+    )
     during = (log.t >= 1.0) & (log.t <= 2.0)
     return log, float(np.abs(log.interaction_torque[during, 3]).max())
 

@@ -162,6 +162,15 @@ def test_interaction_torque_is_arm_inverse_dynamics(exo):
     assert np.allclose(log.interaction_torque[-300:].mean(axis=0), arm_gravity, atol=0.05)
 
 
+def test_a_damped_hold_on_compliant_cuffs_is_still(exo):
+    """Cuffs and rendered damping on (the defaults): a 300 N·m/rad hold comes to rest (damping
+    resolved against the welded inertia alone drove a 30 Hz limit cycle, 1.2 rad/s)."""
+    settings = SimSettings(progress=False)
+    assert settings.cuffs and settings.rendered_damping and exo.coupling is not None
+    log = simulate(exo, Hold(300.0), duration=3.0, patient=Damped(2.0), settings=settings)
+    assert np.abs(log.v[-300:]).max() < 0.01  # [rad/s]
+
+
 def test_range_of_motion_stop_is_a_logged_contact(exo):
     """An equilibrium beyond the elbow's upper limit drives it into a logged, stiff stop."""
     upper = exo.upper[3]

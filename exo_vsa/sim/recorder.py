@@ -68,6 +68,9 @@ COLUMNS: tuple[Column, ...] = (
     Column("allocator_time", "tick", "s", "wall time of the solve", math.nan),
     Column("tick_time", "tick", "s", "wall time of the tick", math.nan),
     Column("cartesian_stiffness", "matrix", "N/m", "achieved at this solve", math.nan),
+    Column("target_stiffness", "matrix", "N/m", "asked for at this solve (K_d)", math.nan),
+    Column("active_stiffness", "matrix", "N/m", "rendered by the motors (hybrid)", math.nan),
+    Column("rendered_torque", "joint", "N·m", "damping + active torque added to the feed-forward"),
     Column("cuff_force", "cuff", "N", "force on the arm at each cuff, world frame", math.nan),
     Column("cuff_moment", "cuff", "N·m", "moment on the arm at each cuff, world", math.nan),
     Column("cuff_joint_torque", "joint", "N·m", "the cuffs' torque on the arm's joints", math.nan),
@@ -173,7 +176,8 @@ class Recorder:
         out = {column.name: np.array(rows[column.name]) for column in COLUMNS}
         for merged, parts in MERGED.items():
             out[merged] = np.concatenate([out.pop(part) for part in parts], axis=1)
-        out["cartesian_stiffness"] = _forward_fill(out["cartesian_stiffness"])
+        for name in ("cartesian_stiffness", "target_stiffness", "active_stiffness"):
+            out[name] = _forward_fill(out[name])
         return out
 
 

@@ -82,6 +82,7 @@ from exo_vsa.safety.supervisor import Supervisor, SupervisorSettings
 from exo_vsa.sim import kernel
 from exo_vsa.sim.bank import ActuatorBank
 from exo_vsa.sim.cuffs import CuffBank, CuffLimits, CuffParams
+from exo_vsa.sim.impedance import RenderedImpedance
 from exo_vsa.sim.log import SimLog
 from exo_vsa.sim.metrics import finish_log
 from exo_vsa.sim.recorder import Recorder
@@ -127,6 +128,16 @@ class SimSettings:
             200: 44 times the actuator's nominal output speed (4.5 rad/s), unreachable by the
             physical system.
         progress: Show a progress bar; None = only when stderr is a terminal.
+        velocity_cutoff: Cut-off of the first-order filter on the output encoders' difference
+            that the rendered damping reads [Hz]. Default 40 Hz: the 14-bit encoder's 0.38 rad/s
+            steps at 1 kHz are smoothed to about 0.1 rad/s while the lag (4 ms) stays a small
+            phase at the link modes the motors can damp (below ~10 Hz).
+        measured_pivots: Hand the allocator the pivots the motor encoders measure (its
+            linearisation point, rate and envelope bounds); False: its own last command.
+        rendered_damping: Render the targets' damping through the motors (False: the springs
+            alone, for comparisons; a hybrid field's active stiffness is still rendered).
+            With ``cuffs`` each joint's damping is capped by its exoskeleton link's own
+            inertia (:func:`~exo_vsa.allocation.damping.cap_damping`).
         cuffs: True (default): the arm is its own chain, strapped to the exoskeleton by
             compliant cuffs, when the model has one (``exo.coupling``); False: the arm welded
             to the exoskeleton (the rigid model).
@@ -149,12 +160,22 @@ class SimSettings:
     realtime: bool = False
     max_speed: float = 200.0
     progress: bool | None = None
+    velocity_cutoff: float = 40.0
+    measured_pivots: bool = True
+    rendered_damping: bool = True
     cuffs: bool = True
     cuff: CuffParams = CuffParams()
     cuff_limits: CuffLimits = CuffLimits()
 
     def __post_init__(self) -> None:
-        positive = ("dt", "control_period", "allocator_rate", "initial_pivot", "max_speed")
+        positive = (
+            "dt",
+            "control_period",
+            "allocator_rate",
+            "initial_pivot",
+            "max_speed",
+            "velocity_cutoff",
+        )
         others = ("output_encoder_resolution", "limit_stiffness", "limit_damping")
         check_finite_fields(self, 0.0, positive + others, positive=positive)
         if self.motor_encoder_resolution is not None:
@@ -296,6 +317,11 @@ class Simulator:
         self.allocation: Allocation | None = None
         self.recorder = Recorder(self.n, model.nv, math.ceil(duration / s.dt))
         self.failures = self.rejected_targets = 0
+        self.impedance = RenderedImpedance(
+            exo, s.output_encoder_resolution, s.control_period, s.velocity_cutoff, self.coupling
+        )
+        self._pivots = np.empty(self.n)
+        self._rendered = np.zeros(self.n)
         self.timer = StageTimer()
         self._held: tuple[Any, Any] | None = None
         self._dof_names = _dof_names(model)
@@ -478,6 +504,7 @@ class Simulator:
         timer.lap(0)
         sense = k % self.control_every == 0
         q_eq, torque_ff, patient = self._commands(t, row, sense)
+        torque_ff = self._render(q_eq, torque_ff, row, sense)
         if self.faults is not None:
             q_eq, torque_ff, patient = self.faults.apply(self, t, q_eq, torque_ff, patient)
         if self.supervisor is not None:
@@ -511,9 +538,13 @@ class Simulator:
 
     def _allocate(self, t: float, row: int) -> None:
         """One allocator solve; an invalid task target is held and recorded, never raised."""
+        pivots = None
+        if self.settings.measured_pivots and self.settings.actuators:
+            kernel.measured_pivots(self.bank.arrays, self.joints, self._pivots)
+            pivots = self._pivots
         try:
             target = self.task.target(t, self._task_q, self._task_v)
-            allocation = self.allocator.solve(self._task_q, target)
+            allocation = self.allocator.solve(self._task_q, target, pivots)
         except ExoVsaError:
             self.rejected_targets += 1
             self.recorder.columns["allocator_status"][row] = 0.0
@@ -526,6 +557,21 @@ class Simulator:
         columns["allocator_status"][row] = 0.0 if allocation.fallback else 1.0
         columns["allocator_time"][row] = allocation.solve_time
         columns["cartesian_stiffness"][row] = allocation.cartesian_stiffness
+        columns["target_stiffness"][row] = target.cartesian_stiffness
+        columns["active_stiffness"][row] = allocation.active_stiffness
+        if self.settings.rendered_damping:
+            self.impedance.update(self._task_q, target, allocation)
+        else:
+            self.impedance.update(self._task_q, replace(target, damping_ratio=0.0), allocation)
+
+    def _render(self, q_eq: np.ndarray, torque_ff: np.ndarray, row: int, sense: bool) -> np.ndarray:
+        """The task's feed-forward plus what the motors render on top of the springs (damping,
+        active stiffness; :mod:`exo_vsa.sim.impedance`), new on control ticks, held between;
+        the kernel bounds the sum by the allocated envelope (``torque_cut``)."""
+        if sense and self.settings.actuators and self.settings.controlled:
+            self._rendered = self.impedance.torque(self._task_q, q_eq)
+        self.recorder.columns["rendered_torque"][row] = self._rendered
+        return torque_ff + self._rendered
 
     def _commands(
         self, t: float, row: int, sense: bool
