@@ -346,9 +346,9 @@ def markdown(rows: Sequence[dict[str, Any]], wall_s: float | None = None) -> str
         "",
         f"Each scenario: the task without the fault, with the fault and the supervisor off, and "
         f"with the fault and the supervisor on; {DURATION:g} s runs, the fault at "
-        f"{FAULT_TIME:g} s (lasting to the end). Cuff forces [N] are {cuff_label}: estimated "
-        "from the joint torques the exoskeleton applies to the arm over the cuffs' lever arms "
-        "(`exo_vsa.safety.cuffs`, an estimate until the compliant cuffs of issue 14). Limits "
+        f"{FAULT_TIME:g} s (lasting to the end). Cuff forces [N] are {cuff_label}: the "
+        "compliant cuffs' spring-damper forces on the arm (`exo_vsa.sim.cuffs`; for a welded "
+        "arm, the joint torques over the cuffs' lever arms, `exo_vsa.safety.cuffs`). Limits "
         "(ISO/TS 15066 Annex A): upper arm 150 N quasi-static (> 0.5 s) / 300 N transient, "
         "forearm 160 / 320 N. The peaks are the forces the patient felt; *counted* and "
         "*exceeded* count the supervisor-on run, leaving out the samples "
