@@ -23,21 +23,11 @@ def lossless():
     """Dynamics with every friction and damping set to zero."""
     from dataclasses import replace
 
-    m1 = replace(m1_dt50(), viscous_friction=0.0, coulomb_friction=0.0)
+    m1 = m1_dt50()
     # M2 rotor inertia = 2 x M1's zeroes the pos-pivot inertia coupling (J1 n1^2 r/R = J2 n2^2),
     # so the pivot stays put and the elastic energy is a function of theta_pos alone
-    m2 = replace(
-        m2_ec60(), rotor_inertia=2.0 * m1.rotor_inertia, viscous_friction=0.0, coulomb_friction=0.0
-    )
-    return DynamicsParams(
-        motor_1=m1,
-        motor_2=m2,
-        deflection_damping=0.0,
-        pivot_friction=0.0,
-        pivot_viscous=0.0,
-        stop_damping=0.0,
-        damping_time=0.0,
-    ).without_losses()
+    m2 = replace(m2_ec60(), rotor_inertia=2.0 * m1.rotor_inertia)
+    return DynamicsParams(motor_1=m1, motor_2=m2).without_dissipation().without_losses()
 
 
 #: The model without issue 13's losses and limits (gears, backlash, voltage).
@@ -265,21 +255,7 @@ def _generalised_drive(act, rate_pos, current_1, current_2):
 
 def frictionless(dynamics):
     """Every friction and damping off, the issue-13 losses kept as given."""
-    from dataclasses import replace
-
-    return replace(
-        dynamics,
-        motor_1=replace(dynamics.motor_1, viscous_friction=0.0, coulomb_friction=0.0),
-        motor_2=replace(dynamics.motor_2, viscous_friction=0.0, coulomb_friction=0.0),
-        ring_coulomb=0.0,
-        ring_viscous=0.0,
-        sun_coulomb=0.0,
-        sun_viscous=0.0,
-        deflection_damping=0.0,
-        damping_time=0.0,
-        pivot_friction=0.0,
-        pivot_viscous=0.0,
-    )
+    return dynamics.without_dissipation()
 
 
 def test_output_power_is_bounded_by_the_rated_motor_power():

@@ -373,25 +373,14 @@ def _lossless_ring(stiffness, dt, duration=1.0):
     """Energy [J] over time of the exo's springs ringing without any dissipation (no gravity,
     motors unpowered and frictionless, no spring or structural damping) at one joint
     stiffness [N·m/rad], and the elbow's deflection."""
-    from dataclasses import replace
 
-    from exo_vsa.actuator import DynamicsParams, laws, m1_dt50, m2_ec60
+    from exo_vsa.actuator import DynamicsParams, laws
     from exo_vsa.actuator.kernels import contact_deflection
     from exo_vsa.actuator.records import mass_matrix, pack_actuator
 
     exo = load_exoskeleton()
     exo.model.gravity = pin.Motion.Zero()
-    lossless = {"viscous_friction": 0.0, "coulomb_friction": 0.0}
-    dynamics = replace(
-        DynamicsParams(
-            motor_1=replace(m1_dt50(), **lossless),
-            motor_2=replace(m2_ec60(), **lossless),
-            deflection_damping=0.0,
-            damping_time=0.0,
-            pivot_friction=0.0,
-            pivot_viscous=0.0,
-        ).without_losses()
-    )
+    dynamics = DynamicsParams().without_dissipation().without_losses()
     params = exo.actuator_params[0]
     a = pack_actuator(params, dynamics)
     law = laws.law_for_series(a, stiffness)

@@ -146,6 +146,25 @@ class DynamicsParams:
         if not 0.0 < self.gear_efficiency <= 1.0:
             raise ParameterError("gear_efficiency", self.gear_efficiency, "a value in (0, 1]")
 
+    def without_dissipation(self) -> DynamicsParams:
+        """A copy with every friction and damping term zero (motors, gears, deflection,
+        structure, hard stop, pivot): energy tests of the mechanism. The efficiency, backlash
+        and voltage limits stay; :meth:`without_losses` removes them."""
+        return replace(
+            self,
+            motor_1=replace(self.motor_1, viscous_friction=0.0, coulomb_friction=0.0),
+            motor_2=replace(self.motor_2, viscous_friction=0.0, coulomb_friction=0.0),
+            ring_coulomb=0.0,
+            ring_viscous=0.0,
+            sun_coulomb=0.0,
+            sun_viscous=0.0,
+            deflection_damping=0.0,
+            damping_time=0.0,
+            stop_damping=0.0,
+            pivot_friction=0.0,
+            pivot_viscous=0.0,
+        )
+
     def without_losses(self) -> DynamicsParams:
         """A copy with issue 13's losses and limits switched off: lossless gears
         (``gear_efficiency = 1``), no gear friction, no backlash, drivers without a voltage
