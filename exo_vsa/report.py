@@ -8,12 +8,13 @@ figure's caption (:data:`CAPTIONS`, shown under it in the run report) says what 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from exo_vsa.plotting import pyplot, save
+from exo_vsa.plotting import ENVELOPE_POINTS, draw_all, envelope, margins, pyplot, save
 
 #: What each figure shows, by file name (the run report prints it under the picture).
 CAPTIONS: dict[str, str] = {
@@ -46,15 +47,100 @@ TUNNEL_WALL_FORCE = 10.0
 
 
 def _figure(rows: int, title: str) -> tuple[Any, Any]:
+    """A column of ``rows`` axes sharing time, laid out by fixed margins (cheap to draw)."""
     fig, axes = pyplot().subplots(
         rows, 1, figsize=(9, 2.2 * rows + 0.8), sharex=True, squeeze=False
     )
     fig.suptitle(title)
+    margins(fig, left=1.1, top=0.5, bottom=0.5, hspace=0.15)
     return fig, axes[:, 0]
 
 
+def _line(ax: Any, t: np.ndarray, y: np.ndarray, *style: str, **kwargs: Any) -> Any:
+    """``ax.plot`` of a time series by its envelope (:func:`exo_vsa.plotting.envelope`)."""
+    return ax.plot(*envelope(t, y), *style, **kwargs)[0]
+
+
+def plot_joints(log: Any, directory: Path, q_index: list[int]) -> Path:
+    """``joints.png``: joint angles [deg] against the reference and the equilibrium."""
+    t, names, q = log.t, log.joint_names, log.q[:, q_index]
+    fig, axes = _figure(len(names), f"{log.task}: joint angles")
+    for i, ax in enumerate(axes):
+        _line(ax, t, np.degrees(q[:, i]), label="q")
+        if np.isfinite(log.q_ref[:, i]).any():
+            _line(ax, t, np.degrees(log.q_ref[:, i]), "--", label="reference")
+        _line(ax, t, np.degrees(log.q_eq[:, i]), ":", label="equilibrium q_eq")
+        ax.set_ylabel(f"{names[i]}\n[deg]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    return save(fig, directory / "joints.png", tight=False)
+
+
+def plot_stiffness(log: Any, directory: Path) -> Path:
+    """``stiffness.png``: allocated joint stiffness [N·m/rad] (log scale) and pivots [mm]."""
+    t, names = log.t, log.joint_names
+    fig, axes = _figure(2, f"{log.task}: stiffness and pivot")
+    for i, name in enumerate(names):
+        _line(axes[0], t, log.stiffness[:, i], label=name)
+        _line(axes[1], t, log.pivot[:, i] * 1e3, label=name)
+    axes[0].set_yscale("log")
+    axes[0].set_ylabel("allocated stiffness\n[N·m/rad]")
+    axes[1].set_ylabel("pivot position\n[mm]")
+    axes[0].legend(fontsize=8)
+    for ax in axes:
+        ax.grid(alpha=0.3, which="both")
+    axes[-1].set_xlabel("time [s]")
+    return save(fig, directory / "stiffness.png", tight=False)
+
+
+def plot_torques(log: Any, directory: Path) -> Path:
+    """``torques.png``: spring, feed-forward and patient torques on the links [N·m]."""
+    t, names = log.t, log.joint_names
+    fig, axes = _figure(len(names), f"{log.task}: torques on the links")
+    for i, ax in enumerate(axes):
+        _line(ax, t, log.spring_torque[:, i], label="actuator (spring)")
+        _line(ax, t, log.torque_ff[:, i], "--", label="feed-forward command")
+        _line(ax, t, log.patient_torque[:, i], ":", label="patient")
+        ax.set_ylabel(f"{names[i]}\n[N·m]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    return save(fig, directory / "torques.png", tight=False)
+
+
+def plot_interaction(log: Any, directory: Path) -> Path:
+    """``interaction.png``: interaction torque, exoskeleton on the arm, per joint [N·m]."""
+    fig, axes = _figure(1, f"{log.task}: interaction torque (exoskeleton on the arm)")
+    for i, name in enumerate(log.joint_names):
+        _line(axes[0], log.t, log.interaction_torque[:, i], label=name)
+    axes[0].set_ylabel("interaction torque [N·m]")
+    axes[0].set_xlabel("time [s]")
+    axes[0].legend(fontsize=8)
+    axes[0].grid(alpha=0.3)
+    return save(fig, directory / "interaction.png", tight=False)
+
+
+def plot_hand(log: Any, directory: Path) -> Path:
+    """``hand.png``: hand position [m] against the reference, per axis, over time."""
+    fig, axes = _figure(3, f"{log.task}: hand position")
+    for k, label in enumerate("xyz"):
+        _line(axes[k], log.t, log.hand_position[:, k], label="hand")
+        if np.isfinite(log.hand_ref[:, k]).any():
+            _line(axes[k], log.t, log.hand_ref[:, k], "--", label="reference")
+        axes[k].set_ylabel(f"{label} [m]")
+        axes[k].grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    return save(fig, directory / "hand.png", tight=False)
+
+
 def plot_run(
-    log: Any, directory: str | Path, exo: Any | None = None, task: Any | None = None
+    log: Any,
+    directory: str | Path,
+    exo: Any | None = None,
+    task: Any | None = None,
+    workers: int | None = None,
 ) -> list[Path]:
     """Write the run's plots into ``directory``; returns the paths.
 
@@ -72,79 +158,31 @@ def plot_run(
         directory: Output folder (created).
         exo: The simulated :class:`~exo_vsa.robot.ExoModel` (joint indices of ``q``).
         task: The task object that ran (its stiffness history, a tunnel's geometry).
+        workers: Processes drawing the figures (:func:`exo_vsa.plotting.draw_all`; default
+            two where the platform forks).
     """
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
-    t, names = log.t, log.joint_names
-    n = len(names)
-    q_idx = list(exo.q_indices) if exo is not None else list(range(n))
-    q = log.q[:, q_idx]
-    written = []
-
-    fig, axes = _figure(n, f"{log.task}: joint angles")
-    for i, ax in enumerate(axes):
-        ax.plot(t, np.degrees(q[:, i]), label="q")
-        if np.isfinite(log.q_ref[:, i]).any():
-            ax.plot(t, np.degrees(log.q_ref[:, i]), "--", label="reference")
-        ax.plot(t, np.degrees(log.q_eq[:, i]), ":", label="equilibrium q_eq")
-        ax.set_ylabel(f"{names[i]}\n[deg]")
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper right", fontsize=8)
-    axes[-1].set_xlabel("time [s]")
-    written.append(save(fig, out / "joints.png"))
-
-    fig, axes = _figure(2, f"{log.task}: stiffness and pivot")
-    for i in range(n):
-        axes[0].semilogy(t, log.stiffness[:, i], label=names[i])
-        axes[1].plot(t, log.pivot[:, i] * 1e3, label=names[i])
-    axes[0].set_ylabel("allocated stiffness\n[N·m/rad]")
-    axes[1].set_ylabel("pivot position\n[mm]")
-    axes[0].legend(fontsize=8)
-    for ax in axes:
-        ax.grid(alpha=0.3, which="both")
-    axes[-1].set_xlabel("time [s]")
-    written.append(save(fig, out / "stiffness.png"))
-
-    fig, axes = _figure(n, f"{log.task}: torques on the links")
-    for i, ax in enumerate(axes):
-        ax.plot(t, log.spring_torque[:, i], label="actuator (spring)")
-        ax.plot(t, log.torque_ff[:, i], "--", label="feed-forward command")
-        ax.plot(t, log.patient_torque[:, i], ":", label="patient")
-        ax.set_ylabel(f"{names[i]}\n[N·m]")
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper right", fontsize=8)
-    axes[-1].set_xlabel("time [s]")
-    written.append(save(fig, out / "torques.png"))
-
-    fig, axes = _figure(1, f"{log.task}: interaction torque (exoskeleton on the arm)")
-    for i in range(n):
-        axes[0].plot(t, log.interaction_torque[:, i], label=names[i])
-    axes[0].set_ylabel("interaction torque [N·m]")
-    axes[0].set_xlabel("time [s]")
-    axes[0].legend(fontsize=8)
-    axes[0].grid(alpha=0.3)
-    written.append(save(fig, out / "interaction.png"))
-
-    written.append(plot_allocator(log, out))
-
-    fig, axes = _figure(3, f"{log.task}: hand position")
-    for k, label in enumerate("xyz"):
-        axes[k].plot(t, log.hand_position[:, k], label="hand")
-        if np.isfinite(log.hand_ref[:, k]).any():
-            axes[k].plot(t, log.hand_ref[:, k], "--", label="reference")
-        axes[k].set_ylabel(f"{label} [m]")
-        axes[k].grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
-    axes[-1].set_xlabel("time [s]")
-    written.append(save(fig, out / "hand.png"))
-    written.append(plot_hand_path(log, out, task))
+    n = len(log.joint_names)
+    q_index = list(exo.q_indices) if exo is not None else list(range(n))
+    jobs: list[Callable[[], list[Path]]] = [
+        lambda: [plot_joints(log, out, q_index)],
+        lambda: [plot_stiffness(log, out)],
+        lambda: [plot_torques(log, out)],
+        lambda: [plot_interaction(log, out)],
+        lambda: [plot_allocator(log, out)],
+        lambda: [plot_hand(log, out)],
+        lambda: [plot_hand_path(log, out, task)],
+    ]
     if getattr(task, "stiffness_history", None):
-        written.append(plot_aan_stiffness(log, task, out))
-    written.extend(plot_cuffs(log, out))
-    ellipses = plot_stiffness_ellipses(log, out / "stiffness_ellipses.png")
-    if ellipses is not None:
-        written.append(ellipses)
-    return written
+        jobs.append(lambda: [plot_aan_stiffness(log, task, out)])
+    jobs.append(lambda: plot_cuffs(log, out))
+    jobs.append(lambda: _optional(plot_stiffness_ellipses(log, out / "stiffness_ellipses.png")))
+    return draw_all(jobs, workers)
+
+
+def _optional(path: Path | None) -> list[Path]:
+    return [] if path is None else [path]
 
 
 #: Planes the ellipses are drawn in: (name, axis indices) of the world frame.
@@ -203,7 +241,8 @@ def plot_stiffness_ellipses(log: Any, path: str | Path, moments: int = 4) -> Pat
                 factor = float(np.exp(np.median(miss))) if miss.size else 1.0
                 ax.set_title(f"t = {log.t[k]:.2f} s, miss x{factor:.2f}", fontsize=9)
     axes[0, 0].legend(fontsize=7)
-    return save(fig, Path(path))
+    margins(fig, left=0.55, right=0.15, top=0.75, bottom=0.5, hspace=0.75, wspace=0.55)
+    return save(fig, Path(path), tight=False)
 
 
 def plot_allocator(log: Any, directory: Path) -> Path:
@@ -240,7 +279,8 @@ def plot_allocator(log: Any, directory: Path) -> Path:
         ax.set_ylabel("count [-]")
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
-    return save(fig, directory / "allocator.png")
+    margins(fig, left=0.75, top=0.55, bottom=0.95, wspace=0.75)
+    return save(fig, directory / "allocator.png", tight=False)
 
 
 def _tunnel_geometry(task: Any) -> tuple[np.ndarray, np.ndarray, float] | None:
@@ -258,8 +298,10 @@ def plot_hand_path(log: Any, directory: Path, task: Any | None = None) -> Path:
     (forward, up) [mm] relative to the reference's start, with the reference and, for a
     haptic tunnel, its walls (the offset where it pushes back with :data:`TUNNEL_WALL_FORCE`)."""
     plt = pyplot()
-    hand = np.asarray(log.hand_position, dtype=float)
-    reference = np.asarray(log.hand_ref, dtype=float)
+    # every stride-th sample: a 1 kHz path is smooth far below a pixel at that spacing
+    stride = max(1, len(log.t) // ENVELOPE_POINTS)
+    hand = np.asarray(log.hand_position, dtype=float)[::stride]
+    reference = np.asarray(log.hand_ref, dtype=float)[::stride]
     has_ref = bool(np.isfinite(reference).all(axis=1).any())
     origin = reference[np.isfinite(reference).all(axis=1)][0] if has_ref else hand[0]
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.6))
@@ -294,7 +336,8 @@ def plot_hand_path(log: Any, directory: Path, task: Any | None = None) -> Path:
             ha="center",
             fontsize=8,
         )
-    return save(fig, directory / "hand_path.png", caption_lines=int(tunnel is not None))
+    margins(fig, left=0.8, top=0.55, bottom=0.55 + 0.25 * (tunnel is not None), wspace=0.9)
+    return save(fig, directory / "hand_path.png", tight=False)
 
 
 def plot_aan_stiffness(log: Any, task: Any, directory: Path) -> Path:
@@ -310,7 +353,8 @@ def plot_aan_stiffness(log: Any, task: Any, directory: Path) -> Path:
         sym = 0.5 * (stiffness[finite] + np.swapaxes(stiffness[finite], 1, 2))
         eig = np.linalg.eigvalsh(sym)
         for k, name in enumerate(("softest", "middle", "stiffest")):
-            ax.semilogy(
+            _line(
+                ax,
                 log.t[finite],
                 np.clip(eig[:, k], 1e-1, None),
                 lw=0.8,
@@ -321,7 +365,8 @@ def plot_aan_stiffness(log: Any, task: Any, directory: Path) -> Path:
     ax.set_title(f"{log.task}: assist-as-needed stiffness")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
-    return save(fig, directory / "aan_stiffness.png")
+    margins(fig, left=0.9, top=0.45, bottom=0.55)
+    return save(fig, directory / "aan_stiffness.png", tight=False)
 
 
 def plot_actuator(
@@ -438,11 +483,11 @@ def plot_cuffs(log: Any, directory: str | Path) -> list[Path]:
     quasi, transient = dict(limits.quasi_static), dict(limits.transient)
     fig, axes = _figure(2, f"{log.task}: cuff forces on the arm")
     for c, name in enumerate(("upper_arm", "forearm")):
-        line = axes[0].plot(log.t, np.linalg.norm(force[:, c], axis=1), label=name)[0]
+        line = _line(axes[0], log.t, np.linalg.norm(force[:, c], axis=1), label=name)
         colour = line.get_color()
         axes[0].axhline(quasi[name], color=colour, ls="--", lw=0.8, label=f"{name} quasi-static")
         axes[0].axhline(transient[name], color=colour, ls=":", lw=0.8, label=f"{name} transient")
-        axes[1].plot(log.t, np.linalg.norm(moment[:, c], axis=1), label=name)
+        _line(axes[1], log.t, np.linalg.norm(moment[:, c], axis=1), label=name)
     peak = float(np.nanmax(np.linalg.norm(force, axis=2)))
     # the quasi-static limits always in view, the transient ones when the force comes near
     axes[0].set_ylim(0.0, max(1.2 * peak, 1.1 * max(quasi.values())))
@@ -452,4 +497,4 @@ def plot_cuffs(log: Any, directory: str | Path) -> list[Path]:
     for ax in axes:
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("time [s]")
-    return [save(fig, Path(directory) / "cuffs.png")]
+    return [save(fig, Path(directory) / "cuffs.png", tight=False)]
