@@ -1,0 +1,48 @@
+"""Tests of the shared plotting helpers: the envelope keeps every extreme, workers match."""
+
+import numpy as np
+
+from exo_vsa import plotting
+
+
+def test_envelope_keeps_every_peak_in_time_order():
+    """A one-sample spike and dip survive the reduction; times stay increasing; the size is
+    about the requested number of points; a short series comes back unchanged."""
+    rng = np.random.default_rng(3)
+    t = np.arange(10_001) * 1e-3
+    y = np.sin(7.0 * t) + 0.01 * rng.standard_normal(t.size)
+    y[5003], y[812] = 9.0, -4.0
+    t_out, y_out = plotting.envelope(t, y, points=1000)
+    assert y_out.max() == 9.0 and y_out.min() == -4.0
+    assert 900 <= t_out.size <= 1100
+    assert np.all(np.diff(t_out) > 0.0)
+    assert np.array_equal(np.interp(t_out, t, y), y_out)  # every kept point is a sample
+    short_t, short_y = plotting.envelope(t[:50], y[:50], points=1000)
+    assert short_t is not None and np.array_equal(short_y, y[:50])
+
+
+def test_envelope_keeps_a_gap():
+    """A NaN sample (a gap in the line) is kept, not bridged."""
+    t = np.arange(5000, dtype=float)
+    y = np.cos(t / 300.0)
+    y[2501] = np.nan
+    _, y_out = plotting.envelope(t, y, points=500)
+    assert np.isnan(y_out).sum() == 1
+
+
+def test_workers_draw_the_same_files(tmp_path):
+    """The forked workers write every job's file and return the paths in job order."""
+
+    def job(name):
+        def draw():
+            plt = plotting.pyplot()
+            fig, ax = plt.subplots()
+            ax.plot([0, 1], [0, 1])
+            return [plotting.save(fig, tmp_path / name)]
+
+        return draw
+
+    names = [f"f{k}.png" for k in range(3)]
+    paths = plotting.draw_all([job(n) for n in names], workers=2)
+    assert [p.name for p in paths] == names
+    assert all((tmp_path / n).read_bytes()[:4] == b"\x89PNG" for n in names)
