@@ -130,6 +130,22 @@ NUMERIC_KINDS, TEXT_KINDS = "biuf", "U"
 _TMP_SUFFIX = ".tmp"
 
 
+#: zlib level of ``log.npz``: level 1 compresses a reaching log as well as numpy's default
+#: (6.97 against 6.94 MB for 13.5 MB of arrays) in 0.20 s instead of 0.32 s.
+NPZ_COMPRESSION = 1
+
+
+def write_npz(file: BinaryIO, arrays: dict[str, Any]) -> None:
+    """Write ``arrays`` as an ``.npz`` archive (the format of ``numpy.savez_compressed``, read
+    by ``numpy.load``), deflated at :data:`NPZ_COMPRESSION`; no pickled objects."""
+    with zipfile.ZipFile(
+        file, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=NPZ_COMPRESSION, allowZip64=True
+    ) as archive:
+        for name, value in arrays.items():
+            with archive.open(name + ".npy", "w", force_zip64=True) as member:
+                np.lib.format.write_array(member, np.asanyarray(value), allow_pickle=False)
+
+
 @dataclass
 class SimLog:
     """Named arrays over time plus metadata and metrics (see the module docstring).
@@ -219,7 +235,7 @@ class SimLog:
         )
         with deferred_signals():
             _remove_stale_temporaries(out)
-            _replace_atomically(log_path, lambda f: np.savez_compressed(f, **contents), save_id)
+            _replace_atomically(log_path, lambda f: write_npz(f, contents), save_id)
             _replace_atomically(metrics_path, lambda f: f.write(metrics_text.encode()), save_id)
         return log_path, metrics_path
 
