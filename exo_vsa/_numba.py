@@ -54,15 +54,21 @@ def sources_digest() -> str:
     return digest.hexdigest()[:16]
 
 
-def cache_dir() -> Path:
-    """The kernels' cache folder for the current sources."""
+def cache_root() -> Path:
+    """exo_vsa's cache folder: ``$NUMBA_CACHE_DIR`` or ``$XDG_CACHE_HOME`` (else ``~/.cache``,
+    else the temporary folder), then ``exo_vsa``."""
     base = os.environ.get("NUMBA_CACHE_DIR") or os.environ.get("XDG_CACHE_HOME")
     if not base:
         try:
             base = str(Path.home() / ".cache")
         except RuntimeError:  # no home directory
             base = tempfile.gettempdir()
-    return Path(base) / "exo_vsa" / f"numba-{sources_digest()}"
+    return Path(base) / "exo_vsa"
+
+
+def cache_dir() -> Path:
+    """The kernels' cache folder for the current sources."""
+    return cache_root() / f"numba-{sources_digest()}"
 
 
 class _ExoVsaCacheLocator(caching.UserProvidedCacheLocator):
@@ -124,6 +130,7 @@ def field_names(dtype: np.dtype) -> tuple[str, ...]:
 __all__ = [
     "KERNEL_SOURCES",
     "cache_dir",
+    "cache_root",
     "cache_is_warm",
     "field_names",
     "jit_disabled",

@@ -294,3 +294,38 @@ def test_limit_arrays_are_read_only(exo):
     q = exo.neutral()
     q[0] = 1.0
     assert exo.neutral()[0] != 1.0
+
+
+def test_fitted_urdf_is_cached_and_read_back_without_yourdfpy(tmp_path, monkeypatch):
+    """The fit is written to the cache once; a fresh process reads the same texts back without
+    importing yourdfpy (0.5 s of trimesh and scipy); a damaged entry is fitted again; another
+    body size is another entry."""
+    import subprocess
+    import sys
+
+    from exo_vsa.robot import Anthropometry
+    from exo_vsa.robot import loader
+
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    text = loader.default_urdf_path().read_text()
+    fresh = loader.fitted_urdf(text, Anthropometry(), True)
+    entries = list((tmp_path / "exo_vsa" / "fitted").iterdir())
+    assert len(entries) == 1 and fresh[1] is not None
+    script = (
+        "import sys; from exo_vsa.robot import loader, Anthropometry;"
+        "text = loader.default_urdf_path().read_text();"
+        "xml, arm = loader.fitted_urdf(text, Anthropometry(), True);"
+        "print(int('yourdfpy' in sys.modules), len(xml), len(arm))"
+    )
+    env = {**__import__("os").environ, "XDG_CACHE_HOME": str(tmp_path)}
+    env.pop("NUMBA_CACHE_DIR", None)
+    out = subprocess.run(
+        [sys.executable, "-c", script], env=env, capture_output=True, text=True, check=True
+    )
+    assert out.stdout.split() == ["0", str(len(fresh[0])), str(len(fresh[1]))]
+    entries[0].write_text("{not json")
+    assert loader.fitted_urdf(text, Anthropometry(), True) == fresh
+    taller = loader.fitted_urdf(text, Anthropometry(height=1.9), True)
+    assert taller[0] != fresh[0]
+    assert len(list((tmp_path / "exo_vsa" / "fitted").iterdir())) == 2

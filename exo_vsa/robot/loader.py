@@ -9,7 +9,11 @@ patient); each call builds fresh Pinocchio models (about a millisecond for the e
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import hashlib
+import importlib.metadata
+import json
 import os
 import sys
 from collections.abc import Sequence
@@ -21,9 +25,10 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from exo_vsa._numba import cache_root
 from exo_vsa.actuator import DSOVSAParams
 from exo_vsa.exceptions import ParameterError, URDFError
-from exo_vsa.robot import fit
+from exo_vsa.robot import anthropometry, fit
 from exo_vsa.robot.coupling import CoupledModel, build_coupled_model
 from exo_vsa.robot.model import ExoModel
 from exo_vsa.robot.patient import Anthropometry
@@ -126,6 +131,46 @@ def _leaf_link(checked: CheckedURDF) -> str:
     return max(reversed(leaves), key=depth) if leaves else checked.links[-1]
 
 
+def _fit_key(text: str, patient: Anthropometry, attach_arm: bool) -> str:
+    """The fitted URDF's cache key: its input, the body size, and the code that fits it."""
+    digest = hashlib.sha256()
+    for part in (text, repr(patient), repr(attach_arm), importlib.metadata.version("yourdfpy")):
+        digest.update(part.encode())
+        digest.update(b"\0")
+    for module in (fit, anthropometry):
+        digest.update(Path(module.__file__ or "").read_bytes())
+    return digest.hexdigest()[:32]
+
+
+def fitted_urdf(text: str, patient: Anthropometry, attach_arm: bool) -> tuple[str, str | None]:
+    """``(fitted, arm)``: :func:`exo_vsa.robot.fit.fit_urdf` of ``text`` (already checked) and,
+    with ``attach_arm``, :func:`~exo_vsa.robot.fit.arm_only_urdf` of it (else None), kept on
+    disk.
+
+    Both edit the URDF with yourdfpy, whose import (trimesh, scipy.spatial) costs about 0.5 s
+    a process; the pair is cached in ``cache_root()/fitted`` under a hash of the input, the body
+    size, yourdfpy's version and the fitting code (:mod:`exo_vsa.robot.fit` and
+    :mod:`exo_vsa.robot.anthropometry`), so a run with the same inputs reads it back instead.
+    Cached texts go through the guard (:func:`check_urdf`) like any URDF; an unreadable or
+    refused entry is fitted again. A cache that cannot be written is skipped.
+    """
+    path = cache_root() / "fitted" / f"{_fit_key(text, patient, attach_arm)}.json"
+    with contextlib.suppress(OSError, ValueError, KeyError, TypeError, URDFError):
+        cached = json.loads(path.read_text(encoding="utf-8"))
+        xml, arm = str(cached["xml"]), cached["arm_xml"]
+        for part in (xml, arm) if arm is not None else (xml,):
+            check_urdf(str(part), None, ())
+        return xml, None if arm is None else str(arm)
+    xml = fit.fit_urdf(text, patient, attach_arm=attach_arm)
+    arm_xml = fit.arm_only_urdf(xml) if attach_arm else None
+    with contextlib.suppress(OSError):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        temporary = path.with_suffix(f".{os.getpid()}.tmp")
+        temporary.write_text(json.dumps({"xml": xml, "arm_xml": arm_xml}), encoding="utf-8")
+        os.replace(temporary, path)
+    return xml, arm_xml
+
+
 def _prepare(
     text: str,
     urdf_path: Path | None,
@@ -150,9 +195,7 @@ def _prepare(
         arm_xml, fitted_patient = fit.arm_only_urdf(xml), None
     elif cuffs:
         # fit_urdf reads only the body size (its annotation still names the deprecated alias)
-        xml = fit.fit_urdf(text, patient or Anthropometry(), attach_arm=attach_arm)
-        if attach_arm:
-            arm_xml = fit.arm_only_urdf(xml)
+        xml, arm_xml = fitted_urdf(text, patient or Anthropometry(), attach_arm)
     if checked.transmissions:
         actuated = {t.joint: t.actuator for t in checked.transmissions}
     else:
