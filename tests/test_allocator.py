@@ -153,7 +153,10 @@ def test_solution_matches_independent_scipy_solve(exo):
         assert abs(qp_objective(x_osqp) - minimum) < 1e-6 * max(1.0, abs(minimum))
         regularisation = -expected.w_soft @ x_osqp[:n] + expected.w_prox @ (x_osqp[:n] - 1) ** 2
         reported = qp_objective(x_osqp) + expected.constant - regularisation
-        assert allocation.objective == pytest.approx(reported, rel=1e-9, abs=1e-9)
+        # the stiffness-relative constant ||2 M0^+ - P||^2 hangs on M0's smallest eigenvalue,
+        # whose rounding error is eps ||M0||: the kernel's explicit sums and the reference's
+        # BLAS products differ there by up to ~1e-8 relative (measured 1.8e-9 on one state)
+        assert allocation.objective == pytest.approx(reported, rel=1e-7, abs=1e-9)
 
 
 def test_adapter_reports_failure_and_cold_starts():

@@ -51,8 +51,6 @@ from exo_vsa.allocation.problem import (
     AllocationProblem,
     dense_problem,
     layout,
-    projector_of,
-    stiffness_relative_terms,
 )
 from exo_vsa.allocation.records import (
     command_dtype,
@@ -74,8 +72,6 @@ _isfinite = math.isfinite
 #: also holds what the motors render for a 1 cm offset (a series-elastic drive passes every
 #: motor torque through the spring).
 ACTIVE_RANGE = 0.01
-#: Largest multiplier of a joint's proximal weight (1e-2 x 100 = 1: half steps).
-PROXIMAL_GAIN_MAX = 100.0
 TORQUE_CUT_TOLERANCE = kernel.TORQUE_CUT_TOLERANCE
 #: The arrays of an :class:`Allocation` read from the command record (flags as bool).
 _COMMAND_ARRAYS = ("stiffness", "compliance", "torque", "pivot", "torque_demand")
@@ -404,8 +400,12 @@ class ImpedanceAllocator:
         if w_tau != s["torque_weight"]:  # the torque weight rarely changes between targets
             s["torque_weight"] = w_tau
             self._views["px"][compliance_block(self.n) :] = 2.0 * w_tau
+        swivel = target.swivel_stiffness
+        on = swivel is not None and target.swivel_weight != 0.0 and self.n == 4 and target.rank >= 3
+        s["swivel_target"] = swivel if on else 0.0
+        s["swivel_gain"] = target.swivel_weight
         if self.settings.symmetric_weight > 0.0:
-            self._projector = projector_of(target.sqrt_stiffness)
+            kernel.projector(target.sqrt_stiffness, self._views["projector"])
         self._target = target
 
     def _fill(self, jacobian: np.ndarray, target: ImpedanceTarget) -> None:
@@ -415,13 +415,6 @@ class ImpedanceAllocator:
         if target is not self._target:
             self._load_target(target)
         self.joints["scale"] = self.compliance
-        self._swivel_terms(jacobian[:3], target)
-        if self.settings.symmetric_weight > 0.0:
-            weighted = target.sqrt_stiffness @ jacobian[:3]
-            h2, b2, c2 = stiffness_relative_terms(weighted, self.compliance, self._projector)
-            self._views["symmetric_hessian"][:] = h2
-            self.joints["symmetric_linear"] = b2
-            self._s["symmetric_constant"] = self.settings.symmetric_weight * c2
         kernel.fill(
             self.joints,
             self.actuators,
@@ -432,29 +425,6 @@ class ImpedanceAllocator:
             self._no_wrench if target.wrench is None else target.wrench,
             self._no_torque if target.joint_torque is None else target.joint_torque,
         )
-
-    def _swivel_terms(self, translational: np.ndarray, target: ImpedanceTarget) -> None:
-        """The swivel residual and its gradient (``problem`` module) at ``self.compliance``:
-        ``k_n = sum n_i^2 / c_i`` along the unit null vector ``n`` of the translational
-        Jacobian (3, n). Off (weight 0) without a swivel target, unless K_d holds the hand in
-        all three directions (with a free direction the swivel is not the only motion left,
-        and with ``K_d = 0``, e.g. transparent mode, the patient should move freely), where
-        the null space is not one-dimensional, or near a singularity (no null vector)."""
-        s, joints = self._s, self.joints
-        s["swivel_weight"], s["swivel_residual"] = 0.0, 0.0
-        joints["swivel_gradient"] = 0.0
-        if target.swivel_stiffness is None or target.swivel_weight == 0.0:
-            return
-        if self.n != 4 or target.rank < 3:
-            return
-        _, singular_values, vectors = np.linalg.svd(translational)
-        if not singular_values[-1] > 1e-6 * singular_values[0]:
-            return
-        share = vectors[-1] ** 2 / self.compliance  # n_i^2 k_i [N·m/rad]
-        swivel = float(share.sum())
-        joints["swivel_gradient"] = -share / swivel
-        s["swivel_residual"] = math.log(swivel / target.swivel_stiffness)
-        s["swivel_weight"] = target.swivel_weight
 
     def linearise_at(self, pivot: np.ndarray) -> None:
         """Linearise the next solve (and its rate and envelope bounds) at measured pivots [m]
@@ -467,9 +437,8 @@ class ImpedanceAllocator:
         strokes = self.actuators["stroke"]
         if values.shape != (self.n,) or not ((values > 0.0) & (values < strokes)).all():
             raise ParameterError("pivot", pivot, f"({self.n},) pivots in (0, stroke) [m]")
-        self.compliance = np.array(
-            [laws.compliance(a, p) for a, p in zip(self.actuators, values.tolist(), strict=True)]
-        )
+        self.compliance = np.empty(self.n)
+        kernel.compliances(self.actuators, values, self.compliance)
 
     # -- solve --------------------------------------------------------------------------------
     def solve(
@@ -525,9 +494,6 @@ class ImpedanceAllocator:
             self._physical = cached
         return cached[1]
 
-    def _adapt_proximal(self, compliance: np.ndarray) -> None:
-        _adapt_proximal_gains(self.joints, compliance)
-
     def _command(
         self, jacobian: np.ndarray, solution: Solution, start: float, osqp_time: float
     ) -> Allocation:
@@ -565,23 +531,13 @@ class ImpedanceAllocator:
             active_stiffness=self._no_active,
         )
         if accepted:
-            self._adapt_proximal(fields["compliance"])
+            kernel.adapt_proximal(self.joints, fields["compliance"])
         fields["solve_time"] = time.perf_counter() - start
         allocation = _new_allocation(fields)
         self.compliance = fields["compliance"]
         self._envelope = out_array["envelope"][0]
         self._last = allocation
         return allocation
-
-
-def _adapt_proximal_gains(joints: Any, compliance: np.ndarray) -> None:
-    """Per joint: x4 the proximal gain when this solve's log step reverses the last one, else
-    x0.8 (bounded to [1, PROXIMAL_GAIN_MAX]); records the step (``AllocatorSettings``)."""
-    step = np.log(compliance / joints["scale"])
-    reversed_ = step * joints["last_step"] < -1e-18
-    gain = np.where(reversed_, 4.0 * joints["proximal_gain"], 0.8 * joints["proximal_gain"])
-    joints["proximal_gain"] = np.clip(gain, 1.0, PROXIMAL_GAIN_MAX)
-    joints["last_step"] = step
 
 
 def _new_allocation(fields: dict[str, Any]) -> Allocation:

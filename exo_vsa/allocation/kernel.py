@@ -23,10 +23,12 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from exo_vsa._numba import njit
 from exo_vsa.actuator import laws
 from exo_vsa.allocation.envelope import tangent_slopes
-from exo_vsa.allocation.problem import PROXIMAL_FLOOR, SOFTNESS_KAPPA
+from exo_vsa.allocation.problem import PROXIMAL_FLOOR, PROXIMAL_GAIN_MAX, SOFTNESS_KAPPA
 
 #: A torque differing from its demand by more than this fraction of the nominal torque (plus
 #: 1e-3 of the demand) is reported as "cut" (about 0.056 N·m for the prototype).
@@ -56,6 +58,9 @@ def fill(joints, actuators, settings, buffers, sqrt_stiffness, jacobian, wrench,
         for k in range(6):
             demand += jacobian[k, i] * wrench[k]
         joints[i].demand = demand
+    swivel_terms(joints, s, jacobian)
+    if s.symmetric_weight > 0.0:
+        symmetric_terms(joints, s, qp, sqrt_stiffness, jacobian)
     gram(qp, sqrt_stiffness, jacobian)
     nominal_compliances(joints, actuators, s, qp)
     match_terms(joints, s, qp)
@@ -68,6 +73,154 @@ def fill(joints, actuators, settings, buffers, sqrt_stiffness, jacobian, wrench,
         constant += s.torque_weight * relative * relative + joints[i].w_prox
         constraint_rows(joints[i], actuators[i], s, qp, i)
     s.constant = constant
+
+
+@njit(cache=True)
+def projector(sqrt_stiffness, out) -> None:  # noqa: ANN001
+    """``out`` (3, 3): the projector onto the range of K_d from K_d^1/2 (symmetric PSD), the
+    eigenvectors whose eigenvalue is above 1e-15 of the largest (``numpy.linalg.pinv``'s
+    cut-off)."""
+    eigenvalues, vectors = np.linalg.eigh(0.5 * (sqrt_stiffness + sqrt_stiffness.T))
+    cut = 1e-15 * max(abs(eigenvalues[0]), abs(eigenvalues[2]))
+    for r in range(3):
+        for c in range(3):
+            total = 0.0
+            for k in range(3):
+                if abs(eigenvalues[k]) > cut:
+                    total += vectors[r, k] * vectors[c, k]
+            out[r, c] = total
+
+
+@njit(cache=True)
+def symmetric_terms(joints, s, qp, sqrt_stiffness, jacobian) -> None:  # noqa: ANN001
+    """The linearised stiffness-relative error (``problem`` module) at ``joints.scale``:
+    writes ``qp.symmetric_hessian`` (H2), ``joints.symmetric_linear`` (b2) and
+    ``s.symmetric_constant`` (w_S times the constant).
+
+    With W = K_d^1/2 J (3, n) and M0 = W diag(c_prev) W^T: M0^+ from its eigenvalues above
+    1e-9 of the largest, z = M0^+ W, H2 = (z^T z) * (z^T z) (elementwise),
+    b2_i = z_i^T (2 M0^+ - P) z_i and the constant ||2 M0^+ - P||_F^2, P = ``qp.projector``.
+    """
+    n = joints.shape[0]
+    weighted = np.empty((3, n))
+    for k in range(3):
+        for i in range(n):
+            total = 0.0
+            for m in range(3):
+                total += sqrt_stiffness[k, m] * jacobian[m, i]
+            weighted[k, i] = total
+    m0 = np.empty((3, 3))
+    for r in range(3):
+        for c in range(3):
+            total = 0.0
+            for i in range(n):
+                total += weighted[r, i] * joints[i].scale * weighted[c, i]
+            m0[r, c] = total
+    eigenvalues, vectors = np.linalg.eigh(m0)
+    cut = 1e-9 * max(eigenvalues[2], 1e-300)
+    inverse = np.zeros((3, 3))
+    for k in range(3):
+        if eigenvalues[k] > cut:
+            for r in range(3):
+                for c in range(3):
+                    inverse[r, c] += vectors[r, k] * vectors[c, k] / eigenvalues[k]
+    z = np.empty((3, n))
+    for r in range(3):
+        for i in range(n):
+            total = 0.0
+            for m in range(3):
+                total += inverse[r, m] * weighted[m, i]
+            z[r, i] = total
+    constant = 0.0
+    target = np.empty((3, 3))
+    for r in range(3):
+        for c in range(3):
+            target[r, c] = 2.0 * inverse[r, c] - qp.projector[r, c]
+            constant += target[r, c] * target[r, c]
+    for i in range(n):
+        for j in range(i, n):
+            total = 0.0
+            for k in range(3):
+                total += z[k, i] * z[k, j]
+            qp.symmetric_hessian[i, j] = total * total
+            qp.symmetric_hessian[j, i] = total * total
+        linear = 0.0
+        for r in range(3):
+            for c in range(3):
+                linear += z[r, i] * target[r, c] * z[c, i]
+        joints[i].symmetric_linear = linear
+    s.symmetric_constant = s.symmetric_weight * constant
+
+
+@njit(cache=True)
+def swivel_terms(joints, s, jacobian) -> None:  # noqa: ANN001
+    """The swivel residual and its gradient (``problem`` module) at ``joints.scale``:
+    ``k_n = sum n_i^2 / c_i`` along the unit null vector ``n`` of the translational Jacobian
+    (3, 4), by its cofactors (the 3x3 minors of the other columns, alternating signs). Off
+    (``s.swivel_weight`` 0) without a swivel target (``s.swivel_target`` 0: no target, a zero
+    weight, a free hand direction, not four joints), or near a singularity: the smallest
+    singular value of J at or below 1e-6 of the largest (from the eigenvalues of J J^T)."""
+    n = joints.shape[0]
+    s.swivel_weight = 0.0
+    s.swivel_residual = 0.0
+    for i in range(n):
+        joints[i].swivel_gradient = 0.0
+    if not s.swivel_target > 0.0 or n != 4:
+        return
+    outer = np.empty((3, 3))
+    for r in range(3):
+        for c in range(3):
+            total = 0.0
+            for i in range(4):
+                total += jacobian[r, i] * jacobian[c, i]
+            outer[r, c] = total
+    squares = np.linalg.eigvalsh(outer)  # singular values squared, ascending
+    if not squares[0] > 1e-12 * squares[2]:
+        return
+    null = np.empty(4)
+    for i in range(4):
+        # the other three columns, in order
+        a = 1 if i == 0 else 0
+        b = 2 if i <= 1 else 1
+        c = 3 if i <= 2 else 2
+        minor = (
+            jacobian[0, a] * (jacobian[1, b] * jacobian[2, c] - jacobian[2, b] * jacobian[1, c])
+            - jacobian[0, b] * (jacobian[1, a] * jacobian[2, c] - jacobian[2, a] * jacobian[1, c])
+            + jacobian[0, c] * (jacobian[1, a] * jacobian[2, b] - jacobian[2, a] * jacobian[1, b])
+        )
+        null[i] = minor if i % 2 == 0 else -minor
+    norm2 = 0.0
+    for i in range(4):
+        norm2 += null[i] * null[i]
+    swivel = 0.0
+    for i in range(4):
+        share = null[i] * null[i] / norm2 / joints[i].scale  # n_i^2 k_i [N·m/rad]
+        joints[i].swivel_gradient = share
+        swivel += share
+    for i in range(4):
+        joints[i].swivel_gradient = -joints[i].swivel_gradient / swivel
+    s.swivel_residual = math.log(swivel / s.swivel_target)
+    s.swivel_weight = s.swivel_gain
+
+
+@njit(cache=True)
+def compliances(actuators, pivot, out) -> None:  # noqa: ANN001
+    """``out[i]``: the compliance [rad/(N·m)] of actuator ``i`` at ``pivot[i]`` [m]."""
+    for i in range(actuators.shape[0]):
+        out[i] = laws.compliance(actuators[i], pivot[i])
+
+
+@njit(cache=True)
+def adapt_proximal(joints, compliance) -> None:  # noqa: ANN001
+    """Per joint: x4 the proximal gain when this solve's log step ``ln(c / c_prev)`` reverses
+    the last one, else x0.8, bounded to [1, ``PROXIMAL_GAIN_MAX``]; records the step
+    (``AllocatorSettings``)."""
+    for i in range(joints.shape[0]):
+        j = joints[i]
+        step = math.log(compliance[i] / j.scale)
+        gain = 4.0 * j.proximal_gain if step * j.last_step < -1e-18 else 0.8 * j.proximal_gain
+        j.proximal_gain = min(max(gain, 1.0), PROXIMAL_GAIN_MAX)
+        j.last_step = step
 
 
 @njit(cache=True)

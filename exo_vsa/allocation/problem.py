@@ -68,6 +68,8 @@ TORQUE_PRIORITY = 1e4
 SOFTNESS_KAPPA = 1e-4
 #: Curvature floor of the proximal term (relative compliance) [-].
 PROXIMAL_FLOOR = 1e-3
+#: Largest multiplier of a joint's proximal weight (1e-2 x 100 = 1: half steps).
+PROXIMAL_GAIN_MAX = 100.0
 
 
 @dataclass(frozen=True)
@@ -207,29 +209,3 @@ def dense_problem(
         constant=float(constant),
         regularisation=(np.array(joints["w_soft"]), np.array(joints["w_prox"])),
     )
-
-
-def stiffness_relative_terms(
-    weighted: np.ndarray, previous: np.ndarray, projector: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, float]:
-    """``(H2, b2, constant)`` of the linearised stiffness-relative error (module docstring).
-
-    Args:
-        weighted: :math:`K_d^{1/2} J` (3, n).
-        previous: Previous compliances c_prev (n,) [rad/(N·m)] (the linearisation point).
-        projector: Projector onto the range of K_d (3, 3).
-    """
-    m0 = (weighted * previous) @ weighted.T
-    eigenvalues, vectors = np.linalg.eigh(m0)
-    keep = eigenvalues > 1e-9 * max(float(eigenvalues.max()), 1e-300)
-    inverse = (vectors[:, keep] / eigenvalues[keep]) @ vectors[:, keep].T
-    z = inverse @ weighted
-    gram = z.T @ z
-    target = 2.0 * inverse - projector
-    linear = np.einsum("ki,kl,li->i", z, target, z)
-    return gram * gram, linear, float(np.sum(target * target))
-
-
-def projector_of(sqrt_stiffness: np.ndarray) -> np.ndarray:
-    """Projector onto the range of K_d from K_d^(1/2) (3, 3)."""
-    return sqrt_stiffness @ np.linalg.pinv(sqrt_stiffness)

@@ -86,6 +86,8 @@ SETTINGS = record_dtype(
         ("nominal_weight", _F),  # w_n of the log pull toward the nominal stiffness [-]
         ("swivel_weight", _F),  # weight of the swivel residual [-] (0: off this solve)
         ("swivel_residual", _F),  # ln(k_n / k_n,target) at the linearisation point [-]
+        ("swivel_target", _F),  # the target's swivel stiffness [N·m/rad] (0: no swivel term)
+        ("swivel_gain", _F),  # the target's swivel weight [-]
         ("softness_weight", _F),  # w_s [-]
         ("proximal_weight", _F),  # w_p [-]
         ("torque_weight", _F),  # w_tau TORQUE_PRIORITY [-]
@@ -121,6 +123,7 @@ def qp_dtype(n: int) -> np.dtype:
             ("pair_column", _I, (block,)),
             ("gram", _F, (n, n)),  # (K^1/2 J)^T (K^1/2 J) [N·m/rad]
             ("symmetric_hessian", _F, (n, n)),  # H2 of the stiffness-relative match [-]
+            ("projector", _F, (3, 3)),  # onto the range of K_d (per target) [-]
         ]
     )
 
