@@ -105,30 +105,35 @@ def save(fig: Any, path: Path, dpi: int = 110, caption_lines: int = 0, tight: bo
     return path
 
 
-#: The figures of the current :func:`draw_all` call (read by the forked workers).
-_JOBS: Sequence[Callable[[], list[Path]]] = ()
+#: The jobs of the current :func:`run_jobs` call (read by the forked workers).
+_JOBS: Sequence[Callable[[], Any]] = ()
 
 
-def _draw(index: int) -> list[Path]:
+def _run(index: int) -> Any:
     return _JOBS[index]()
 
 
-def draw_all(jobs: Sequence[Callable[[], list[Path]]], workers: int | None = None) -> list[Path]:
-    """Run the figure-drawing ``jobs`` (each returns the paths it wrote) and return every path
-    in job order; in up to ``workers`` forked processes (default: two, or the CPU count if
-    smaller) where the platform forks, else one after another. A job's error is raised here.
-    """
+def run_jobs(jobs: Sequence[Callable[[], Any]], workers: int | None = None) -> list[Any]:
+    """Run independent output-writing ``jobs`` (figures, a replay) and return their results in
+    job order; in up to ``workers`` forked processes (default: two, or the CPU count if
+    smaller) where the platform forks, else one after another. A job's error is raised here;
+    results travel back pickled (paths, small records)."""
     global _JOBS
     count = min(2, os.cpu_count() or 1) if workers is None else workers
     if count <= 1 or len(jobs) <= 1 or not sys.platform.startswith("linux"):
-        return [path for job in jobs for path in job()]
+        return [job() for job in jobs]
     _JOBS = jobs
     try:
         with multiprocessing.get_context("fork").Pool(min(count, len(jobs))) as pool:
-            results = pool.map(_draw, range(len(jobs)), chunksize=1)
+            return pool.map(_run, range(len(jobs)), chunksize=1)
     finally:
         _JOBS = ()
-    return [path for paths in results for path in paths]
 
 
-__all__ = ["ENVELOPE_POINTS", "draw_all", "envelope", "margins", "pyplot", "save"]
+def draw_all(jobs: Sequence[Callable[[], list[Path]]], workers: int | None = None) -> list[Path]:
+    """:func:`run_jobs` of figure-drawing ``jobs`` (each returns the paths it wrote): every
+    path, in job order."""
+    return [path for paths in run_jobs(jobs, workers) for path in paths]
+
+
+__all__ = ["ENVELOPE_POINTS", "draw_all", "envelope", "margins", "pyplot", "run_jobs", "save"]

@@ -161,11 +161,20 @@ def plot_run(
         workers: Processes drawing the figures (:func:`exo_vsa.plotting.draw_all`; default
             two where the platform forks).
     """
+    return draw_all(plot_jobs(log, directory, exo, task), workers)
+
+
+def plot_jobs(
+    log: Any, directory: str | Path, exo: Any | None = None, task: Any | None = None
+) -> list[Callable[[], list[Path]]]:
+    """:func:`plot_run`'s figures as independent jobs (each draws one figure, or none, and
+    returns its paths; :func:`exo_vsa.plotting.run_jobs`), the costliest first."""
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
     n = len(log.joint_names)
     q_index = list(exo.q_indices) if exo is not None else list(range(n))
     jobs: list[Callable[[], list[Path]]] = [
+        lambda: _optional(plot_stiffness_ellipses(log, out / "stiffness_ellipses.png")),
         lambda: [plot_joints(log, out, q_index)],
         lambda: [plot_stiffness(log, out)],
         lambda: [plot_torques(log, out)],
@@ -177,8 +186,7 @@ def plot_run(
     if getattr(task, "stiffness_history", None):
         jobs.append(lambda: [plot_aan_stiffness(log, task, out)])
     jobs.append(lambda: plot_cuffs(log, out))
-    jobs.append(lambda: _optional(plot_stiffness_ellipses(log, out / "stiffness_ellipses.png")))
-    return draw_all(jobs, workers)
+    return jobs
 
 
 def _optional(path: Path | None) -> list[Path]:

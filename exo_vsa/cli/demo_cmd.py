@@ -28,6 +28,13 @@ def summary_table(title: str, metrics: dict[str, Any], task_keys: list[str]) -> 
     return title + "\n" + text_table(rows, ("quantity", "value", "unit"))
 
 
+def _write_replay(path: Path, log: Any, task: str) -> Any:
+    """The run's self-contained HTML replay (:func:`exo_vsa.viz.write_html_replay`)."""
+    from exo_vsa.viz import write_html_replay
+
+    return write_html_replay(path, None, log.viz_mapping(), title=f"exo_vsa {task}")
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``demo`` subcommand."""
     parser = subparsers.add_parser("demo", help="run a rehabilitation task in simulation")
@@ -73,7 +80,8 @@ def run(args: argparse.Namespace) -> int:
     if args.task not in TASKS:
         raise ParameterError("TASK", args.task, f"one of {sorted(TASKS)}")
     from exo_vsa.cli._guarded import run_reporting
-    from exo_vsa.report import plot_run
+    from exo_vsa.plotting import run_jobs
+    from exo_vsa.report import plot_jobs
     from exo_vsa.robot import Anthropometry, load_exoskeleton
     from exo_vsa.sim import SimSettings, Simulator
     from exo_vsa.sim.log import ensure_writable
@@ -116,7 +124,14 @@ def run(args: argparse.Namespace) -> int:
             viewer.close()
     if cold:
         print(f"compiled the kernels in {log.metrics['first_tick_s']:.1f} s", file=sys.stderr)
-    plots = plot_run(log, out, exo, task)
+    replay = args.html if args.html is not None else out / "replay.html"
+    jobs: list[Any] = []
+    if args.html is not None or args.report is not None:  # the replay beside the figures
+        jobs.append(lambda: _write_replay(replay, log, args.task))
+    jobs += plot_jobs(log, out, exo, task)
+    results = run_jobs(jobs)
+    info = results.pop(0) if args.html is not None or args.report is not None else None
+    plots = [path for paths in results for path in paths]
     if args.json:
         print(json.dumps(jsonable(log.metrics), indent=2, allow_nan=False))
     else:
@@ -126,11 +141,7 @@ def run(args: argparse.Namespace) -> int:
         f"wrote {out / 'log.npz'}, {out / 'metrics.json'} and {len(plots)} plots in {out}/",
         file=sys.stderr,
     )
-    replay = args.html if args.html is not None else out / "replay.html"
-    if args.html is not None or args.report is not None:
-        from exo_vsa.viz import write_html_replay
-
-        info = write_html_replay(replay, None, log.viz_mapping(), title=f"exo_vsa {args.task}")
+    if info is not None:
         print(
             f"wrote {replay} ({info.size_bytes / 1e6:.2f} MB, {info.frames} frames at "
             f"{info.fps:g} fps)",
