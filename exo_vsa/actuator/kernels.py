@@ -373,6 +373,17 @@ def contact_deflection(a, lever: float) -> float:  # noqa: ANN001
 
 
 @njit(cache=True)
+def contact_deflections(actuators, pivot, out) -> None:  # noqa: ANN001
+    """:func:`contact_deflection` [rad] of every sample (N, n) of pivots [m] (N, n), column
+    ``i`` with actuator record ``actuators[i]``; pivots clamped to [0, stroke] first."""
+    for i in range(pivot.shape[1]):
+        a = actuators[i]
+        for k in range(pivot.shape[0]):
+            lever = min(max(pivot[k, i], 0.0), a.stroke)
+            out[k, i] = contact_deflection(a, lever)
+
+
+@njit(cache=True)
 def spring(a, theta_pos: float, angle: float, rate_pos: float, q_out: float, v_out: float):  # noqa: ANN001, ANN201
     """The spring, its damping, the backlash and the deflection hard stop.
 
@@ -590,6 +601,7 @@ __all__ = [
     "cascade_tick",
     "clamp",
     "contact_deflection",
+    "contact_deflections",
     "deflection_target",
     "holding_state",
     "pivot_target",

@@ -353,9 +353,5 @@ def stop_deflections(actuators: Any, pivot: np.ndarray) -> np.ndarray:
     :func:`exo_vsa.actuator.kernels.contact_deflection` of each joint's actuator record (the
     spring's travel grown by the structure in series; inf at the rigid end)."""
     out = np.empty(pivot.shape)
-    for i in range(pivot.shape[1]):
-        record = actuators[i]
-        stroke = float(record["stroke"])
-        for k, value in enumerate(pivot[:, i].tolist()):
-            out[k, i] = kernels.contact_deflection(record, min(max(value, 0.0), stroke))
+    kernels.contact_deflections(actuators, np.ascontiguousarray(pivot, dtype=float), out)
     return out
