@@ -38,6 +38,22 @@ def axis_misses(asked: np.ndarray, achieved: np.ndarray) -> np.ndarray:
     return np.abs(np.log(np.maximum(along, 1e-300) / eigenvalues))
 
 
+def axis_misses_of_solves(asked: np.ndarray, achieved: np.ndarray) -> np.ndarray:
+    """:func:`axis_misses` of N solves at once, concatenated in solve order [-]: ``asked`` and
+    ``achieved`` (N, 3, 3) [N/m]; a solve with a non-finite ``asked`` or ``achieved`` gives
+    none (as :func:`axis_misses` does for the latter)."""
+    asked, achieved = np.asarray(asked, dtype=float), np.asarray(achieved, dtype=float)
+    usable = np.isfinite(asked).all(axis=(1, 2)) & np.isfinite(achieved).all(axis=(1, 2))
+    asked, achieved = asked[usable], achieved[usable]
+    eigenvalues, axes = np.linalg.eigh(0.5 * (asked + np.swapaxes(asked, 1, 2)))
+    largest = np.maximum(eigenvalues.max(axis=1, initial=0.0), 1e-300)[:, None]
+    keep = eigenvalues > FREE_FRACTION * largest
+    along = np.einsum("nki,nkl,nli->ni", axes, achieved, axes)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        misses = np.abs(np.log(np.maximum(along, 1e-300) / eigenvalues))
+    return misses[keep]  # type: ignore[no-any-return]
+
+
 def worst_axis_miss(asked: np.ndarray, achieved: np.ndarray) -> float:
     """``max |ln lambda|`` of the target-relative stiffness over the constrained directions
     [-] (0 for a zero target)."""
@@ -67,4 +83,4 @@ def gravity_stiffness(model: object, data: object, q: np.ndarray, step: float = 
     return out
 
 
-__all__ = ["axis_misses", "gravity_stiffness", "worst_axis_miss"]
+__all__ = ["axis_misses", "axis_misses_of_solves", "gravity_stiffness", "worst_axis_miss"]

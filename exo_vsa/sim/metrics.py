@@ -63,7 +63,7 @@ import numpy as np
 import pinocchio as pin
 
 from exo_vsa.actuator import kernels
-from exo_vsa.allocation.miss import axis_misses
+from exo_vsa.allocation.miss import axis_misses_of_solves
 from exo_vsa.sim.log import SimLog
 
 if TYPE_CHECKING:
@@ -233,20 +233,12 @@ MISS_WARNING = math.log(2.0)
 def stiffness_miss_metrics(log: SimLog) -> dict[str, Any]:
     """The ``cartesian_stiffness_log_error_*`` contract keys (module docstring) from the
     solves' ``target_stiffness`` and ``cartesian_stiffness`` (one sample per solve)."""
-    solved = np.flatnonzero(log.allocator_status == 1.0)
-    physical: list[np.ndarray] = []
-    rendered: list[np.ndarray] = []
-    for k in solved.tolist():
-        asked = log.target_stiffness[k]
-        if not np.isfinite(asked).all():
-            continue
-        achieved = log.cartesian_stiffness[k]
-        physical.append(axis_misses(asked, achieved))
-        active = log.active_stiffness[k]
-        rendered.append(axis_misses(asked, achieved + np.nan_to_num(active)))
+    solved = log.allocator_status == 1.0
+    asked, achieved = log.target_stiffness[solved], log.cartesian_stiffness[solved]
+    physical = axis_misses_of_solves(asked, achieved)
+    rendered = axis_misses_of_solves(asked, achieved + np.nan_to_num(log.active_stiffness[solved]))
     out: dict[str, Any] = {}
-    for prefix, misses in (("physical_", physical), ("", rendered)):
-        values = np.concatenate(misses) if misses else np.zeros(0)
+    for prefix, values in (("physical_", physical), ("", rendered)):
         name = f"cartesian_stiffness_{prefix}log_error"
         finite = values.size > 0
         out[f"{name}_median"] = float(np.median(values)) if finite else None
