@@ -73,6 +73,9 @@ def run(ticks: int) -> dict:
         "median_over_aba": median / aba,
         "solve_call_over_aba": float(np.median(total[warm]) / aba),
         "osqp_own_median_us": float(np.median(own[warm]) * 1e6),
+        # the allocator's own work: the solve() call less OSQP's own update and solve time
+        "solve_call_minus_osqp_median_us": float(np.median((total - own)[warm]) * 1e6),
+        "solve_call_minus_osqp_over_aba": float(np.median((total - own)[warm]) / aba),
         "iterations_median": float(np.median(iterations[warm])),
         "failures": failures,
         "refreshes": int(getattr(allocator.solver, "refreshes", 0)),
@@ -103,6 +106,11 @@ def main() -> None:
         f"  pinocchio.aba: {result['aba_us']:.2f} us; iterations median "
         f"{result['iterations_median']:.0f}; failures {result['failures']}; fresh OSQP set-ups "
         f"after an iteration-limit stall {result['refreshes']}"
+    )
+    ratio = result["solve_call_minus_osqp_over_aba"]
+    print(
+        f"  budget: solve() minus OSQP's own time {result['solve_call_minus_osqp_median_us']:.1f}"
+        f" us = {ratio:.1f} x aba (median; budget <= 5): {'met' if ratio <= 5.0 else 'NOT met'}"
     )
 
 

@@ -4,7 +4,9 @@ Runs a task (default ``assist-reaching`` if registered, else a posture hold) for
 simulated and prints the median and p99 tick time, the real-time factor, the ratio
 tick / ``pinocchio.aba`` from the same run, and the share of each stage; then the same with
 the allocator every tick. If mujoco is installed, also the same exo URDF stepped in MuJoCo
-with the same actuator model in Python, side by side (``mujoco_peer_us``).
+with the same actuator model in Python, side by side (``mujoco_peer_us``), and the MuJoCo peer
+doing the same work through the same glue (``bench/mujoco_peer.py``, ``mujoco_same_work_us``).
+Prints the speed budgets (issue 19) with the measured ratios, min and median of ``--runs``.
 
 Run: ``.venv/bin/python bench/tick.py [--duration S] [--task ID] [--json]``.
 """
@@ -161,28 +163,76 @@ def mujoco_peer(duration: float) -> dict | None:
     }
 
 
+#: The speed budgets (issue 19), as ratios to ``pin.aba`` measured in the same run.
+BUDGETS = (
+    ("median tick, allocator at its default rate", "tick_over_aba", 5.0),
+    ("mean tick, allocator at its default rate", "mean_over_aba", 7.0),
+    ("mean tick, allocator every tick", "mean_over_aba_allocator_every_tick", 30.0),
+)
+
+
+def _spread(values: list[float]) -> str:
+    return f"min {min(values):.1f}, median {float(np.median(values)):.1f}"
+
+
 def main() -> None:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--duration", type=float, default=5.0)
     parser.add_argument("--task", default="assist-reaching")
+    parser.add_argument("--runs", type=int, default=3, help="runs of each loop (min/median)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     exo = load_exoskeleton()
     run(args.task, 0.05, None)  # compiles the kernels on a fresh install (cached after)
-    aba = time_aba(exo)
-    default = run(args.task, args.duration, None)
-    every = run(args.task, args.duration, 1000.0)
+    defaults, everys, abas = [], [], []
+    for _ in range(args.runs):  # interleaved, aba beside each pair: the same machine state
+        abas.append(time_aba(exo))
+        defaults.append(run(args.task, args.duration, None))
+        everys.append(run(args.task, args.duration, 1000.0))
+    pick = int(np.argsort([d["median_us"] for d in defaults])[len(defaults) // 2])
+    default, every, aba = defaults[pick], everys[pick], abas[pick]  # the median run
     result = {
         **default,
         "aba_us": aba * 1e6,
         "tick_over_aba": default["median_us"] / (aba * 1e6),
+        "mean_over_aba": default["mean_us"] / (aba * 1e6),
         "real_time_factor_allocator_every_tick": every["real_time_factor"],
         "median_us_allocator_every_tick": every["median_us"],
+        "mean_us_allocator_every_tick": every["mean_us"],
+        "mean_over_aba_allocator_every_tick": every["mean_us"] / (aba * 1e6),
+        "runs": {
+            "median_us": [d["median_us"] for d in defaults],
+            "mean_us": [d["mean_us"] for d in defaults],
+            "median_us_allocator_every_tick": [e["median_us"] for e in everys],
+            "mean_us_allocator_every_tick": [e["mean_us"] for e in everys],
+            "aba_us": [a * 1e6 for a in abas],
+            "tick_over_aba": [
+                d["median_us"] / (a * 1e6) for d, a in zip(defaults, abas, strict=True)
+            ],
+            "mean_over_aba": [
+                d["mean_us"] / (a * 1e6) for d, a in zip(defaults, abas, strict=True)
+            ],
+            "mean_over_aba_allocator_every_tick": [
+                e["mean_us"] / (a * 1e6) for e, a in zip(everys, abas, strict=True)
+            ],
+        },
     }
     peer = mujoco_peer(args.duration)
     if peer is not None:
         result.update(peer)
+        from mujoco_peer import compare
+
+        same = compare(args.task, args.duration)
+        result.update(
+            mujoco_same_work_us=same["mujoco_same_work_us"],
+            mujoco_same_work_mean_us=same["mujoco_same_work_mean_us"],
+            welded_median_us=same["median_us"],
+            welded_mean_us=same["mean_us"],
+            ours_over_mujoco=same["ours_over_mujoco"],
+            ours_step_error_rad=same["ours_step_error_rad"],
+            mujoco_step_error_rad=same["mujoco_step_error_rad"],
+        )
     if args.json:
         print(json.dumps(result))
         return
@@ -200,6 +250,28 @@ def main() -> None:
         f"  allocator every tick: tick median {result['median_us_allocator_every_tick']:.1f} us,"
         f" real-time factor {result['real_time_factor_allocator_every_tick']:.1f}"
     )
+    print(
+        f"  {args.runs} runs: tick / aba {_spread(result['runs']['tick_over_aba'])}; mean / aba "
+        f"{_spread(result['runs']['mean_over_aba'])}; allocator every tick, mean / aba "
+        f"{_spread(result['runs']['mean_over_aba_allocator_every_tick'])}"
+    )
+    print("  budgets (ratio to aba in the same run, the median run):")
+    for label, key, limit in BUDGETS:
+        verdict = "met" if result[key] <= limit else "NOT met"
+        print(f"    {label}: {result[key]:.1f} (budget <= {limit:g}): {verdict}")
+    if "mujoco_same_work_us" in result:
+        ratio, verdict = (
+            result["ours_over_mujoco"],
+            "met" if result["ours_over_mujoco"] >= 1.5 else "NOT met",
+        )
+        print(
+            f"    MuJoCo peer doing the same work (welded arm, bench/mujoco_peer.py): "
+            f"{result['mujoco_same_work_us']:.1f} us against ours "
+            f"{result['welded_median_us']:.1f} us: ours {ratio:.2f}x as fast (budget >= 1.5): "
+            f"{verdict}; RMS error against an 8x smaller step of its own: ours "
+            f"{result['ours_step_error_rad']:.1e} rad, "
+            f"peer {result['mujoco_step_error_rad']:.1e} rad"
+        )
     if peer is None:
         print("  mujoco peer: not measured (mujoco is not installed; pip install mujoco)")
     else:

@@ -254,7 +254,8 @@ def plot_stiffness_ellipses(log: Any, path: str | Path, moments: int = 4) -> Pat
 
 
 def plot_allocator(log: Any, directory: Path) -> Path:
-    """``allocator.png``: status counts, solve-time and tick-time histograms [µs]."""
+    """``allocator.png``: status counts, solve-time and tick-time histograms [µs] (tick 0, the
+    kernels' compile or cache load, left out: ``first_tick_s`` in ``metrics.json``)."""
     plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(11, 3.4), gridspec_kw={"width_ratios": [1, 1.6, 1.6]})
     fig.suptitle(f"{log.task}: allocator")
@@ -266,9 +267,11 @@ def plot_allocator(log: Any, directory: Path) -> Path:
     axes[0].set_ylabel("ticks [-]")
     axes[0].set_title("status", fontsize=10)
     axes[0].tick_params(axis="x", labelrotation=20, labelsize=8)
+    # tick 0 compiles (or loads) the kernels and runs the first solve: metrics.json's
+    # first_tick_s, left out of both distributions
     for ax, values, name in (
-        (axes[1], log.allocator_time, "solve time"),
-        (axes[2], log.tick_time, "tick wall time"),
+        (axes[1], log.allocator_time[1:], "solve time"),
+        (axes[2], log.tick_time[1:], "tick wall time"),
     ):
         micro = np.asarray(values, dtype=float) * 1e6
         micro = micro[np.isfinite(micro)]

@@ -183,8 +183,9 @@ def common_metrics(log: SimLog, sim: Simulator, wall_time: float | None) -> dict
     patient_power = log.patient_torque * v_arm
     positive_exo = float(np.sum(np.clip(arm_power, 0, None)) * dt)  # clipped per joint
     positive_patient = float(np.sum(np.clip(patient_power, 0, None)) * dt)
-    solve = log.allocator_time[np.isfinite(log.allocator_time)]
-    ticks = log.tick_time[np.isfinite(log.tick_time)]
+    # tick 0's solve compiles (or loads) the kernels: first_tick_s, not a solve time
+    solve = log.allocator_time[1:][np.isfinite(log.allocator_time[1:])]
+    ticks = log.tick_time[1:][np.isfinite(log.tick_time[1:])]
     stiffness = log.stiffness
     return {
         "task": log.task,
