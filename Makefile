@@ -52,6 +52,7 @@ bench: $(STAMP)
 	$(BIN)/python -m pip install -q -c constraints.txt mujoco || echo "mujoco not installed: no peer"
 	$(BIN)/python bench/allocator.py
 	$(BIN)/python bench/tick.py
+	$(BIN)/python bench/features.py
 	$(BIN)/python bench/viz.py
 	$(BIN)/python bench/memory.py
 
