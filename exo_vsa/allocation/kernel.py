@@ -92,6 +92,18 @@ def projector(sqrt_stiffness, out) -> None:  # noqa: ANN001
 
 
 @njit(cache=True)
+def _product_3(left, right, out) -> None:  # noqa: ANN001
+    """``out = left @ right[:3]`` for a (3, 3) ``left`` and (>= 3, n) ``right`` (explicit
+    sums: no BLAS kernel's alignment-dependent rounding)."""
+    for r in range(3):
+        for i in range(out.shape[1]):
+            total = 0.0
+            for m in range(3):
+                total += left[r, m] * right[m, i]
+            out[r, i] = total
+
+
+@njit(cache=True)
 def symmetric_terms(joints, s, qp, sqrt_stiffness, jacobian) -> None:  # noqa: ANN001
     """The linearised stiffness-relative error (``problem`` module) at ``joints.scale``:
     writes ``qp.symmetric_hessian`` (H2), ``joints.symmetric_linear`` (b2) and
@@ -103,12 +115,7 @@ def symmetric_terms(joints, s, qp, sqrt_stiffness, jacobian) -> None:  # noqa: A
     """
     n = joints.shape[0]
     weighted = np.empty((3, n))
-    for k in range(3):
-        for i in range(n):
-            total = 0.0
-            for m in range(3):
-                total += sqrt_stiffness[k, m] * jacobian[m, i]
-            weighted[k, i] = total
+    _product_3(sqrt_stiffness, jacobian, weighted)
     m0 = np.empty((3, 3))
     for r in range(3):
         for c in range(3):
@@ -125,12 +132,7 @@ def symmetric_terms(joints, s, qp, sqrt_stiffness, jacobian) -> None:  # noqa: A
                 for c in range(3):
                     inverse[r, c] += vectors[r, k] * vectors[c, k] / eigenvalues[k]
     z = np.empty((3, n))
-    for r in range(3):
-        for i in range(n):
-            total = 0.0
-            for m in range(3):
-                total += inverse[r, m] * weighted[m, i]
-            z[r, i] = total
+    _product_3(inverse, weighted, z)
     constant = 0.0
     target = np.empty((3, 3))
     for r in range(3):
