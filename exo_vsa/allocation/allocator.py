@@ -43,7 +43,7 @@ from exo_vsa._numba import records
 from exo_vsa.actuator import laws
 from exo_vsa.actuator.records import ACTUATOR, pack_actuator
 from exo_vsa.allocation import kernel
-from exo_vsa.allocation.hybrid import active_part, physical_part
+from exo_vsa.allocation.hybrid import active_part, physical_part, stiffening_part
 from exo_vsa.allocation.osqp_solver import INFINITY, OSQPSolver, Solution
 from exo_vsa.allocation.problem import (
     ROWS_PER_JOINT,
@@ -209,8 +209,9 @@ class Allocation:
             brought back onto it (should not happen; reported if it does).
         rate_limited: Per joint: the compliance sits on a rate-limit bound.
         singular: The achieved Cartesian compliance is (near) singular.
-        active_stiffness: Hand stiffness the motors render actively [N/m] (3, 3): zeros unless
-            the target has a ``physical_limit`` (:mod:`exo_vsa.allocation.hybrid`).
+        active_stiffness: Hand stiffness the motors render actively [N/m] (3, 3), ``K_d - K_x``
+            (symmetric, indefinite: stiffening and softening): zeros unless the target has a
+            ``physical_limit`` (:mod:`exo_vsa.allocation.hybrid`).
     """
 
     stiffness: np.ndarray
@@ -506,7 +507,9 @@ class ImpedanceAllocator:
             # the next solve keeps the active torque of an ACTIVE_RANGE hand offset free
             rows = jacobian[:3].T @ active
             self.joints["headroom"] = ACTIVE_RANGE * np.sqrt(np.sum(rows * rows, axis=1))
-            self.joints["stiffness_floor"] = np.einsum("ki,ki->i", rows.T, jacobian[:3])
+            # the springs at least as stiff as the stiffening they carry (softening is passive)
+            stiffening = jacobian[:3].T @ stiffening_part(active)
+            self.joints["stiffness_floor"] = np.einsum("ki,ki->i", stiffening.T, jacobian[:3])
         else:
             self.joints["headroom"] = 0.0
             self.joints["stiffness_floor"] = 0.0

@@ -13,9 +13,13 @@ only its velocity filter and the matrices of the last solve):
 - on every control tick, :meth:`RenderedImpedance.torque` reads the modelled output encoders
   (quantised to ``SimSettings.output_encoder_resolution``), differentiates and low-pass filters
   them (first order, ``SimSettings.velocity_cutoff``) and returns the feed-forward torque
-  ``-D qdot_est + J^T K_a (x_eq - x)`` [N·m], with ``x`` the hand at the measured posture and
-  ``x_eq`` the hand at the task's equilibrium ``q_eq`` (the active part of a hybrid field,
-  :mod:`exo_vsa.allocation.hybrid`).
+  ``-D qdot_est + J^T K_a^+ (x_eq - x)`` [N·m], with ``x`` the hand at the measured posture
+  and ``x_eq`` the hand at the task's equilibrium ``q_eq`` (the stiffening part of a hybrid
+  field, :mod:`exo_vsa.allocation.hybrid`), and the softening part as a shift of the springs'
+  equilibrium, ``equilibrium_shift = -K_q^-1 J^T K_a^- (x_eq - x)`` [rad]: the cascade PI
+  renders ``theta_pos,d = q_eq + tau_ff / k``, so the two are the same spring set point, but
+  the shift lowers the springs' torque and is not bounded by the feed-forward's envelope (the
+  deflection envelope bounds the sum, ``envelope_cut``).
 
 The simulator adds it to the task's feed-forward, which the kernel bounds by the allocated
 envelope (``torque_cut`` logged). The true state is not used: the estimate lags the true rate
@@ -31,6 +35,7 @@ import numpy as np
 import pinocchio as pin
 
 from exo_vsa.allocation.damping import cap_damping, joint_damping
+from exo_vsa.allocation.hybrid import softening_part, softening_scale, stiffening_part
 from exo_vsa.sim.kernel import _quantise
 
 if TYPE_CHECKING:
@@ -60,10 +65,15 @@ class RenderedImpedance:
 
     Attributes:
         damping: Joint damping matrix of the last solve [N·m·s/rad] (n, n).
-        active_stiffness: Active hand stiffness of the last solve [N/m] (3, 3), scaled by
-            ``active_scale`` [-] so that no joint renders more active stiffness
-            ``(J^T K_a J)_ii`` than its spring's (passivity, :mod:`exo_vsa.allocation.hybrid`).
+        active_stiffness: Active hand stiffness of the last solve as rendered [N/m] (3, 3),
+            ``s K_a^+ - c K_a^-``: its stiffening part scaled by ``active_scale`` s [-] so that
+            no joint renders more active stiffness ``(J^T K_a^+ J)_ii`` than its spring's
+            (passivity), its softening part by ``softening_scale`` c [-] so that the hand's
+            total stays positive semi-definite (:mod:`exo_vsa.allocation.hybrid`).
         velocity: Filtered encoder velocity [rad/s] (n,).
+        equilibrium_shift: This control tick's shift of the springs' equilibrium [rad] (n,):
+            the softening part of the active stiffness, ``-K_q^-1 J^T c K_a^- (x_eq - x)``
+            with K_q the allocated joint stiffness (:mod:`exo_vsa.allocation.hybrid`).
     """
 
     def __init__(
@@ -86,25 +96,45 @@ class RenderedImpedance:
         self.active_stiffness = np.zeros((3, 3))
         self.active_scale = 1.0
         self.velocity = np.zeros(n)
+        self.equilibrium_shift = np.zeros(n)
+        self.spring_stiffness = np.ones(n)
+        self._stiffening = self._softening = self.active_stiffness
         self._previous: np.ndarray | None = None
         self._measured = np.zeros(self.model.nq)
 
     def update(self, q: np.ndarray, target: ImpedanceTarget, allocation: Allocation) -> None:
         """Resolve the damping and take the active stiffness of a new solve at ``q`` [rad]."""
         jacobian = self._jacobian(q)
-        active = allocation.active_stiffness
-        if active.any():  # no joint renders more active stiffness than its spring has
-            joint_active = np.einsum("ki,kl,li->i", jacobian, active, jacobian)
-            ratio = np.max(joint_active / allocation.stiffness)
-            self.active_scale = min(1.0, 1.0 / ratio) if ratio > 0.0 else 1.0
-            active = self.active_scale * active
-        self.active_stiffness = active
+        self.active_stiffness = self._passive(allocation, jacobian)
         stiffness = np.diag(allocation.stiffness) + jacobian.T @ self.active_stiffness @ jacobian
         mass = pin.crba(self.model, self.data, q)
         mass = 0.5 * (mass + mass.T)[np.ix_(self.v_index, self.v_index)]
         self.damping = joint_damping(target, stiffness, mass, jacobian)
         if self._coupled is not None:  # the motors damp the exoskeleton's links, not the arm
             self.damping = cap_damping(self.damping, link_inertia(*self._coupled, q))
+
+    def _passive(self, allocation: Allocation, jacobian: np.ndarray) -> np.ndarray:
+        """The allocation's active stiffness [N/m] (3, 3) as rendered: its stiffening part
+        scaled by ``active_scale`` so that no joint renders more of it than its spring has,
+        then its softening part by ``softening_scale`` so that the hand's total stays positive
+        semi-definite (:mod:`exo_vsa.allocation.hybrid`, rules 2 and 3). Both scales are
+        attributes; the rendered matrix is what the simulator logs."""
+        active = allocation.active_stiffness
+        self.active_scale = self.softening_scale = 1.0
+        self.spring_stiffness = allocation.stiffness
+        self._stiffening = self._softening = active
+        if not active.any():
+            return active
+        stiffening, softening = stiffening_part(active), softening_part(active)
+        joint_active = np.einsum("ki,kl,li->i", jacobian, stiffening, jacobian)
+        ratio = float(np.max(joint_active / allocation.stiffness))
+        self.active_scale = min(1.0, 1.0 / ratio) if ratio > 0.0 else 1.0
+        stiffening = self.active_scale * stiffening
+        if softening.any():
+            springs = allocation.cartesian_stiffness + stiffening
+            self.softening_scale = softening_scale(springs, softening)
+        self._stiffening, self._softening = stiffening, self.softening_scale * softening
+        return self._stiffening - self._softening  # type: ignore[no-any-return]
 
     def _jacobian(self, q: np.ndarray) -> np.ndarray:
         full = pin.computeFrameJacobian(
@@ -128,11 +158,17 @@ class RenderedImpedance:
             self.velocity += self.blend * (raw - self.velocity)
         self._previous = joints.copy()
         torque = -(self.damping @ self.velocity)
+        self.equilibrium_shift[:] = 0.0
         if self.active_stiffness.any():
             equilibrium = measured.copy()
             equilibrium[self.q_index] = q_eq
             offset = self._hand(equilibrium) - self._hand(measured)
-            torque += self._jacobian(measured).T @ (self.active_stiffness @ offset)
+            jacobian_t = self._jacobian(measured).T
+            torque += jacobian_t @ (self._stiffening @ offset)
+            # softening: the springs' equilibrium follows the hand (theta_pos,d = q_eq +
+            # tau / k), outside the feed-forward's envelope bound: it lowers the springs' torque
+            self.equilibrium_shift[:] = -(jacobian_t @ (self._softening @ offset))
+            self.equilibrium_shift /= self.spring_stiffness
         return torque  # type: ignore[no-any-return]
 
 
