@@ -10,7 +10,13 @@ from scipy.optimize import minimize
 
 from exo_vsa.actuator import laws
 from exo_vsa.allocation import ImpedanceAllocator, ImpedanceTarget
-from exo_vsa.allocation.hybrid import active_part, physical_part
+from exo_vsa.allocation.hybrid import (
+    active_part,
+    physical_part,
+    softening_part,
+    softening_scale,
+    stiffening_part,
+)
 from exo_vsa.allocation.miss import axis_misses, worst_axis_miss
 from exo_vsa.robot import load_exoskeleton
 from exo_vsa.sim import SimSettings, Simulator
@@ -178,15 +184,27 @@ def test_measured_pivots_are_the_linearisation_point(exo):
         allocator.solve(exo.neutral(), target, pivot=np.full(4, -1.0))
 
 
-def test_hybrid_split_is_capped_physically_and_adds_actively():
-    """physical_part caps eigenvalues (same axes); active_part is the PSD part of K_d - K_x."""
+def test_hybrid_split_is_capped_physically_and_completed_actively():
+    """physical_part caps eigenvalues (same axes); active_part is K_d - K_x, split into a
+    stiffening and a softening part (both PSD, orthogonal); softening_scale keeps a total
+    positive semi-definite."""
     axes = np.linalg.qr(np.random.default_rng(2).normal(size=(3, 3)))[0]
     asked = (axes * [20.0, 1000.0, 1000.0]) @ axes.T
     physical = physical_part(asked, 300.0)
     np.testing.assert_allclose(np.linalg.eigvalsh(physical), [20.0, 300.0, 300.0])
-    achieved = (axes * [30.0, 250.0, 400.0]) @ axes.T
+    achieved = (axes * [30.0, 250.0, 1400.0]) @ axes.T
     active = active_part(asked, achieved)
-    np.testing.assert_allclose(np.sort(np.linalg.eigvalsh(active)), [0.0, 600.0, 750.0], atol=1e-9)
+    np.testing.assert_allclose(achieved + active, asked, atol=1e-9)
+    stiffening, softening = stiffening_part(active), softening_part(active)
+    np.testing.assert_allclose(np.sort(np.linalg.eigvalsh(stiffening)), [0, 0, 750.0], atol=1e-9)
+    np.testing.assert_allclose(np.sort(np.linalg.eigvalsh(softening)), [0, 10.0, 400.0], atol=1e-9)
+    np.testing.assert_allclose(stiffening - softening, active, atol=1e-9)
+    assert softening_scale(achieved + stiffening, softening) == 1.0  # the total is K_d
+    half = achieved + 0.5 * stiffening  # stiffening scaled down: softening must yield
+    scale = softening_scale(half, 4.0 * softening)
+    assert 0.0 < scale < 1.0
+    assert np.linalg.eigvalsh(half - scale * 4.0 * softening).min() > -1e-9
+    assert np.linalg.eigvalsh(half - 1.01 * scale * 4.0 * softening).min() < 0.0
 
 
 @pytest.mark.slow  # the 10 s reaching demo

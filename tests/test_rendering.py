@@ -195,20 +195,64 @@ def _tunnel_push(exo, direction, force, physical_limit):
     return ring_down(log, direction, force)[0], log
 
 
+def _tunnel_axes(exo):
+    """The tunnel's orthonormal axes at the neutral posture: along the path (horizontal,
+    tangential to the sphere about the shoulder), up, and horizontally radial."""
+    centre = exo.hand_position(exo.neutral())
+    along = np.cross([0.0, 0.0, 1.0], centre)
+    along /= np.linalg.norm(along)
+    up = np.array([0.0, 0.0, 1.0])
+    return {"along": along, "up": up, "radial": np.cross(along, up)}
+
+
+#: Small pushes [N] per tunnel axis: 0.3 N along (about 15 mm at 20 N/m), 3 N across (3 mm).
+TUNNEL_PUSHES = {"along": 0.3, "up": 3.0, "radial": 3.0}
+TUNNEL_TARGETS = {"along": 20.0, "up": 1000.0, "radial": 1000.0}  # [N/m]
+
+
 @pytest.mark.slow
-def test_a_hybrid_tunnel_renders_the_across_stiffness_the_springs_cannot(exo):
-    """The tunnel at the neutral posture, a 3 N push straight up (across the path): with the
-    hybrid split (springs capped at 300 N/m) the hand measures within 1.5x of 1000 N/m, where
-    the springs alone give about 160 N/m; the active loop stays bounded (no stop contact,
-    rendered torque under 5 N·m). Measured (target 20 along / 1000 across): hybrid 152 along,
-    2815 radial, 1002 up; springs alone 93 / 2299 / 160."""
-    up = (0.0, 0.0, 1.0)
-    hybrid, log = _tunnel_push(exo, up, 3.0, 300.0)
-    assert 1000.0 / 1.5 < hybrid < 1.5 * 1000.0
+@pytest.mark.parametrize("axis", ["along", "up", "radial"])
+def test_a_hybrid_tunnel_renders_its_field_along_and_across(exo, axis):
+    """The tunnel at the neutral posture, small pushes along the path, up and radially: with
+    the hybrid split (springs capped at 300 N/m, the rest stiffened or softened by the
+    motors) the hand measures within 1.5x of the field (20 along, 1000 across), with no stop
+    contact and the rendered torque under 6 N·m. Measured: 17 / 1060 / 1263 N/m; before the
+    softening (stiffening only) 411 / 1010 / 2676, the springs alone 93 / 160 / 2299."""
+    k, log = _tunnel_push(exo, _tunnel_axes(exo)[axis], TUNNEL_PUSHES[axis], 300.0)
+    target = TUNNEL_TARGETS[axis]
+    assert target / 1.5 < k < 1.5 * target
     assert log.metrics["hard_stop_ticks"] == 0
-    assert np.abs(log.rendered_torque).max() < 5.0
-    springs, _ = _tunnel_push(exo, up, 3.0, None)
-    assert springs < 0.5 * 1000.0
+    assert np.abs(log.rendered_torque).max() < 6.0
+
+
+@pytest.mark.slow
+def test_the_tunnels_springs_alone_cannot_render_it(exo):
+    """Without the hybrid split (springs alone) the hand is far too soft across the path
+    (under half of 1000 N/m up) and too stiff along it (over twice 20 N/m): what the motors
+    render in the hybrid field."""
+    axes = _tunnel_axes(exo)
+    up, _ = _tunnel_push(exo, axes["up"], TUNNEL_PUSHES["up"], None)
+    along, _ = _tunnel_push(exo, axes["along"], TUNNEL_PUSHES["along"], None)
+    assert up < 0.5 * 1000.0
+    assert along > 2.0 * 20.0
+
+
+@pytest.mark.slow
+def test_hybrid_softening_keeps_the_springs_and_a_passive_total(exo):
+    """The safety reason of the softening (``allocation.hybrid``): the springs under the
+    tunnel's softened directions are what the allocator chose, never stiffer than the springs
+    alone at the same load; the hand's rendered total (springs + active) is positive
+    semi-definite on every logged tick."""
+    axes = _tunnel_axes(exo)
+    _, hybrid = _tunnel_push(exo, axes["radial"], TUNNEL_PUSHES["radial"], 300.0)
+    _, springs = _tunnel_push(exo, axes["radial"], TUNNEL_PUSHES["radial"], None)
+    radial = axes["radial"]
+    physical = float(radial @ hybrid.cartesian_stiffness[-1] @ radial)
+    alone = float(radial @ springs.cartesian_stiffness[-1] @ radial)
+    assert physical <= 1.05 * alone
+    total = hybrid.cartesian_stiffness + np.nan_to_num(hybrid.active_stiffness)
+    rows = np.isfinite(hybrid.cartesian_stiffness).all(axis=(1, 2))
+    assert np.linalg.eigvalsh(total[rows]).min() > -1e-6 * np.abs(total[rows]).max()
 
 
 def test_stiffness_ellipse_plot_is_written(exo, tmp_path):
