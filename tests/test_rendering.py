@@ -164,35 +164,62 @@ def test_damping_keeps_a_torque_source_spasm_off_the_stop(exo, dt, cuffs, bound)
 @pytest.mark.slow
 @pytest.mark.parametrize("dt", [1e-3, 2.5e-4])
 def test_a_compliant_elbow_meets_a_yielding_spasm_more_softly(exo, dt):
-    """Yielding spasm (muscle 40 N·m/rad): the compliant elbow (120 N·m/rad) peaks below the
-    stiffest setting's (pivot 59 mm), both damped (measured 6.4 vs 7.7 N·m at 1 ms with the
-    cuffs; 13.1 vs 14.8 before them, arm welded)."""
+    """Yielding spasm (muscle 40 N·m/rad): the compliant elbows (40 and 120 N·m/rad) peak
+    below the stiffest setting's (pivot 59 mm), all damped relative to the moving reference,
+    with no deflection-stop contact (measured 4.6 / 6.4 / 7.7 N·m at 1 ms with the cuffs;
+    13.1 vs 14.8 before them, arm welded; with the damping on the absolute rate a 40 N·m/rad
+    elbow touched its stop)."""
     from exo_vsa.actuator import vsm
     from exo_vsa.allocation import AllocatorSettings
 
     rigid = float(vsm.stiffness(exo.actuator_params[3], AllocatorSettings().pivot_max))
-    compliant, _ = _spasm_peak(exo, 120.0, 40.0, dt)
-    stiff, _ = _spasm_peak(exo, rigid, 40.0, dt)
-    assert compliant < stiff
+    stiff, stiff_stops = _spasm_peak(exo, rigid, 40.0, dt)
+    for elbow in (40.0, 120.0):  # [N·m/rad]
+        compliant, stops = _spasm_peak(exo, elbow, 40.0, dt)
+        assert compliant < stiff
+        assert stops == 0
+    assert stiff_stops == 0
 
 
-def _tunnel_push(exo, direction, force, physical_limit):
-    """Hold the neutral posture under the tunnel's field (1000 N/m across, 20 along, the
-    tangent of ``HapticTunnelTask``) and push; ``(stiffness [N/m], log)`` along ``direction``."""
-    from exo_vsa.tasks.haptic_tunnel import tunnel_stiffness
+class AbsoluteRate:
+    """A task wrapper whose equilibrium rate is withheld: the damping acts on the absolute
+    rate (the rendering before issue 12's relative damping)."""
 
-    centre = exo.hand_position(exo.neutral())
-    tangent = np.cross([0.0, 0.0, 1.0], centre)
-    field = tunnel_stiffness(tangent, 1000.0, 20.0)
+    def __init__(self, task) -> None:
+        self.task = task
 
-    def target_of(exo, gravity):
-        return ImpedanceTarget(
-            cartesian_stiffness=field, joint_torque=gravity, physical_limit=physical_limit
-        )
+    def __getattr__(self, name):  # noqa: ANN001, ANN204
+        return getattr(self.task, name)
 
-    task = PushedHold(target_of, direction, force)
-    log = simulate(exo, task, 2.5, settings=SimSettings(progress=False))
-    return ring_down(log, direction, force)[0], log
+    def equilibrium_rate(self, t):  # noqa: ANN001, ANN201
+        return None
+
+
+@pytest.mark.slow
+def test_damping_relative_to_the_reference_does_not_drag_a_stroke(exo):
+    """Passive range of motion (4 s): damped relative to the reference's rate, the joints
+    track as well as undamped (RMS within 5 %) and the rendered damping torque is under a
+    quarter of what damping the absolute rate renders, which drags the stroke (measured 5.22
+    vs 5.23 mrad undamped and 6.31 mrad absolute; flexion's rendered RMS 0.5 vs 8.9 N·m)."""
+    from exo_vsa.tasks import PassiveROMTask
+
+    def run(task, damping=True):
+        settings = SimSettings(progress=False, rendered_damping=damping)
+        return simulate(exo, task, 4.0, settings=settings)
+
+    relative, absolute = run(PassiveROMTask()), run(AbsoluteRate(PassiveROMTask()))
+    undamped = run(PassiveROMTask(), damping=False)
+    rms = {
+        name: log.metrics["tracking_rms_joint_rad"]
+        for name, log in (("relative", relative), ("absolute", absolute), ("off", undamped))
+    }
+    assert rms["relative"] < 1.05 * rms["off"]
+    assert rms["absolute"] > 1.05 * rms["off"]
+    rendered = {
+        name: float(np.sqrt(np.mean(log.rendered_torque**2)))
+        for name, log in (("relative", relative), ("absolute", absolute))
+    }
+    assert rendered["relative"] < 0.25 * rendered["absolute"]
 
 
 def _tunnel_axes(exo):

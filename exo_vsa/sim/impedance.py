@@ -13,7 +13,13 @@ only its velocity filter and the matrices of the last solve):
 - on every control tick, :meth:`RenderedImpedance.torque` reads the modelled output encoders
   (quantised to ``SimSettings.output_encoder_resolution``), differentiates and low-pass filters
   them (first order, ``SimSettings.velocity_cutoff``) and returns the feed-forward torque
-  ``-D qdot_est + J^T K_a^+ (x_eq - x)`` [N·m], with ``x`` the hand at the measured posture
+  ``-D (qdot_est - qdot_eq) + J^T K_a^+ (x_eq - x)`` [N·m], with ``qdot_eq`` the rate of the
+  task's moving equilibrium (:meth:`Task.equilibrium_rate
+  <exo_vsa.tasks.task.Task.equilibrium_rate>`: the reference of a tracking task, through the
+  same filter; zero for a held one), so the damping resists leaving the equilibrium's motion,
+  not the motion itself (a passive range-of-motion stroke or a reach is not dragged by it,
+  and a yielding spasm is met relative to the moving reference), ``x`` the hand at the
+  measured posture
   and ``x_eq`` the hand at the task's equilibrium ``q_eq`` (the stiffening part of a hybrid
   field, :mod:`exo_vsa.allocation.hybrid`), and the softening part as a shift of the springs'
   equilibrium, ``equilibrium_shift = -K_q^-1 J^T K_a^- (x_eq - x)`` [rad]: the cascade PI
@@ -71,6 +77,7 @@ class RenderedImpedance:
             (passivity), its softening part by ``softening_scale`` c [-] so that the hand's
             total stays positive semi-definite (:mod:`exo_vsa.allocation.hybrid`).
         velocity: Filtered encoder velocity [rad/s] (n,).
+        reference_rate: Filtered equilibrium rate the damping is relative to [rad/s] (n,).
         equilibrium_shift: This control tick's shift of the springs' equilibrium [rad] (n,):
             the softening part of the active stiffness, ``-K_q^-1 J^T c K_a^- (x_eq - x)``
             with K_q the allocated joint stiffness (:mod:`exo_vsa.allocation.hybrid`).
@@ -97,6 +104,7 @@ class RenderedImpedance:
         self.active_scale = 1.0
         self.velocity = np.zeros(n)
         self.equilibrium_shift = np.zeros(n)
+        self.reference_rate = np.zeros(n)
         self.spring_stiffness = np.ones(n)
         self._stiffening = self._softening = self.active_stiffness
         self._previous: np.ndarray | None = None
@@ -146,8 +154,13 @@ class RenderedImpedance:
         pin.forwardKinematics(self.model, self.data, q)
         return pin.updateFramePlacement(self.model, self.data, self.frame).translation.copy()  # type: ignore[no-any-return]
 
-    def torque(self, q: np.ndarray, q_eq: np.ndarray) -> np.ndarray:
-        """This control tick's rendered feed-forward [N·m] (n,) from the encoders at ``q``."""
+    def torque(
+        self, q: np.ndarray, q_eq: np.ndarray, equilibrium_rate: np.ndarray | None = None
+    ) -> np.ndarray:
+        """This control tick's rendered feed-forward [N·m] (n,) from the encoders at ``q``
+        [rad], the damping acting on the rate relative to ``equilibrium_rate`` [rad/s] (n,)
+        (the task's moving equilibrium; None: held), which passes through the same filter as
+        the encoders' rate so that the two carry the same lag."""
         measured = self._measured
         measured[:] = q
         for index in self.q_index.tolist():
@@ -157,7 +170,11 @@ class RenderedImpedance:
             raw = (joints - self._previous) / self.period
             self.velocity += self.blend * (raw - self.velocity)
         self._previous = joints.copy()
-        torque = -(self.damping @ self.velocity)
+        if equilibrium_rate is None:
+            self.reference_rate *= 1.0 - self.blend  # a held equilibrium: its rate decays
+        else:
+            self.reference_rate += self.blend * (equilibrium_rate - self.reference_rate)
+        torque = -(self.damping @ (self.velocity - self.reference_rate))
         self.equilibrium_shift[:] = 0.0
         if self.active_stiffness.any():
             equilibrium = measured.copy()

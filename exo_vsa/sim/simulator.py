@@ -504,7 +504,7 @@ class Simulator:
         timer.lap(0)
         sense = k % self.control_every == 0
         q_eq, torque_ff, patient = self._commands(t, row, sense)
-        q_eq, torque_ff = self._render(q_eq, torque_ff, row, sense)
+        q_eq, torque_ff = self._render(t, q_eq, torque_ff, row, sense)
         if self.faults is not None:
             q_eq, torque_ff, patient = self.faults.apply(self, t, q_eq, torque_ff, patient)
         if self.supervisor is not None:
@@ -565,16 +565,17 @@ class Simulator:
         columns["active_stiffness"][row] = self.impedance.active_stiffness  # as rendered
 
     def _render(
-        self, q_eq: np.ndarray, torque_ff: np.ndarray, row: int, sense: bool
+        self, t: float, q_eq: np.ndarray, torque_ff: np.ndarray, row: int, sense: bool
     ) -> tuple[np.ndarray, np.ndarray]:
         """The task's equilibrium and feed-forward plus what the motors render on top of the
-        springs (damping, active stiffness; :mod:`exo_vsa.sim.impedance`), new on control
-        ticks, held between; the kernel bounds the feed-forward by the allocated envelope
-        (``torque_cut``). The rendered torque logged includes the softening's equilibrium
-        shift (times the allocated stiffness)."""
+        springs (damping relative to the task's equilibrium rate, active stiffness;
+        :mod:`exo_vsa.sim.impedance`), new on control ticks, held between; the kernel bounds
+        the feed-forward by the allocated envelope (``torque_cut``). The rendered torque
+        logged includes the softening's equilibrium shift (times the allocated stiffness)."""
         impedance = self.impedance
         if sense and self.settings.actuators and self.settings.controlled:
-            self._rendered = impedance.torque(self._task_q, q_eq)
+            rate = self.task.equilibrium_rate(t)
+            self._rendered = impedance.torque(self._task_q, q_eq, rate)
         shift = impedance.equilibrium_shift
         self.recorder.columns["rendered_torque"][row] = (
             self._rendered + impedance.spring_stiffness * shift

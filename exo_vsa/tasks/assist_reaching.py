@@ -170,6 +170,10 @@ class AssistReachingTask(ReferenceTask):
         i = self.index(t)
         return self.joint_ref.position[i], self.feedforward[i]
 
+    def equilibrium_rate(self, t: float) -> np.ndarray:
+        """The reference's rate [rad/s]: the equilibrium is the reference."""
+        return self.joint_ref.velocity[self.index(t)]  # type: ignore[no-any-return]
+
     def hand_error(self, t: float, q: np.ndarray) -> float:
         """Distance of the hand from its reference [m] (Pinocchio forward kinematics)."""
         pin.forwardKinematics(self.exo.model, self._data, q)

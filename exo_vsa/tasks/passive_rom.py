@@ -113,6 +113,10 @@ class PassiveROMTask(ReferenceTask):
         i = self.index(t)
         return self.joint_ref.position[i], self.feedforward[i]
 
+    def equilibrium_rate(self, t: float) -> np.ndarray:
+        """The reference's rate [rad/s]: the equilibrium is the reference."""
+        return self.joint_ref.velocity[self.index(t)]  # type: ignore[no-any-return]
+
     def target(self, t: float, q: np.ndarray, v: np.ndarray) -> ImpedanceTarget:
         torque = self.feedforward[self.index(t)]
         return self._cache.get(

@@ -115,6 +115,13 @@ class Task(ABC):
         tracking metrics and plots."""
         return None, None
 
+    def equilibrium_rate(self, t: float) -> np.ndarray | None:
+        """The rate [rad/s] (n,) of the equilibrium :meth:`command` moves along at ``t`` [s],
+        or None (default: the equilibrium is held, or is the measured posture). The rendered
+        damping acts on the joints' rate relative to it (:mod:`exo_vsa.sim.impedance`), so
+        that a task tracking a moving equilibrium is not dragged by its own damping."""
+        return None
+
     def external_wrench(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray | None:
         """A wrench applied to the hand by the environment [N, N·m] (6,), world-aligned, or
         None (default)."""
