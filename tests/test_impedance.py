@@ -216,6 +216,31 @@ def test_reaching_demo_never_visits_the_rigid_end(exo):
     assert log.metrics["cartesian_stiffness_log_error_median"] <= math.log(4.0)
 
 
+def test_damping_through_the_cuffs_delivers_what_the_cuff_passes():
+    """through_cuffs: on a joint whose cuff is stiffer than its spring the arm receives the
+    resolved damping (t(D') D' = D) when the cuff can pass it, else the most it passes
+    (omega D' = K_c + K_q); a joint stiffer than its cuff keeps D; the result stays
+    symmetric positive semi-definite."""
+    from exo_vsa.allocation.damping import through_cuffs
+
+    stiffness = np.diag([100.0, 100.0, 1000.0])  # [N·m/rad]
+    cuffs = np.diag([400.0, 400.0, 70.0])  # [N·m/rad]
+    mass = np.diag([0.5, 0.5, 0.09])  # [kg·m^2]
+    damping = np.diag([1.0, 20.0, 5.0])  # [N·m·s/rad]
+    damping[0, 1] = damping[1, 0] = 0.5
+    raised = through_cuffs(damping, stiffness, cuffs, mass)
+    k_q, k_c = np.diag(stiffness), np.diag(cuffs)
+    omega = np.sqrt(k_q * k_c / (k_q + k_c) / np.diag(mass))
+    delivered = k_c**2 * np.diag(raised) / ((k_c + k_q) ** 2 + (omega * np.diag(raised)) ** 2)
+    assert delivered[0] == pytest.approx(1.0, rel=1e-9)
+    assert np.diag(raised)[1] == pytest.approx((k_c[1] + k_q[1]) / omega[1], rel=1e-9)
+    assert delivered[1] == pytest.approx(k_c[1] ** 2 / (2 * omega[1] * (k_c[1] + k_q[1])))
+    assert delivered[1] < 20.0
+    assert raised[2, 2] == pytest.approx(5.0)
+    np.testing.assert_allclose(raised, raised.T)
+    assert np.linalg.eigvalsh(raised).min() >= -1e-12
+
+
 def test_cuff_damping_cap_bounds_each_link_and_keeps_the_matrix_passive(exo):
     """cap_damping: every D_ii <= DAMPED_FREQUENCY * I_ii of the exoskeleton's own links, D
     stays symmetric PSD, and a joint already under its cap keeps its damping."""

@@ -98,11 +98,18 @@ def _hold(exo, stiffness, direction, ratio=None, dt=1e-3, cuffs=True):
 #: N·m/rad, 14.6 kN/m at the hand: a link mode above the torque loop's bandwidth, not damped).
 #: After the merge, welded: 30 y 0.49, 100 z 0.59, 300 z 0.55, 1000 z 0.31.
 RING_DOWN_CASES = [(30.0, (0.0, 1.0, 0.0)), (100.0, (0.0, 0.0, 1.0)), (300.0, (0.0, 0.0, 1.0))]
-#: With the compliant cuffs (default) the damping is capped by the exoskeleton links' own
-#: inertia (``allocation.damping.cap_damping``) and reaches the arm through the cuffs' springs:
-#: measured 30 y 0.36, 100 z 0.45, 300 z 0.29, 1000 z 0.15 (the shoulder-and-elbow mode rings
-#: on the cuffs; issue 12's 0.3 floor is not met at 300 and 1000 N·m/rad).
-CUFFED_RING_DOWN_CASES = [(30.0, (0.0, 1.0, 0.0)), (100.0, (0.0, 0.0, 1.0))]
+#: With the compliant cuffs (default) the damping is raised through the cuffs' transmission and
+#: capped by the exoskeleton links' own inertia (``allocation.damping.through_cuffs``,
+#: ``cap_damping``) and reaches the arm through the cuffs' springs: measured 30 y 0.46,
+#: 100 z 0.60, 300 z 0.37 (before the transmission rule 0.36 / 0.45 / 0.29). At 1000 z 0.15
+#: and 3000 z 0.16: the arm rings on the cuffs, which are softer than those joints; no
+#: impedance the joints render on their own links reaches that mode (the passive bound in
+#: ``allocation.damping``), the cuffs' padding damps it.
+CUFFED_RING_DOWN_CASES = [
+    (30.0, (0.0, 1.0, 0.0)),
+    (100.0, (0.0, 0.0, 1.0)),
+    (300.0, (0.0, 0.0, 1.0)),
+]
 
 
 @pytest.mark.slow
@@ -120,8 +127,8 @@ def test_hold_rings_down_with_the_default_damping(exo, stiffness, direction):
 @pytest.mark.slow
 @pytest.mark.parametrize(("stiffness", "direction"), CUFFED_RING_DOWN_CASES)
 def test_cuffed_hold_rings_down_with_the_capped_damping(exo, stiffness, direction):
-    """The same push with the compliant cuffs (default) and the capped damping: zeta 0.3-0.7
-    at 30 and 100 N·m/rad, more than the undamped hold's."""
+    """The same push with the compliant cuffs (default), the damping raised through the cuffs
+    and capped: zeta 0.3-0.7 at 30, 100 and 300 N·m/rad, more than the undamped hold's."""
     _, zeta = ring_down(_hold(exo, stiffness, direction), direction)
     assert 0.3 <= zeta <= 0.7
     _, undamped = ring_down(_hold(exo, stiffness, direction, ratio=0.0), direction)
@@ -154,8 +161,10 @@ def _spasm_peak(exo, elbow_stiffness, muscle_stiffness, dt, damping=True, cuffs=
 def test_damping_keeps_a_torque_source_spasm_off_the_stop(exo, dt, cuffs, bound):
     """15 N·m torque-source elbow spasm at 120 N·m/rad: with the default damping no
     deflection-stop contact and a peak within 1.3x of the spasm with the arm welded (measured
-    17.1 N·m at 1 ms; without damping 173 N·m and 23 stop ticks), 1.5x with the cuffs (21.2 N·m:
-    the elbow's damping capped by its own link's inertia, the cuffs' spring between)."""
+    17.1 N·m at 1 ms; without damping 173 N·m and 23 stop ticks), 1.5x with the cuffs (21.2 N·m
+    with or without damping, 21.9 at 3000 N·m/rad: the forearm rings on the elbow cuff's
+    72 N·m/rad, which no elbow impedance reaches, ``allocation.damping``; 19.0 N·m with three
+    times the padding's damping)."""
     peak, stops = _spasm_peak(exo, 120.0, 0.0, dt, cuffs=cuffs)
     assert stops == 0
     assert peak < bound * 15.0
@@ -222,6 +231,25 @@ def test_damping_relative_to_the_reference_does_not_drag_a_stroke(exo):
     assert rendered["relative"] < 0.25 * rendered["absolute"]
 
 
+def _tunnel_push(exo, direction, force, physical_limit):
+    """Hold the neutral posture under the tunnel's field (1000 N/m across, 20 along, the
+    tangent of ``HapticTunnelTask``) and push; ``(stiffness [N/m], log)`` along ``direction``."""
+    from exo_vsa.tasks.haptic_tunnel import tunnel_stiffness
+
+    centre = exo.hand_position(exo.neutral())
+    tangent = np.cross([0.0, 0.0, 1.0], centre)
+    field = tunnel_stiffness(tangent, 1000.0, 20.0)
+
+    def target_of(exo, gravity):
+        return ImpedanceTarget(
+            cartesian_stiffness=field, joint_torque=gravity, physical_limit=physical_limit
+        )
+
+    task = PushedHold(target_of, direction, force)
+    log = simulate(exo, task, 2.5, settings=SimSettings(progress=False))
+    return ring_down(log, direction, force)[0], log
+
+
 def _tunnel_axes(exo):
     """The tunnel's orthonormal axes at the neutral posture: along the path (horizontal,
     tangential to the sphere about the shoulder), up, and horizontally radial."""
@@ -243,7 +271,7 @@ def test_a_hybrid_tunnel_renders_its_field_along_and_across(exo, axis):
     """The tunnel at the neutral posture, small pushes along the path, up and radially: with
     the hybrid split (springs capped at 300 N/m, the rest stiffened or softened by the
     motors) the hand measures within 1.5x of the field (20 along, 1000 across), with no stop
-    contact and the rendered torque under 6 N·m. Measured: 17 / 1060 / 1263 N/m; before the
+    contact and the rendered torque under 6 N·m. Measured: 18 / 1141 / 1369 N/m; before the
     softening (stiffening only) 411 / 1010 / 2676, the springs alone 93 / 160 / 2299."""
     k, log = _tunnel_push(exo, _tunnel_axes(exo)[axis], TUNNEL_PUSHES[axis], 300.0)
     target = TUNNEL_TARGETS[axis]

@@ -26,7 +26,39 @@ welded 0.089). Resolved against the welded inertia, the elbow's 4.7 N·m·s/rad 
 at 400 s^-1, far past the torque loop and the 40 Hz velocity filter, and with their lag it
 pumped the exoskeleton-on-cuff mode into a 30 Hz limit cycle (1.2 rad/s on a 300 N·m/rad
 hold). :func:`cap_damping` applies the same ceiling to that mode: no joint's damping rate on
-its own link ``D_ii / I_link,ii`` exceeds :data:`DAMPED_FREQUENCY`.
+its own link ``D_ii / I_link,ii`` exceeds :data:`DAMPED_FREQUENCY` (measured: at 120 s^-1 the
+300 N·m/rad hold already hunts at 0.01 rad/s on the elbow, at 240 s^-1 at 0.04 rad/s).
+
+The cuffs' transmission (issue 12). The arm is strapped to the links by the cuffs' joint-space
+stiffness K_c (``sum J^T K J``, exoskeleton-side Jacobians; at the neutral posture its diagonal
+is 190 / 472 / 75 / 72 N·m/rad for abduction / flexion / rotation / elbow). A joint rendering
+K_q and D on its link passes the arm, through K_c, the complex stiffness
+``K_c (K_q + j omega D) / (K_c + K_q + j omega D)`` (the link's own inertia neglected below the
+exoskeleton-on-cuff mode), so the arm's mode at ``omega = sqrt(K_s / M)``, ``K_s`` the series
+stiffness, receives only
+
+.. math:: D_{arm} = \frac{K_c^2 D}{(K_c + K_q)^2 + \omega^2 D^2}
+    \;\le\; \frac{K_c^2}{2 \omega (K_c + K_q)} \quad (\text{at } \omega D = K_c + K_q).
+
+:func:`through_cuffs` raises each joint's D so that the arm receives what the ratio asks, or
+as much as the cuff passes, on the joints whose cuffs are at least as stiff as their spring
+(``K_c >= K_q``); on a joint stiffer than its cuffs the gain is small (the bound above) and the
+raise only feeds the encoders' quantisation into the link (a 300 N·m/rad hold hunted at
+2.3-3 N·m on the abduction joint with it). :func:`cap_damping` then applies.
+
+What no damping at the links can reach. The bound is one of passivity: any impedance the
+joint renders on its own link (spring and damper, collocated) adds at most that D_arm to the
+arm's mode. For the elbow (K_c 72 N·m/rad, the forearm's 0.089 kg·m^2) it is a damping ratio
+of 0.06 at K_q = 300 N·m/rad and 0.02 at 1000, on top of the cuffs' padding (``C = K
+damping_time``, ``zeta = omega damping_time / 2``: about 0.1-0.15 at the 3-5 Hz arm modes). So
+with the default cuffs a hold at 1000 N·m/rad rings on the cuffs with zeta about 0.15 whatever
+the motors do, and a torque-source elbow spasm's cuff torque overshoots by about 1.4x at any
+elbow stiffness (21.2 N·m at 120 N·m/rad with or without rendered damping; 19.0 N·m with three
+times the padding's damping). Damping the arm harder needs the arm's rate (the arm's motion
+estimated from the cuffs' load cells was tried: fed back with a share of 0.6 it gave zeta 0.26
+at 1000 N·m/rad but kept the hold hunting at 0.04 rad/s, at a share of 1 it oscillated at
+6 Hz: the exoskeleton's torque reaches the arm through K_c (K_q + K_c)^-1, which is not
+symmetric, so non-collocated damping is not passive).
 """
 
 from __future__ import annotations
@@ -86,6 +118,42 @@ def cap_damping(
     return scale[:, None] * damping * scale[None, :]  # type: ignore[no-any-return]
 
 
+def through_cuffs(
+    damping: np.ndarray, stiffness: np.ndarray, cuff_stiffness: np.ndarray, mass: np.ndarray
+) -> np.ndarray:
+    """``D`` [N·m·s/rad] (n, n) raised so that the arm, behind the cuffs, receives the damping
+    D was resolved for (module docstring: the cuffs' transmission): ``S D S`` with
+    ``S_ii = sqrt(D_ii' / D_ii)`` and ``D_ii'`` the smaller root of
+    ``t(D') D' = D_ii``, ``t(D') = K_c^2 / ((K_c + K_q)^2 + omega^2 D'^2)``, per joint, with
+    the arm's mode ``omega = sqrt(K_s / M_ii)`` on the series stiffness ``K_s = K_q K_c /
+    (K_q + K_c)``; where no root exists (the cuff cannot pass ``D_ii`` at any D') the most it
+    passes, ``D' = (K_c + K_q) / omega``; only on joints with ``K_c,ii >= K_q,ii`` (the others
+    keep D), and never below D. :func:`cap_damping` then applies as before.
+
+    Args:
+        damping: Joint damping matrix D [N·m·s/rad] (n, n) (resolved against the welded arm).
+        stiffness: Rendered joint stiffness K_q [N·m/rad] (n, n).
+        cuff_stiffness: The cuffs' joint-space stiffness K_c [N·m/rad] (n, n)
+            (``sum J_e^T K J_e`` over the cuffs, exoskeleton-side Jacobians).
+        mass: Joint-space inertia of exoskeleton and arm [kg·m^2] (n, n).
+    """
+    wanted = np.diag(damping)
+    k_q, k_c = np.maximum(np.diag(stiffness), 1e-9), np.maximum(np.diag(cuff_stiffness), 1e-9)
+    omega = np.sqrt(k_q * k_c / (k_q + k_c) / np.diag(mass))
+    total = k_c + k_q
+    discriminant = k_c**4 - 4.0 * (wanted * omega * total) ** 2
+    raised = np.where(
+        discriminant > 0.0,
+        (k_c**2 - np.sqrt(np.maximum(discriminant, 0.0)))
+        / np.maximum(2.0 * wanted * omega**2, 1e-300),
+        total / omega,
+    )
+    raised = np.where((wanted > 0.0) & (k_c >= k_q), raised, wanted)
+    scale = np.sqrt(np.maximum(raised, wanted) / np.maximum(wanted, 1e-300))
+    scale = np.where(wanted > 0.0, scale, 1.0)
+    return scale[:, None] * damping * scale[None, :]  # type: ignore[no-any-return]
+
+
 def joint_damping(
     target: ImpedanceTarget,
     stiffness: np.ndarray,
@@ -114,4 +182,4 @@ def joint_damping(
     return modal_damping(stiffness, mass, target.damping_ratio)
 
 
-__all__ = ["DAMPED_FREQUENCY", "cap_damping", "joint_damping", "modal_damping"]
+__all__ = ["DAMPED_FREQUENCY", "cap_damping", "joint_damping", "modal_damping", "through_cuffs"]

@@ -40,7 +40,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from exo_vsa.allocation.damping import cap_damping, joint_damping
+from exo_vsa.allocation.damping import cap_damping, joint_damping, through_cuffs
 from exo_vsa.allocation.hybrid import softening_part, softening_scale, stiffening_part
 from exo_vsa.sim.kernel import _quantise
 
@@ -48,6 +48,7 @@ if TYPE_CHECKING:
     from exo_vsa.allocation import Allocation, ImpedanceTarget
     from exo_vsa.robot import ExoModel
     from exo_vsa.robot.coupling import CoupledModel
+    from exo_vsa.sim.cuffs import CuffParams
 
 
 def link_inertia(coupling: CoupledModel, data: pin.Data, q: np.ndarray) -> np.ndarray:
@@ -56,6 +57,25 @@ def link_inertia(coupling: CoupledModel, data: pin.Data, q: np.ndarray) -> np.nd
     angles), without the arm the welded model adds."""
     full = pin.crba(coupling.model, data, coupling.full_q(q))
     return 0.5 * (full + full.T)[np.ix_(coupling.exo_v, coupling.exo_v)]  # type: ignore[no-any-return]
+
+
+def cuff_stiffness(
+    coupling: CoupledModel, data: pin.Data, q: np.ndarray, stiffness: np.ndarray
+) -> np.ndarray:
+    """The cuffs' joint-space stiffness on the exoskeleton's joints [N·m/rad] (n, n) at the
+    encoders' posture ``q`` [rad]: ``sum_c J_c^T diag(K_t, K_t, K_t, K_r, K_r, K_r) J_c`` over
+    the exoskeleton-side cuff frames (``LOCAL_WORLD_ALIGNED``), with ``stiffness`` = (K_t
+    [N/m], tilt, torsion [N·m/rad]) (:class:`~exo_vsa.sim.cuffs.CuffParams`; the rotation
+    taken isotropic at the tilt stiffness, the softer of the two)."""
+    pin.computeJointJacobians(coupling.model, data, coupling.full_q(q))
+    columns = list(coupling.exo_v)
+    total = np.zeros((len(columns), len(columns)))
+    for frame in coupling.exo_frames:
+        jacobian = pin.getFrameJacobian(coupling.model, data, frame, pin.LOCAL_WORLD_ALIGNED)
+        jacobian = jacobian[:, columns]
+        total += stiffness[0] * jacobian[:3].T @ jacobian[:3]
+        total += stiffness[1] * jacobian[3:].T @ jacobian[3:]
+    return total
 
 
 class RenderedImpedance:
@@ -90,9 +110,11 @@ class RenderedImpedance:
         period: float,
         cutoff: float,
         coupling: CoupledModel | None = None,
+        cuff: CuffParams | None = None,
     ) -> None:
         self.model, self.data = exo.model, exo.model.createData()
         self._coupled = None if coupling is None else (coupling, coupling.model.createData())
+        self._cuff_stiffness = None if cuff is None else cuff.pack()[:3]
         self.q_index = np.array(exo.q_indices, dtype=int)
         self.v_index = np.array(exo.v_indices, dtype=int)
         self.frame = exo.hand_frame_id
@@ -119,6 +141,9 @@ class RenderedImpedance:
         mass = 0.5 * (mass + mass.T)[np.ix_(self.v_index, self.v_index)]
         self.damping = joint_damping(target, stiffness, mass, jacobian)
         if self._coupled is not None:  # the motors damp the exoskeleton's links, not the arm
+            if self._cuff_stiffness is not None and self.damping.any():
+                cuffs = cuff_stiffness(*self._coupled, q, self._cuff_stiffness)
+                self.damping = through_cuffs(self.damping, stiffness, cuffs, mass)
             self.damping = cap_damping(self.damping, link_inertia(*self._coupled, q))
 
     def _passive(self, allocation: Allocation, jacobian: np.ndarray) -> np.ndarray:

@@ -318,7 +318,12 @@ class Simulator:
         self.recorder = Recorder(self.n, model.nv, math.ceil(duration / s.dt))
         self.failures = self.rejected_targets = 0
         self.impedance = RenderedImpedance(
-            exo, s.output_encoder_resolution, s.control_period, s.velocity_cutoff, self.coupling
+            exo,
+            s.output_encoder_resolution,
+            s.control_period,
+            s.velocity_cutoff,
+            self.coupling,
+            s.cuff,
         )
         self._pivots = np.empty(self.n)
         self._rendered = np.zeros(self.n)
