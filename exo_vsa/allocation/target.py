@@ -125,10 +125,10 @@ class ImpedanceTarget:
         joint_damping: Joint damping [N·m·s/rad] (n,), added to ``J^T D_x J``, or None.
         physical_limit: Hybrid field [N/m], or None (default: all physical). The physical
             springs are asked for K_d with its eigenvalues capped at this value; the rest,
-            the PSD part of ``K_d - K_x`` (K_x the springs' achieved hand stiffness), is
-            rendered actively by the motors every control tick
-            (``Allocation.active_stiffness``). The rule and its safety reason:
-            :mod:`exo_vsa.allocation.hybrid`.
+            ``K_d - K_x`` (K_x the springs' achieved hand stiffness; stiffening where the
+            springs are softer, softening where they are stiffer), is rendered actively by
+            the motors every control tick (``Allocation.active_stiffness``). The rule and its
+            safety reason: :mod:`exo_vsa.allocation.hybrid`.
     """
 
     cartesian_stiffness: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
