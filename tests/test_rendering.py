@@ -190,6 +190,19 @@ def test_a_compliant_elbow_meets_a_yielding_spasm_more_softly(exo, dt):
     assert stiff_stops == 0
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("dt", [1e-3, 2.5e-4])
+def test_a_welded_compliant_elbow_stays_off_its_stop_under_a_yielding_spasm(exo, dt):
+    """The yielding spasm with the arm welded, damped relative to the moving reference: a
+    40 N·m/rad elbow no longer touches its deflection stop and peaks below the 120 N·m/rad
+    one (measured 9.9 vs 12.5 N·m; damping the absolute rate: 65 N·m and 2 stop ticks at 1 ms,
+    86 N·m and 5 at 0.25 ms)."""
+    soft, stops = _spasm_peak(exo, 40.0, 40.0, dt, cuffs=False)
+    firmer, _ = _spasm_peak(exo, 120.0, 40.0, dt, cuffs=False)
+    assert stops == 0
+    assert soft < firmer
+
+
 class AbsoluteRate:
     """A task wrapper whose equilibrium rate is withheld: the damping acts on the absolute
     rate (the rendering before issue 12's relative damping)."""
