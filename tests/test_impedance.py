@@ -10,7 +10,13 @@ from scipy.optimize import minimize
 
 from exo_vsa.actuator import laws
 from exo_vsa.allocation import ImpedanceAllocator, ImpedanceTarget
-from exo_vsa.allocation.hybrid import active_part, physical_part
+from exo_vsa.allocation.hybrid import (
+    active_part,
+    physical_part,
+    softening_part,
+    softening_scale,
+    stiffening_part,
+)
 from exo_vsa.allocation.miss import axis_misses, worst_axis_miss
 from exo_vsa.robot import load_exoskeleton
 from exo_vsa.sim import SimSettings, Simulator
@@ -178,15 +184,27 @@ def test_measured_pivots_are_the_linearisation_point(exo):
         allocator.solve(exo.neutral(), target, pivot=np.full(4, -1.0))
 
 
-def test_hybrid_split_is_capped_physically_and_adds_actively():
-    """physical_part caps eigenvalues (same axes); active_part is the PSD part of K_d - K_x."""
+def test_hybrid_split_is_capped_physically_and_completed_actively():
+    """physical_part caps eigenvalues (same axes); active_part is K_d - K_x, split into a
+    stiffening and a softening part (both PSD, orthogonal); softening_scale keeps a total
+    positive semi-definite."""
     axes = np.linalg.qr(np.random.default_rng(2).normal(size=(3, 3)))[0]
     asked = (axes * [20.0, 1000.0, 1000.0]) @ axes.T
     physical = physical_part(asked, 300.0)
     np.testing.assert_allclose(np.linalg.eigvalsh(physical), [20.0, 300.0, 300.0])
-    achieved = (axes * [30.0, 250.0, 400.0]) @ axes.T
+    achieved = (axes * [30.0, 250.0, 1400.0]) @ axes.T
     active = active_part(asked, achieved)
-    np.testing.assert_allclose(np.sort(np.linalg.eigvalsh(active)), [0.0, 600.0, 750.0], atol=1e-9)
+    np.testing.assert_allclose(achieved + active, asked, atol=1e-9)
+    stiffening, softening = stiffening_part(active), softening_part(active)
+    np.testing.assert_allclose(np.sort(np.linalg.eigvalsh(stiffening)), [0, 0, 750.0], atol=1e-9)
+    np.testing.assert_allclose(np.sort(np.linalg.eigvalsh(softening)), [0, 10.0, 400.0], atol=1e-9)
+    np.testing.assert_allclose(stiffening - softening, active, atol=1e-9)
+    assert softening_scale(achieved + stiffening, softening) == 1.0  # the total is K_d
+    half = achieved + 0.5 * stiffening  # stiffening scaled down: softening must yield
+    scale = softening_scale(half, 4.0 * softening)
+    assert 0.0 < scale < 1.0
+    assert np.linalg.eigvalsh(half - scale * 4.0 * softening).min() > -1e-9
+    assert np.linalg.eigvalsh(half - 1.01 * scale * 4.0 * softening).min() < 0.0
 
 
 @pytest.mark.slow  # the 10 s reaching demo
@@ -196,6 +214,31 @@ def test_reaching_demo_never_visits_the_rigid_end(exo):
     log = sim.run()
     assert float(log.stiffness.max()) < 1e4
     assert log.metrics["cartesian_stiffness_log_error_median"] <= math.log(4.0)
+
+
+def test_damping_through_the_cuffs_delivers_what_the_cuff_passes():
+    """through_cuffs: on a joint whose cuff is stiffer than its spring the arm receives the
+    resolved damping (t(D') D' = D) when the cuff can pass it, else the most it passes
+    (omega D' = K_c + K_q); a joint stiffer than its cuff keeps D; the result stays
+    symmetric positive semi-definite."""
+    from exo_vsa.allocation.damping import through_cuffs
+
+    stiffness = np.diag([100.0, 100.0, 1000.0])  # [N·m/rad]
+    cuffs = np.diag([400.0, 400.0, 70.0])  # [N·m/rad]
+    mass = np.diag([0.5, 0.5, 0.09])  # [kg·m^2]
+    damping = np.diag([1.0, 20.0, 5.0])  # [N·m·s/rad]
+    damping[0, 1] = damping[1, 0] = 0.5
+    raised = through_cuffs(damping, stiffness, cuffs, mass)
+    k_q, k_c = np.diag(stiffness), np.diag(cuffs)
+    omega = np.sqrt(k_q * k_c / (k_q + k_c) / np.diag(mass))
+    delivered = k_c**2 * np.diag(raised) / ((k_c + k_q) ** 2 + (omega * np.diag(raised)) ** 2)
+    assert delivered[0] == pytest.approx(1.0, rel=1e-9)
+    assert np.diag(raised)[1] == pytest.approx((k_c[1] + k_q[1]) / omega[1], rel=1e-9)
+    assert delivered[1] == pytest.approx(k_c[1] ** 2 / (2 * omega[1] * (k_c[1] + k_q[1])))
+    assert delivered[1] < 20.0
+    assert raised[2, 2] == pytest.approx(5.0)
+    np.testing.assert_allclose(raised, raised.T)
+    assert np.linalg.eigvalsh(raised).min() >= -1e-12
 
 
 def test_cuff_damping_cap_bounds_each_link_and_keeps_the_matrix_passive(exo):

@@ -98,11 +98,18 @@ def _hold(exo, stiffness, direction, ratio=None, dt=1e-3, cuffs=True):
 #: N·m/rad, 14.6 kN/m at the hand: a link mode above the torque loop's bandwidth, not damped).
 #: After the merge, welded: 30 y 0.49, 100 z 0.59, 300 z 0.55, 1000 z 0.31.
 RING_DOWN_CASES = [(30.0, (0.0, 1.0, 0.0)), (100.0, (0.0, 0.0, 1.0)), (300.0, (0.0, 0.0, 1.0))]
-#: With the compliant cuffs (default) the damping is capped by the exoskeleton links' own
-#: inertia (``allocation.damping.cap_damping``) and reaches the arm through the cuffs' springs:
-#: measured 30 y 0.36, 100 z 0.45, 300 z 0.29, 1000 z 0.15 (the shoulder-and-elbow mode rings
-#: on the cuffs; issue 12's 0.3 floor is not met at 300 and 1000 N·m/rad).
-CUFFED_RING_DOWN_CASES = [(30.0, (0.0, 1.0, 0.0)), (100.0, (0.0, 0.0, 1.0))]
+#: With the compliant cuffs (default) the damping is raised through the cuffs' transmission and
+#: capped by the exoskeleton links' own inertia (``allocation.damping.through_cuffs``,
+#: ``cap_damping``) and reaches the arm through the cuffs' springs: measured 30 y 0.46,
+#: 100 z 0.60, 300 z 0.37 (before the transmission rule 0.36 / 0.45 / 0.29). At 1000 z 0.15
+#: and 3000 z 0.16: the arm rings on the cuffs, which are softer than those joints; no
+#: impedance the joints render on their own links reaches that mode (the passive bound in
+#: ``allocation.damping``), the cuffs' padding damps it.
+CUFFED_RING_DOWN_CASES = [
+    (30.0, (0.0, 1.0, 0.0)),
+    (100.0, (0.0, 0.0, 1.0)),
+    (300.0, (0.0, 0.0, 1.0)),
+]
 
 
 @pytest.mark.slow
@@ -120,8 +127,8 @@ def test_hold_rings_down_with_the_default_damping(exo, stiffness, direction):
 @pytest.mark.slow
 @pytest.mark.parametrize(("stiffness", "direction"), CUFFED_RING_DOWN_CASES)
 def test_cuffed_hold_rings_down_with_the_capped_damping(exo, stiffness, direction):
-    """The same push with the compliant cuffs (default) and the capped damping: zeta 0.3-0.7
-    at 30 and 100 N·m/rad, more than the undamped hold's."""
+    """The same push with the compliant cuffs (default), the damping raised through the cuffs
+    and capped: zeta 0.3-0.7 at 30, 100 and 300 N·m/rad, more than the undamped hold's."""
     _, zeta = ring_down(_hold(exo, stiffness, direction), direction)
     assert 0.3 <= zeta <= 0.7
     _, undamped = ring_down(_hold(exo, stiffness, direction, ratio=0.0), direction)
@@ -154,8 +161,10 @@ def _spasm_peak(exo, elbow_stiffness, muscle_stiffness, dt, damping=True, cuffs=
 def test_damping_keeps_a_torque_source_spasm_off_the_stop(exo, dt, cuffs, bound):
     """15 N·m torque-source elbow spasm at 120 N·m/rad: with the default damping no
     deflection-stop contact and a peak within 1.3x of the spasm with the arm welded (measured
-    17.1 N·m at 1 ms; without damping 173 N·m and 23 stop ticks), 1.5x with the cuffs (21.2 N·m:
-    the elbow's damping capped by its own link's inertia, the cuffs' spring between)."""
+    17.1 N·m at 1 ms; without damping 173 N·m and 23 stop ticks), 1.5x with the cuffs (21.2 N·m
+    with or without damping, 21.9 at 3000 N·m/rad: the forearm rings on the elbow cuff's
+    72 N·m/rad, which no elbow impedance reaches, ``allocation.damping``; 19.0 N·m with three
+    times the padding's damping)."""
     peak, stops = _spasm_peak(exo, 120.0, 0.0, dt, cuffs=cuffs)
     assert stops == 0
     assert peak < bound * 15.0
@@ -164,16 +173,75 @@ def test_damping_keeps_a_torque_source_spasm_off_the_stop(exo, dt, cuffs, bound)
 @pytest.mark.slow
 @pytest.mark.parametrize("dt", [1e-3, 2.5e-4])
 def test_a_compliant_elbow_meets_a_yielding_spasm_more_softly(exo, dt):
-    """Yielding spasm (muscle 40 N·m/rad): the compliant elbow (120 N·m/rad) peaks below the
-    stiffest setting's (pivot 59 mm), both damped (measured 6.4 vs 7.7 N·m at 1 ms with the
-    cuffs; 13.1 vs 14.8 before them, arm welded)."""
+    """Yielding spasm (muscle 40 N·m/rad): the compliant elbows (40 and 120 N·m/rad) peak
+    below the stiffest setting's (pivot 59 mm), all damped relative to the moving reference,
+    with no deflection-stop contact (measured 4.6 / 6.4 / 7.7 N·m at 1 ms with the cuffs;
+    13.1 vs 14.8 before them, arm welded; with the damping on the absolute rate a 40 N·m/rad
+    elbow touched its stop)."""
     from exo_vsa.actuator import vsm
     from exo_vsa.allocation import AllocatorSettings
 
     rigid = float(vsm.stiffness(exo.actuator_params[3], AllocatorSettings().pivot_max))
-    compliant, _ = _spasm_peak(exo, 120.0, 40.0, dt)
-    stiff, _ = _spasm_peak(exo, rigid, 40.0, dt)
-    assert compliant < stiff
+    stiff, stiff_stops = _spasm_peak(exo, rigid, 40.0, dt)
+    for elbow in (40.0, 120.0):  # [N·m/rad]
+        compliant, stops = _spasm_peak(exo, elbow, 40.0, dt)
+        assert compliant < stiff
+        assert stops == 0
+    assert stiff_stops == 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("dt", [1e-3, 2.5e-4])
+def test_a_welded_compliant_elbow_stays_off_its_stop_under_a_yielding_spasm(exo, dt):
+    """The yielding spasm with the arm welded, damped relative to the moving reference: a
+    40 N·m/rad elbow no longer touches its deflection stop and peaks below the 120 N·m/rad
+    one (measured 9.9 vs 12.5 N·m; damping the absolute rate: 65 N·m and 2 stop ticks at 1 ms,
+    86 N·m and 5 at 0.25 ms)."""
+    soft, stops = _spasm_peak(exo, 40.0, 40.0, dt, cuffs=False)
+    firmer, _ = _spasm_peak(exo, 120.0, 40.0, dt, cuffs=False)
+    assert stops == 0
+    assert soft < firmer
+
+
+class AbsoluteRate:
+    """A task wrapper whose equilibrium rate is withheld: the damping acts on the absolute
+    rate (the rendering before issue 12's relative damping)."""
+
+    def __init__(self, task) -> None:
+        self.task = task
+
+    def __getattr__(self, name):  # noqa: ANN001, ANN204
+        return getattr(self.task, name)
+
+    def equilibrium_rate(self, t):  # noqa: ANN001, ANN201
+        return None
+
+
+@pytest.mark.slow
+def test_damping_relative_to_the_reference_does_not_drag_a_stroke(exo):
+    """Passive range of motion (4 s): damped relative to the reference's rate, the joints
+    track as well as undamped (RMS within 5 %) and the rendered damping torque is under a
+    quarter of what damping the absolute rate renders, which drags the stroke (measured 5.22
+    vs 5.23 mrad undamped and 6.31 mrad absolute; flexion's rendered RMS 0.5 vs 8.9 N·m)."""
+    from exo_vsa.tasks import PassiveROMTask
+
+    def run(task, damping=True):
+        settings = SimSettings(progress=False, rendered_damping=damping)
+        return simulate(exo, task, 4.0, settings=settings)
+
+    relative, absolute = run(PassiveROMTask()), run(AbsoluteRate(PassiveROMTask()))
+    undamped = run(PassiveROMTask(), damping=False)
+    rms = {
+        name: log.metrics["tracking_rms_joint_rad"]
+        for name, log in (("relative", relative), ("absolute", absolute), ("off", undamped))
+    }
+    assert rms["relative"] < 1.05 * rms["off"]
+    assert rms["absolute"] > 1.05 * rms["off"]
+    rendered = {
+        name: float(np.sqrt(np.mean(log.rendered_torque**2)))
+        for name, log in (("relative", relative), ("absolute", absolute))
+    }
+    assert rendered["relative"] < 0.25 * rendered["absolute"]
 
 
 def _tunnel_push(exo, direction, force, physical_limit):
@@ -195,20 +263,64 @@ def _tunnel_push(exo, direction, force, physical_limit):
     return ring_down(log, direction, force)[0], log
 
 
+def _tunnel_axes(exo):
+    """The tunnel's orthonormal axes at the neutral posture: along the path (horizontal,
+    tangential to the sphere about the shoulder), up, and horizontally radial."""
+    centre = exo.hand_position(exo.neutral())
+    along = np.cross([0.0, 0.0, 1.0], centre)
+    along /= np.linalg.norm(along)
+    up = np.array([0.0, 0.0, 1.0])
+    return {"along": along, "up": up, "radial": np.cross(along, up)}
+
+
+#: Small pushes [N] per tunnel axis: 0.3 N along (about 15 mm at 20 N/m), 3 N across (3 mm).
+TUNNEL_PUSHES = {"along": 0.3, "up": 3.0, "radial": 3.0}
+TUNNEL_TARGETS = {"along": 20.0, "up": 1000.0, "radial": 1000.0}  # [N/m]
+
+
 @pytest.mark.slow
-def test_a_hybrid_tunnel_renders_the_across_stiffness_the_springs_cannot(exo):
-    """The tunnel at the neutral posture, a 3 N push straight up (across the path): with the
-    hybrid split (springs capped at 300 N/m) the hand measures within 1.5x of 1000 N/m, where
-    the springs alone give about 160 N/m; the active loop stays bounded (no stop contact,
-    rendered torque under 5 N·m). Measured (target 20 along / 1000 across): hybrid 152 along,
-    2815 radial, 1002 up; springs alone 93 / 2299 / 160."""
-    up = (0.0, 0.0, 1.0)
-    hybrid, log = _tunnel_push(exo, up, 3.0, 300.0)
-    assert 1000.0 / 1.5 < hybrid < 1.5 * 1000.0
+@pytest.mark.parametrize("axis", ["along", "up", "radial"])
+def test_a_hybrid_tunnel_renders_its_field_along_and_across(exo, axis):
+    """The tunnel at the neutral posture, small pushes along the path, up and radially: with
+    the hybrid split (springs capped at 300 N/m, the rest stiffened or softened by the
+    motors) the hand measures within 1.5x of the field (20 along, 1000 across), with no stop
+    contact and the rendered torque under 6 N·m. Measured: 18 / 1141 / 1369 N/m; before the
+    softening (stiffening only) 411 / 1010 / 2676, the springs alone 93 / 160 / 2299."""
+    k, log = _tunnel_push(exo, _tunnel_axes(exo)[axis], TUNNEL_PUSHES[axis], 300.0)
+    target = TUNNEL_TARGETS[axis]
+    assert target / 1.5 < k < 1.5 * target
     assert log.metrics["hard_stop_ticks"] == 0
-    assert np.abs(log.rendered_torque).max() < 5.0
-    springs, _ = _tunnel_push(exo, up, 3.0, None)
-    assert springs < 0.5 * 1000.0
+    assert np.abs(log.rendered_torque).max() < 6.0
+
+
+@pytest.mark.slow
+def test_the_tunnels_springs_alone_cannot_render_it(exo):
+    """Without the hybrid split (springs alone) the hand is far too soft across the path
+    (under half of 1000 N/m up) and too stiff along it (over twice 20 N/m): what the motors
+    render in the hybrid field."""
+    axes = _tunnel_axes(exo)
+    up, _ = _tunnel_push(exo, axes["up"], TUNNEL_PUSHES["up"], None)
+    along, _ = _tunnel_push(exo, axes["along"], TUNNEL_PUSHES["along"], None)
+    assert up < 0.5 * 1000.0
+    assert along > 2.0 * 20.0
+
+
+@pytest.mark.slow
+def test_hybrid_softening_keeps_the_springs_and_a_passive_total(exo):
+    """The safety reason of the softening (``allocation.hybrid``): the springs under the
+    tunnel's softened directions are what the allocator chose, never stiffer than the springs
+    alone at the same load; the hand's rendered total (springs + active) is positive
+    semi-definite on every logged tick."""
+    axes = _tunnel_axes(exo)
+    _, hybrid = _tunnel_push(exo, axes["radial"], TUNNEL_PUSHES["radial"], 300.0)
+    _, springs = _tunnel_push(exo, axes["radial"], TUNNEL_PUSHES["radial"], None)
+    radial = axes["radial"]
+    physical = float(radial @ hybrid.cartesian_stiffness[-1] @ radial)
+    alone = float(radial @ springs.cartesian_stiffness[-1] @ radial)
+    assert physical <= 1.05 * alone
+    total = hybrid.cartesian_stiffness + np.nan_to_num(hybrid.active_stiffness)
+    rows = np.isfinite(hybrid.cartesian_stiffness).all(axis=(1, 2))
+    assert np.linalg.eigvalsh(total[rows]).min() > -1e-6 * np.abs(total[rows]).max()
 
 
 def test_stiffness_ellipse_plot_is_written(exo, tmp_path):

@@ -13,9 +13,19 @@ only its velocity filter and the matrices of the last solve):
 - on every control tick, :meth:`RenderedImpedance.torque` reads the modelled output encoders
   (quantised to ``SimSettings.output_encoder_resolution``), differentiates and low-pass filters
   them (first order, ``SimSettings.velocity_cutoff``) and returns the feed-forward torque
-  ``-D qdot_est + J^T K_a (x_eq - x)`` [N·m], with ``x`` the hand at the measured posture and
-  ``x_eq`` the hand at the task's equilibrium ``q_eq`` (the active part of a hybrid field,
-  :mod:`exo_vsa.allocation.hybrid`).
+  ``-D (qdot_est - qdot_eq) + J^T K_a^+ (x_eq - x)`` [N·m], with ``qdot_eq`` the rate of the
+  task's moving equilibrium (:meth:`Task.equilibrium_rate
+  <exo_vsa.tasks.task.Task.equilibrium_rate>`: the reference of a tracking task, through the
+  same filter; zero for a held one), so the damping resists leaving the equilibrium's motion,
+  not the motion itself (a passive range-of-motion stroke or a reach is not dragged by it,
+  and a yielding spasm is met relative to the moving reference), ``x`` the hand at the
+  measured posture
+  and ``x_eq`` the hand at the task's equilibrium ``q_eq`` (the stiffening part of a hybrid
+  field, :mod:`exo_vsa.allocation.hybrid`), and the softening part as a shift of the springs'
+  equilibrium, ``equilibrium_shift = -K_q^-1 J^T K_a^- (x_eq - x)`` [rad]: the cascade PI
+  renders ``theta_pos,d = q_eq + tau_ff / k``, so the two are the same spring set point, but
+  the shift lowers the springs' torque and is not bounded by the feed-forward's envelope (the
+  deflection envelope bounds the sum, ``envelope_cut``).
 
 The simulator adds it to the task's feed-forward, which the kernel bounds by the allocated
 envelope (``torque_cut`` logged). The true state is not used: the estimate lags the true rate
@@ -30,13 +40,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from exo_vsa.allocation.damping import cap_damping, joint_damping
+from exo_vsa.allocation.damping import cap_damping, joint_damping, through_cuffs
+from exo_vsa.allocation.hybrid import softening_part, softening_scale, stiffening_part
 from exo_vsa.sim.kernel import _quantise
 
 if TYPE_CHECKING:
     from exo_vsa.allocation import Allocation, ImpedanceTarget
     from exo_vsa.robot import ExoModel
     from exo_vsa.robot.coupling import CoupledModel
+    from exo_vsa.sim.cuffs import CuffParams
 
 
 def link_inertia(coupling: CoupledModel, data: pin.Data, q: np.ndarray) -> np.ndarray:
@@ -45,6 +57,25 @@ def link_inertia(coupling: CoupledModel, data: pin.Data, q: np.ndarray) -> np.nd
     angles), without the arm the welded model adds."""
     full = pin.crba(coupling.model, data, coupling.full_q(q))
     return 0.5 * (full + full.T)[np.ix_(coupling.exo_v, coupling.exo_v)]  # type: ignore[no-any-return]
+
+
+def cuff_stiffness(
+    coupling: CoupledModel, data: pin.Data, q: np.ndarray, stiffness: np.ndarray
+) -> np.ndarray:
+    """The cuffs' joint-space stiffness on the exoskeleton's joints [N·m/rad] (n, n) at the
+    encoders' posture ``q`` [rad]: ``sum_c J_c^T diag(K_t, K_t, K_t, K_r, K_r, K_r) J_c`` over
+    the exoskeleton-side cuff frames (``LOCAL_WORLD_ALIGNED``), with ``stiffness`` = (K_t
+    [N/m], tilt, torsion [N·m/rad]) (:class:`~exo_vsa.sim.cuffs.CuffParams`; the rotation
+    taken isotropic at the tilt stiffness, the softer of the two)."""
+    pin.computeJointJacobians(coupling.model, data, coupling.full_q(q))
+    columns = list(coupling.exo_v)
+    total = np.zeros((len(columns), len(columns)))
+    for frame in coupling.exo_frames:
+        jacobian = pin.getFrameJacobian(coupling.model, data, frame, pin.LOCAL_WORLD_ALIGNED)
+        jacobian = jacobian[:, columns]
+        total += stiffness[0] * jacobian[:3].T @ jacobian[:3]
+        total += stiffness[1] * jacobian[3:].T @ jacobian[3:]
+    return total
 
 
 class RenderedImpedance:
@@ -60,10 +91,16 @@ class RenderedImpedance:
 
     Attributes:
         damping: Joint damping matrix of the last solve [N·m·s/rad] (n, n).
-        active_stiffness: Active hand stiffness of the last solve [N/m] (3, 3), scaled by
-            ``active_scale`` [-] so that no joint renders more active stiffness
-            ``(J^T K_a J)_ii`` than its spring's (passivity, :mod:`exo_vsa.allocation.hybrid`).
+        active_stiffness: Active hand stiffness of the last solve as rendered [N/m] (3, 3),
+            ``s K_a^+ - c K_a^-``: its stiffening part scaled by ``active_scale`` s [-] so that
+            no joint renders more active stiffness ``(J^T K_a^+ J)_ii`` than its spring's
+            (passivity), its softening part by ``softening_scale`` c [-] so that the hand's
+            total stays positive semi-definite (:mod:`exo_vsa.allocation.hybrid`).
         velocity: Filtered encoder velocity [rad/s] (n,).
+        reference_rate: Filtered equilibrium rate the damping is relative to [rad/s] (n,).
+        equilibrium_shift: This control tick's shift of the springs' equilibrium [rad] (n,):
+            the softening part of the active stiffness, ``-K_q^-1 J^T c K_a^- (x_eq - x)``
+            with K_q the allocated joint stiffness (:mod:`exo_vsa.allocation.hybrid`).
     """
 
     def __init__(
@@ -73,9 +110,11 @@ class RenderedImpedance:
         period: float,
         cutoff: float,
         coupling: CoupledModel | None = None,
+        cuff: CuffParams | None = None,
     ) -> None:
         self.model, self.data = exo.model, exo.model.createData()
         self._coupled = None if coupling is None else (coupling, coupling.model.createData())
+        self._cuff_stiffness = None if cuff is None else cuff.pack()[:3]
         self.q_index = np.array(exo.q_indices, dtype=int)
         self.v_index = np.array(exo.v_indices, dtype=int)
         self.frame = exo.hand_frame_id
@@ -86,25 +125,49 @@ class RenderedImpedance:
         self.active_stiffness = np.zeros((3, 3))
         self.active_scale = 1.0
         self.velocity = np.zeros(n)
+        self.equilibrium_shift = np.zeros(n)
+        self.reference_rate = np.zeros(n)
+        self.spring_stiffness = np.ones(n)
+        self._stiffening = self._softening = self.active_stiffness
         self._previous: np.ndarray | None = None
         self._measured = np.zeros(self.model.nq)
 
     def update(self, q: np.ndarray, target: ImpedanceTarget, allocation: Allocation) -> None:
         """Resolve the damping and take the active stiffness of a new solve at ``q`` [rad]."""
         jacobian = self._jacobian(q)
-        active = allocation.active_stiffness
-        if active.any():  # no joint renders more active stiffness than its spring has
-            joint_active = np.einsum("ki,kl,li->i", jacobian, active, jacobian)
-            ratio = np.max(joint_active / allocation.stiffness)
-            self.active_scale = min(1.0, 1.0 / ratio) if ratio > 0.0 else 1.0
-            active = self.active_scale * active
-        self.active_stiffness = active
+        self.active_stiffness = self._passive(allocation, jacobian)
         stiffness = np.diag(allocation.stiffness) + jacobian.T @ self.active_stiffness @ jacobian
         mass = pin.crba(self.model, self.data, q)
         mass = 0.5 * (mass + mass.T)[np.ix_(self.v_index, self.v_index)]
         self.damping = joint_damping(target, stiffness, mass, jacobian)
         if self._coupled is not None:  # the motors damp the exoskeleton's links, not the arm
+            if self._cuff_stiffness is not None and self.damping.any():
+                cuffs = cuff_stiffness(*self._coupled, q, self._cuff_stiffness)
+                self.damping = through_cuffs(self.damping, stiffness, cuffs, mass)
             self.damping = cap_damping(self.damping, link_inertia(*self._coupled, q))
+
+    def _passive(self, allocation: Allocation, jacobian: np.ndarray) -> np.ndarray:
+        """The allocation's active stiffness [N/m] (3, 3) as rendered: its stiffening part
+        scaled by ``active_scale`` so that no joint renders more of it than its spring has,
+        then its softening part by ``softening_scale`` so that the hand's total stays positive
+        semi-definite (:mod:`exo_vsa.allocation.hybrid`, rules 2 and 3). Both scales are
+        attributes; the rendered matrix is what the simulator logs."""
+        active = allocation.active_stiffness
+        self.active_scale = self.softening_scale = 1.0
+        self.spring_stiffness = allocation.stiffness
+        self._stiffening = self._softening = active
+        if not active.any():
+            return active
+        stiffening, softening = stiffening_part(active), softening_part(active)
+        joint_active = np.einsum("ki,kl,li->i", jacobian, stiffening, jacobian)
+        ratio = float(np.max(joint_active / allocation.stiffness))
+        self.active_scale = min(1.0, 1.0 / ratio) if ratio > 0.0 else 1.0
+        stiffening = self.active_scale * stiffening
+        if softening.any():
+            springs = allocation.cartesian_stiffness + stiffening
+            self.softening_scale = softening_scale(springs, softening)
+        self._stiffening, self._softening = stiffening, self.softening_scale * softening
+        return self._stiffening - self._softening  # type: ignore[no-any-return]
 
     def _jacobian(self, q: np.ndarray) -> np.ndarray:
         full = pin.computeFrameJacobian(
@@ -116,8 +179,13 @@ class RenderedImpedance:
         pin.forwardKinematics(self.model, self.data, q)
         return pin.updateFramePlacement(self.model, self.data, self.frame).translation.copy()  # type: ignore[no-any-return]
 
-    def torque(self, q: np.ndarray, q_eq: np.ndarray) -> np.ndarray:
-        """This control tick's rendered feed-forward [N·m] (n,) from the encoders at ``q``."""
+    def torque(
+        self, q: np.ndarray, q_eq: np.ndarray, equilibrium_rate: np.ndarray | None = None
+    ) -> np.ndarray:
+        """This control tick's rendered feed-forward [N·m] (n,) from the encoders at ``q``
+        [rad], the damping acting on the rate relative to ``equilibrium_rate`` [rad/s] (n,)
+        (the task's moving equilibrium; None: held), which passes through the same filter as
+        the encoders' rate so that the two carry the same lag."""
         measured = self._measured
         measured[:] = q
         for index in self.q_index.tolist():
@@ -127,12 +195,22 @@ class RenderedImpedance:
             raw = (joints - self._previous) / self.period
             self.velocity += self.blend * (raw - self.velocity)
         self._previous = joints.copy()
-        torque = -(self.damping @ self.velocity)
+        if equilibrium_rate is None:
+            self.reference_rate *= 1.0 - self.blend  # a held equilibrium: its rate decays
+        else:
+            self.reference_rate += self.blend * (equilibrium_rate - self.reference_rate)
+        torque = -(self.damping @ (self.velocity - self.reference_rate))
+        self.equilibrium_shift[:] = 0.0
         if self.active_stiffness.any():
             equilibrium = measured.copy()
             equilibrium[self.q_index] = q_eq
             offset = self._hand(equilibrium) - self._hand(measured)
-            torque += self._jacobian(measured).T @ (self.active_stiffness @ offset)
+            jacobian_t = self._jacobian(measured).T
+            torque += jacobian_t @ (self._stiffening @ offset)
+            # softening: the springs' equilibrium follows the hand (theta_pos,d = q_eq +
+            # tau / k), outside the feed-forward's envelope bound: it lowers the springs' torque
+            self.equilibrium_shift[:] = -(jacobian_t @ (self._softening @ offset))
+            self.equilibrium_shift /= self.spring_stiffness
         return torque  # type: ignore[no-any-return]
 
 
