@@ -303,8 +303,7 @@ def test_fitted_urdf_is_cached_and_read_back_without_yourdfpy(tmp_path, monkeypa
     import subprocess
     import sys
 
-    from exo_vsa.robot import Anthropometry
-    from exo_vsa.robot import loader
+    from exo_vsa.robot import Anthropometry, loader
 
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
