@@ -40,9 +40,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from exo_vsa._numba import records
 from exo_vsa.allocation.damping import cap_damping, joint_damping, through_cuffs
 from exo_vsa.allocation.hybrid import softening_part, softening_scale, stiffening_part
-from exo_vsa.sim.kernel import _quantise
+from exo_vsa.sim.kernel import damping_torque, rendering_dtype
 
 if TYPE_CHECKING:
     from exo_vsa.allocation import Allocation, ImpedanceTarget
@@ -121,16 +122,20 @@ class RenderedImpedance:
         self.resolution, self.period = resolution, period
         self.blend = 1.0 - math.exp(-2.0 * math.pi * cutoff * period)
         n = len(self.q_index)
-        self.damping = np.zeros((n, n))
+        # the per-tick state the compiled damping_torque reads and writes (sim.kernel)
+        self._state = state = records(rendering_dtype(n, self.model.nq), 1)
+        state["q_index"] = self.q_index
+        state["blend"], state["period"], state["resolution"] = self.blend, period, resolution
+        self.velocity = state["velocity"][0]
+        self.reference_rate = state["reference_rate"][0]
+        self._measured = state["measured"][0]
         self.active_stiffness = np.zeros((3, 3))
         self.active_scale = 1.0
-        self.velocity = np.zeros(n)
         self.equilibrium_shift = np.zeros(n)
-        self.reference_rate = np.zeros(n)
         self.spring_stiffness = np.ones(n)
         self._stiffening = self._softening = self.active_stiffness
-        self._previous: np.ndarray | None = None
-        self._measured = np.zeros(self.model.nq)
+        self._torque = np.zeros(n)
+        self._no_rate = np.zeros(n)
 
     def update(self, q: np.ndarray, target: ImpedanceTarget, allocation: Allocation) -> None:
         """Resolve the damping and take the active stiffness of a new solve at ``q`` [rad]."""
@@ -145,6 +150,15 @@ class RenderedImpedance:
                 cuffs = cuff_stiffness(*self._coupled, q, self._cuff_stiffness)
                 self.damping = through_cuffs(self.damping, stiffness, cuffs, mass)
             self.damping = cap_damping(self.damping, link_inertia(*self._coupled, q))
+
+    @property
+    def damping(self) -> np.ndarray:
+        """Joint damping matrix of the last solve [N·m·s/rad] (n, n)."""
+        return self._state["damping"][0]  # type: ignore[no-any-return]
+
+    @damping.setter
+    def damping(self, value: np.ndarray) -> None:
+        self._state["damping"][0] = value
 
     def _passive(self, allocation: Allocation, jacobian: np.ndarray) -> np.ndarray:
         """The allocation's active stiffness [N/m] (3, 3) as rendered: its stiffening part
@@ -186,20 +200,11 @@ class RenderedImpedance:
         [rad], the damping acting on the rate relative to ``equilibrium_rate`` [rad/s] (n,)
         (the task's moving equilibrium; None: held), which passes through the same filter as
         the encoders' rate so that the two carry the same lag."""
+        held = equilibrium_rate is None  # a held equilibrium: its filtered rate decays
+        rate = self._no_rate if held else np.asarray(equilibrium_rate, dtype=float)
+        torque = self._torque
+        damping_torque(self._state, q, rate, held, torque)
         measured = self._measured
-        measured[:] = q
-        for index in self.q_index.tolist():
-            measured[index] = _quantise(float(q[index]), self.resolution)
-        joints = measured[self.q_index]
-        if self._previous is not None:
-            raw = (joints - self._previous) / self.period
-            self.velocity += self.blend * (raw - self.velocity)
-        self._previous = joints.copy()
-        if equilibrium_rate is None:
-            self.reference_rate *= 1.0 - self.blend  # a held equilibrium: its rate decays
-        else:
-            self.reference_rate += self.blend * (equilibrium_rate - self.reference_rate)
-        torque = -(self.damping @ (self.velocity - self.reference_rate))
         self.equilibrium_shift[:] = 0.0
         if self.active_stiffness.any():
             equilibrium = measured.copy()

@@ -105,6 +105,57 @@ def _quantise(angle: float, resolution: float) -> float:
     return resolution * math.floor(angle / resolution)
 
 
+def rendering_dtype(n: int, nq: int) -> np.dtype:
+    """The rendered damping's state (:class:`~exo_vsa.sim.impedance.RenderedImpedance`): the
+    output encoders' filtered rate and its previous reading, the filtered equilibrium rate,
+    the joint damping matrix, this tick's encoder posture and the filter's constants."""
+    return record_dtype(
+        [
+            ("velocity", _F, (n,)),  # filtered encoder rate [rad/s]
+            ("previous", _F, (n,)),  # the previous control tick's encoder angles [rad]
+            ("reference_rate", _F, (n,)),  # filtered equilibrium rate [rad/s]
+            ("damping", _F, (n, n)),  # joint damping matrix [N·m·s/rad]
+            ("measured", _F, (nq,)),  # the model's posture with the encoders' angles [rad]
+            ("q_index", "i8", (n,)),  # the actuated joints' indices into q
+            ("blend", _F),  # the first-order filter's blend per control tick [-]
+            ("period", _F),  # control period [s]
+            ("resolution", _F),  # output encoder [rad/pulse]
+            ("started", "i8"),  # 1: ``previous`` holds a reading
+        ]
+    )
+
+
+@njit(cache=True)
+def damping_torque(state, q, equilibrium_rate, held: bool, out) -> None:  # noqa: ANN001
+    """One control tick of the rendered damping: read the output encoders at ``q`` [rad]
+    (quantised into ``state.measured``), differentiate and filter them, filter the task's
+    ``equilibrium_rate`` [rad/s] (n,) the same way (``held``: no moving equilibrium, its rate
+    decays), and write ``out = -D (velocity - reference_rate)`` [N·m] (n,)."""
+    r = state[0]
+    n = r.velocity.shape[0]
+    for k in range(q.shape[0]):
+        r.measured[k] = q[k]
+    blend = r.blend
+    for i in range(n):
+        index = r.q_index[i]
+        angle = _quantise(q[index], r.resolution)
+        r.measured[index] = angle
+        if r.started != 0:
+            raw = (angle - r.previous[i]) / r.period
+            r.velocity[i] += blend * (raw - r.velocity[i])
+        r.previous[i] = angle
+        if held:
+            r.reference_rate[i] *= 1.0 - blend
+        else:
+            r.reference_rate[i] += blend * (equilibrium_rate[i] - r.reference_rate[i])
+    r.started = 1
+    for i in range(n):
+        total = 0.0
+        for k in range(n):
+            total += r.damping[i, k] * (r.velocity[k] - r.reference_rate[k])
+        out[i] = -total
+
+
 @njit(cache=True)
 def control(  # noqa: ANN201
     bank,  # noqa: ANN001
