@@ -36,6 +36,7 @@ KERNEL_SOURCES = (
     "sim/kernel.py",
     "sim/cuffs.py",
     "allocation/envelope.py",
+    "allocation/damping.py",
     "allocation/kernel.py",
     "patients/kernels.py",
     "safety/supervisor.py",

@@ -65,6 +65,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from exo_vsa._numba import njit
 from exo_vsa.allocation.target import ImpedanceTarget
 
 #: Highest modal frequency the ratio is resolved at [rad/s]: the deflection loop's gain (about
@@ -72,14 +73,16 @@ from exo_vsa.allocation.target import ImpedanceTarget
 DAMPED_FREQUENCY = 60.0
 
 
+@njit(cache=True)
 def _sqrt_spd(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(M^1/2, M^-1/2)`` of a symmetric positive definite matrix."""
     eigenvalues, vectors = np.linalg.eigh(0.5 * (matrix + matrix.T))
-    eigenvalues = np.maximum(eigenvalues, 1e-12 * max(float(eigenvalues.max()), 1e-300))
+    eigenvalues = np.maximum(eigenvalues, 1e-12 * max(eigenvalues.max(), 1e-300))
     root = np.sqrt(eigenvalues)
     return (vectors * root) @ vectors.T, (vectors / root) @ vectors.T
 
 
+@njit(cache=True)
 def modal_damping(
     stiffness: np.ndarray, mass: np.ndarray, ratio: float, ceiling: float = DAMPED_FREQUENCY
 ) -> np.ndarray:
@@ -99,6 +102,7 @@ def modal_damping(
     return 2.0 * ratio * root @ ((vectors * frequencies) @ vectors.T) @ root
 
 
+@njit(cache=True)
 def cap_damping(
     damping: np.ndarray, link_inertia: np.ndarray, ceiling: float = DAMPED_FREQUENCY
 ) -> np.ndarray:
@@ -118,6 +122,7 @@ def cap_damping(
     return scale[:, None] * damping * scale[None, :]  # type: ignore[no-any-return]
 
 
+@njit(cache=True)
 def through_cuffs(
     damping: np.ndarray, stiffness: np.ndarray, cuff_stiffness: np.ndarray, mass: np.ndarray
 ) -> np.ndarray:

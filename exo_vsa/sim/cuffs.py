@@ -252,6 +252,23 @@ def cuff_wrenches(params, pose, jacobian, v, tau, wrench) -> None:  # noqa: ANN0
             tau[r] += value
 
 
+@njit(cache=True)
+def joint_stiffness(jacobians, columns, translational: float, rotational: float, out) -> None:  # noqa: ANN001
+    """``out`` (n, n) [N·m/rad]: ``sum_c J_c^T diag(K_t I3, K_r I3) J_c`` over the frame
+    Jacobians ``jacobians`` (n_cuffs, 6, nv) (``LOCAL_WORLD_ALIGNED``), restricted to the
+    velocity indices ``columns`` (n,), with ``translational`` K_t [N/m] and ``rotational``
+    K_r [N·m/rad]."""
+    n = columns.shape[0]
+    for i in range(n):
+        for j in range(n):
+            total = 0.0
+            for c in range(jacobians.shape[0]):
+                for k in range(6):
+                    gain = translational if k < 3 else rotational
+                    total += gain * jacobians[c, k, columns[i]] * jacobians[c, k, columns[j]]
+            out[i, j] = total
+
+
 class CuffBank:
     """The cuffs of one run: Pinocchio's frame quantities in, the joint torques out.
 
@@ -309,4 +326,4 @@ class CuffBank:
         return total
 
 
-__all__ = ["CuffBank", "CuffLimits", "CuffParams", "cuff_wrenches"]
+__all__ = ["CuffBank", "CuffLimits", "CuffParams", "cuff_wrenches", "joint_stiffness"]

@@ -43,6 +43,7 @@ import pinocchio as pin
 from exo_vsa._numba import records
 from exo_vsa.allocation.damping import cap_damping, joint_damping, through_cuffs
 from exo_vsa.allocation.hybrid import softening_part, softening_scale, stiffening_part
+from exo_vsa.sim.cuffs import joint_stiffness
 from exo_vsa.sim.kernel import damping_torque, rendering_dtype
 
 if TYPE_CHECKING:
@@ -68,15 +69,36 @@ def cuff_stiffness(
     the exoskeleton-side cuff frames (``LOCAL_WORLD_ALIGNED``), with ``stiffness`` = (K_t
     [N/m], tilt, torsion [N·m/rad]) (:class:`~exo_vsa.sim.cuffs.CuffParams`; the rotation
     taken isotropic at the tilt stiffness, the softer of the two)."""
-    pin.computeJointJacobians(coupling.model, data, coupling.full_q(q))
-    columns = list(coupling.exo_v)
-    total = np.zeros((len(columns), len(columns)))
-    for frame in coupling.exo_frames:
-        jacobian = pin.getFrameJacobian(coupling.model, data, frame, pin.LOCAL_WORLD_ALIGNED)
-        jacobian = jacobian[:, columns]
-        total += stiffness[0] * jacobian[:3].T @ jacobian[:3]
-        total += stiffness[1] * jacobian[3:].T @ jacobian[3:]
-    return total
+    return _CuffTerms(coupling, data).stiffness(coupling.full_q(q), stiffness)
+
+
+class _CuffTerms:
+    """The coupled model's per-solve quantities :meth:`RenderedImpedance.update` needs, with
+    their index arrays built once: the cuffs' joint stiffness and the exoskeleton links' own
+    inertia (:func:`cuff_stiffness`, :func:`link_inertia`)."""
+
+    def __init__(self, coupling: CoupledModel, data: pin.Data) -> None:
+        self.coupling, self.data = coupling, data
+        self.columns = np.array(coupling.exo_v, dtype=np.int64)
+        self.block = np.ix_(self.columns, self.columns)
+        self.jacobians = np.zeros((len(coupling.exo_frames), 6, coupling.model.nv))
+        n = len(self.columns)
+        self._stiffness = np.zeros((n, n))
+
+    def stiffness(self, full_q: np.ndarray, stiffness: np.ndarray) -> np.ndarray:
+        """:func:`cuff_stiffness` at the two-chain configuration ``full_q`` [rad]."""
+        model, data = self.coupling.model, self.data
+        pin.computeJointJacobians(model, data, full_q)
+        for c, frame in enumerate(self.coupling.exo_frames):
+            self.jacobians[c] = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
+        out = np.empty_like(self._stiffness)
+        joint_stiffness(self.jacobians, self.columns, stiffness[0], stiffness[1], out)
+        return out
+
+    def link_inertia(self, full_q: np.ndarray) -> np.ndarray:
+        """:func:`link_inertia` at the two-chain configuration ``full_q`` [rad]."""
+        full = pin.crba(self.coupling.model, self.data, full_q)
+        return 0.5 * (full + full.T)[self.block]  # type: ignore[no-any-return]
 
 
 class RenderedImpedance:
@@ -114,10 +136,13 @@ class RenderedImpedance:
         cuff: CuffParams | None = None,
     ) -> None:
         self.model, self.data = exo.model, exo.model.createData()
-        self._coupled = None if coupling is None else (coupling, coupling.model.createData())
+        self._coupled = (
+            None if coupling is None else _CuffTerms(coupling, coupling.model.createData())
+        )
         self._cuff_stiffness = None if cuff is None else cuff.pack()[:3]
         self.q_index = np.array(exo.q_indices, dtype=int)
         self.v_index = np.array(exo.v_indices, dtype=int)
+        self._block = np.ix_(self.v_index, self.v_index)
         self.frame = exo.hand_frame_id
         self.resolution, self.period = resolution, period
         self.blend = 1.0 - math.exp(-2.0 * math.pi * cutoff * period)
@@ -143,13 +168,15 @@ class RenderedImpedance:
         self.active_stiffness = self._passive(allocation, jacobian)
         stiffness = np.diag(allocation.stiffness) + jacobian.T @ self.active_stiffness @ jacobian
         mass = pin.crba(self.model, self.data, q)
-        mass = 0.5 * (mass + mass.T)[np.ix_(self.v_index, self.v_index)]
+        mass = 0.5 * (mass + mass.T)[self._block]
         self.damping = joint_damping(target, stiffness, mass, jacobian)
-        if self._coupled is not None:  # the motors damp the exoskeleton's links, not the arm
+        coupled = self._coupled
+        if coupled is not None:  # the motors damp the exoskeleton's links, not the arm
+            full_q = coupled.coupling.full_q(q)
             if self._cuff_stiffness is not None and self.damping.any():
-                cuffs = cuff_stiffness(*self._coupled, q, self._cuff_stiffness)
+                cuffs = coupled.stiffness(full_q, self._cuff_stiffness)
                 self.damping = through_cuffs(self.damping, stiffness, cuffs, mass)
-            self.damping = cap_damping(self.damping, link_inertia(*self._coupled, q))
+            self.damping = cap_damping(self.damping, coupled.link_inertia(full_q))
 
     @property
     def damping(self) -> np.ndarray:
