@@ -161,6 +161,33 @@ def _as_str(value: Any) -> str:
     return str(np.asarray(value).item()) if np.ndim(value) == 0 else str(value)
 
 
+def _meshcat_visualizer_class() -> Any:
+    """``pinocchio.visualize.MeshcatVisualizer``, imported without trimesh when it is not needed.
+
+    ``pinocchio.visualize`` imports every visualizer; its viser one tries ``import trimesh``
+    before ``import viser``, so without viser installed (not an exo_vsa dependency) the import
+    fails anyway, after trimesh has cost about a second (trimesh, scipy.spatial). Where viser is
+    missing and trimesh not yet loaded, trimesh is blocked for that one import (the viser
+    visualizer is then unavailable, as it would be); the block is lifted straight after.
+    """
+    import importlib.util
+    import sys
+
+    if "pinocchio.visualize" in sys.modules or "trimesh" in sys.modules:
+        from pinocchio.visualize import MeshcatVisualizer
+
+        return MeshcatVisualizer
+    blocked = importlib.util.find_spec("viser") is None
+    if blocked:
+        sys.modules["trimesh"] = None  # type: ignore[assignment]  # import raises ImportError
+    try:
+        from pinocchio.visualize import MeshcatVisualizer
+    finally:
+        if blocked and sys.modules.get("trimesh", 0) is None:
+            del sys.modules["trimesh"]
+    return MeshcatVisualizer
+
+
 @dataclass(frozen=True)
 class JointOverlay:
     """Where an actuated joint's collar and torque bar are drawn.
@@ -268,8 +295,7 @@ class RobotScene:
                 of fixed colours (bin centres of the log scale) of which an animation shows one,
                 since a meshcat animation can move and scale nodes but not recolour them.
         """
-        from pinocchio.visualize import MeshcatVisualizer
-
+        MeshcatVisualizer = _meshcat_visualizer_class()  # noqa: N806
         viz = MeshcatVisualizer(self.model, None, self.visual_model, data=self.data)
         viz.initViewer(viewer=vis)
         viz.loadViewerModel(rootNodeName="pinocchio")
