@@ -36,6 +36,7 @@ import numpy as np
 
 from exo_vsa.exceptions import SimulationError
 from exo_vsa.safety.cuffs import CUFF_LIMITS, cuff_forces, exceedances, peaks
+from exo_vsa.safety.events import SafetyEvent
 from exo_vsa.safety.faults import FAULT_KINDS, Fault
 from exo_vsa.safety.supervisor import SupervisorSettings
 
@@ -80,6 +81,16 @@ CAMPAIGN_FAULTS: dict[str, Fault] = {
     "patient_spasm": Fault("patient_spasm", "elbow_flexion", FAULT_TIME),
 }
 _PATIENT_FAULTS = ("patient_push", "patient_spasm")
+#: Numerical tolerance of "the supervisor-on peak is never above the supervisor-off peak"
+#: [N] and [-]: the larger of the two applies. The runs are the same to the bit until the
+#: first detection; after it, two trajectories that the supervisor leaves physically alike
+#: still differ by the controllers' quantisation: one output-encoder count (0.38 mrad) on a
+#: 3000 N·m/rad joint is 1.1 N·m, 0.2-0.5 N at a cuff once the 3 kN/m cuff and the arm
+#: share it; 1 % is a tenth of the cuff stiffness's own uncertainty (1-5 kN/m).
+PEAK_TOLERANCE_N = 0.5
+PEAK_TOLERANCE_FRACTION = 0.01
+#: Shortest lever arm of a cuff about a joint that counts as the joint moving it [m].
+_LEVER_MIN = 0.01
 
 
 @dataclass(frozen=True)
@@ -162,8 +173,19 @@ class _Run:
     completed: bool
     error: str | None
     dt: float
+    patient_force: dict[str, np.ndarray]  # the patient's own cuff force per sample [N]
     patient_stop: np.ndarray  # samples where a patient fault pushes into a ROM stop
     wall_s: float
+
+    @property
+    def counted(self) -> dict[str, np.ndarray]:
+        """The cuff forces counted against the exoskeleton [N]: the part above the patient's
+        own (:func:`patient_forces`), 0 where the patient's own force is the larger (the
+        exoskeleton then adds nothing to it); without a patient fault, the forces."""
+        return {
+            name: np.maximum(values - self.patient_force[name], 0.0)
+            for name, values in self.forces.items()
+        }
 
 
 def _run(
@@ -188,12 +210,7 @@ def _run(
         log = failure.log  # type: ignore[attr-defined]
         completed, error = False, str(failure)
     forces = cuff_forces(exo, log)
-    stop = np.zeros(len(log), dtype=bool)
-    for fault in faults or ():
-        if fault.kind in _PATIENT_FAULTS:
-            t = np.asarray(log.t)
-            active = (t >= fault.start) & (t <= fault.end)
-            stop |= active & (np.asarray(log.limit_contact) > 0).any(axis=1)
+    own = patient_forces(exo, log, faults or [])
     return _Run(
         forces,
         peaks(forces),
@@ -201,14 +218,95 @@ def _run(
         completed,
         error,
         log.dt,
-        stop,
+        own,
+        _into_stop(exo, log, faults or []),
         time.perf_counter() - started,
     )
 
 
+def patient_forces(exo: Any, log: Any, faults: Sequence[Fault]) -> dict[str, np.ndarray]:
+    """Cuff name -> the patient's own cuff force per logged sample [N]: the torque a patient
+    fault adds to its joint (:meth:`Fault.patient_torque`) over the lever arm of the cuff
+    through which the segment it drives is held (:func:`cuff_lever_arms` at the logged
+    posture: the forearm cuff for the elbow). The forearm touches the exoskeleton only at
+    that cuff, whose moment capacity is a few N·m/rad (:class:`~exo_vsa.sim.cuffs.CuffParams`):
+    whatever holds the arm (the exoskeleton's springs, its range-of-motion stop, its inertia
+    when it gives way), that cuff carries at least this force once the arm stops. It is the
+    force of the patient's muscles: no reaction of the exoskeleton takes it away. Zero without
+    a patient fault. (The upper-arm cuff's share depends on how the trunk holds the shoulder
+    and is not attributed: it stays counted.)"""
+    n = len(log)
+    names = tuple(CUFF_LIMITS)
+    out = {name: np.zeros(n) for name in names}
+    patient = [fault for fault in faults if fault.kind in _PATIENT_FAULTS]
+    if not patient or n == 0:
+        return out
+    t = np.asarray(log.t, dtype=float)
+    joints = list(exo.joint_names)
+    torque = np.zeros((n, len(joints)))
+    for fault in patient:
+        column = joints.index(fault.joint)
+        torque[:, column] += [fault.patient_torque(float(time_s)) for time_s in t]
+    data = exo.model.createData()
+    configurations = np.asarray(log.q)
+    for k in np.flatnonzero(np.abs(torque).sum(axis=1) > 0.0):
+        levers = cuff_lever_arms(exo, configurations[k], data)
+        for column in np.flatnonzero(torque[k]):
+            # the segment the joint drives touches the exoskeleton first at the most proximal
+            # cuff that the joint moves (lever arm above 1 cm)
+            moved = np.flatnonzero(levers[:, column] > _LEVER_MIN)
+            if len(moved):
+                c = int(moved[0])
+                out[names[c]][k] += abs(torque[k, column]) / levers[c, column]
+    return out
+
+
+def cuff_lever_arms(exo: Any, q: np.ndarray, data: Any = None) -> np.ndarray:
+    """Each cuff's lever arm about each actuated joint's axis at ``q`` [rad]: (cuffs, n) [m],
+    the distance from the cuff frame's origin to the joint's axis (the norm of the
+    translational column of the cuff frame's Jacobian: its speed per unit joint rate)."""
+    import pinocchio as pin
+
+    from exo_vsa.safety.cuffs import cuff_frames
+
+    model = exo.model
+    data = data if data is not None else model.createData()
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    v_index = list(exo.v_indices)
+    return np.array(
+        [
+            np.linalg.norm(
+                pin.getFrameJacobian(model, data, model.getFrameId(name), pin.LOCAL_WORLD_ALIGNED)[
+                    :3, v_index
+                ],
+                axis=0,
+            )
+            for name in cuff_frames(exo)
+        ]
+    )
+
+
+def _into_stop(exo: Any, log: Any, faults: Sequence[Fault]) -> np.ndarray:
+    """Samples where a patient fault's torque drives its joint into the exoskeleton's
+    range-of-motion stop: the stop in contact and the patient's torque pointing into it."""
+    n = len(log)
+    contact = np.zeros(n, dtype=bool)
+    t = np.asarray(log.t, dtype=float)
+    stop_torque = np.asarray(log.limit_torque, dtype=float) if n else np.zeros((0, 0))
+    joints = list(exo.joint_names)
+    for fault in faults:
+        if fault.kind not in _PATIENT_FAULTS:
+            continue
+        column = joints.index(fault.joint)
+        push = np.array([fault.patient_torque(float(time_s)) for time_s in t])
+        # the stop pushes back against the patient: opposite signs
+        contact |= (push * stop_torque[:, column]) < 0.0
+    return contact
+
+
 def _limit_flags(run: _Run, counted: bool) -> dict[str, dict[str, bool]]:
-    mask = ~run.patient_stop if counted else None
-    return exceedances(run.forces, run.dt, mask)
+    return exceedances(run.counted if counted else run.forces, run.dt)
 
 
 def _exceeded(flags: dict[str, dict[str, bool]]) -> bool:
@@ -216,10 +314,7 @@ def _exceeded(flags: dict[str, dict[str, bool]]) -> bool:
 
 
 def _counted_peaks(run: _Run) -> dict[str, float]:
-    return {
-        name: float(np.max(np.where(run.patient_stop, 0.0, values))) if len(values) else 0.0
-        for name, values in run.forces.items()
-    }
+    return peaks(run.counted)
 
 
 def _stop_peaks(run: _Run) -> dict[str, float]:
@@ -227,6 +322,12 @@ def _stop_peaks(run: _Run) -> dict[str, float]:
         name: float(np.max(np.where(run.patient_stop, values, 0.0))) if len(values) else 0.0
         for name, values in run.forces.items()
     }
+
+
+def peak_bound(off_peak: float) -> float:
+    """The highest supervisor-on peak [N] the rule accepts against a supervisor-off peak
+    [N]: ``off + max(PEAK_TOLERANCE_N, PEAK_TOLERANCE_FRACTION * off)``."""
+    return off_peak + max(PEAK_TOLERANCE_N, PEAK_TOLERANCE_FRACTION * off_peak)
 
 
 def _round(values: dict[str, float]) -> dict[str, float]:
@@ -280,8 +381,10 @@ def _row(
     limit_flags = _limit_flags(on, counted=True)
     base_exceeded = _exceeded(_limit_flags(base, counted=False))
     exceeded = _exceeded(limit_flags)
-    bounded = all(counted_on[name] <= off.peaks[name] + 1.0 for name in counted_on)
+    bounded = all(on.peaks[name] <= peak_bound(off.peaks[name]) for name in on.peaks)
     rule_kept = (not exceeded or base_exceeded) and bounded
+    patient_flags = exceedances(on.patient_force, on.dt)
+    patient_events = _patient_events(scenario, on)
     row: dict[str, Any] = {
         "scenario": scenario.name,
         "fault": scenario.fault_name,
@@ -311,7 +414,13 @@ def _row(
             for e in detections
         ],
         "counted_peak_N": _round(counted_on),
+        "patient_force_N": _round(peaks(on.patient_force)),
+        "patient_limit_exceeded": _exceeded(patient_flags),
+        "patient_limit_exceeded_detail": patient_flags,
+        "patient_into_stop": bool(on.patient_stop.any()),
         "patient_stop_peak_N": _round(_stop_peaks(on)),
+        "patient_events": patient_events,
+        "peak_bounded": bounded,
         "limit_exceeded_detail": limit_flags,
         "supervisor_off_limit_exceeded": _exceeded(_limit_flags(off, counted=True)),
         "no_fault_limit_exceeded": base_exceeded,
@@ -333,6 +442,27 @@ def _row(
     return row
 
 
+def _patient_events(scenario: Scenario, run: _Run) -> list[dict[str, Any]]:
+    """The patient's own force as logged events (:class:`SafetyEvent`, kind
+    ``"patient_force"``): for each cuff, the first sample where it alone goes above the
+    quasi-static limit, and the first above the transient one (time, force, limit)."""
+    events = []
+    for name, values in run.patient_force.items():
+        limit = CUFF_LIMITS[name]
+        for kind, value in (("quasi_static", limit.quasi_static), ("transient", limit.transient)):
+            above = np.flatnonzero(values > value)
+            if len(above):
+                k = int(above[0])
+                event = SafetyEvent(
+                    "patient_force",
+                    scenario.fault.joint,
+                    float(k * run.dt),  # the log's sample k is at k dt
+                    {"cuff": name, "limit": kind, "limit_N": value, "force_N": float(values[k])},
+                )
+                events.append(event.as_dict())
+    return events
+
+
 def _short(values: dict[str, float]) -> str:
     return "/".join(f"{value:.0f}" for value in values.values())
 
@@ -350,11 +480,15 @@ def markdown(rows: Sequence[dict[str, Any]], wall_s: float | None = None) -> str
         "compliant cuffs' spring-damper forces on the arm (`exo_vsa.sim.cuffs`; for a welded "
         "arm, the joint torques over the cuffs' lever arms, `exo_vsa.safety.cuffs`). Limits "
         "(ISO/TS 15066 Annex A): upper arm 150 N quasi-static (> 0.5 s) / 300 N transient, "
-        "forearm 160 / 320 N. The peaks are the forces the patient felt; *counted* and "
-        "*exceeded* count the supervisor-on run, leaving out the samples "
-        "where a patient fault pushes the arm into a range-of-motion stop (the patient's own "
-        "force, reported in the last column). *Rule*: not exceeded unless the no-fault run "
-        "already is, and the counted peak not above the supervisor-off peak.",
+        "forearm 160 / 320 N. The peaks are the forces the patient felt. *Patient's own*: the "
+        "force a patient fault's torque presses into the cuff that holds the segment it "
+        "drives (the torque over that cuff's lever arm about the joint; no reaction of the "
+        "exoskeleton takes it away), peak and whether it alone exceeds a limit; *into stop*: "
+        "the patient's torque drove the joint into the exoskeleton's range-of-motion stop. "
+        "*Counted* and *exceeded* are the supervisor-on run's forces above the patient's own "
+        "(all of them without a patient fault). *Rule*: not exceeded unless the no-fault run "
+        "already is, and every cuff's peak (on) not above the supervisor-off peak by more "
+        f"than the larger of {PEAK_TOLERANCE_N:g} N and {PEAK_TOLERANCE_FRACTION:.0%}.",
         "",
     ]
     notes = {row["variant_note"] for row in rows if row["variant_note"]}
@@ -363,17 +497,17 @@ def markdown(rows: Sequence[dict[str, Any]], wall_s: float | None = None) -> str
     lines += [
         "| scenario | detected | delay [ms] | check -> reaction | peak on [N] | peak off [N] "
         "| peak no-fault [N] | counted on [N] | exceeded (on) | completed | rule "
-        "| patient into stop [N] |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| patient's own [N] | patient's own exceeds | into stop |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in rows:
         delay = row["detection_delay_s"]
         first = row["detections"][0] if row["detections"] else None
         reaction = f"{first['check']} -> {first['reaction']}" if first else "-"
-        stop = row["patient_stop_peak_N"]
+        own = row["patient_force_N"]
         lines.append(
             "| {scenario} | {det} | {delay} | {reaction} | {on} | {off} | {base} | {counted} | "
-            "{exc} | {done} | {rule} | {stop} |".format(
+            "{exc} | {done} | {rule} | {own} | {own_exc} | {stop} |".format(
                 scenario=row["scenario"],
                 det="yes" if row["detected"] else "no",
                 delay="-" if delay is None else f"{delay * 1e3:.0f}",
@@ -385,7 +519,9 @@ def markdown(rows: Sequence[dict[str, Any]], wall_s: float | None = None) -> str
                 exc="yes" if row["limit_exceeded"] else "no",
                 done="yes" if row["completed"] else "no",
                 rule="kept" if row["rule_kept"] else "BROKEN",
-                stop=_short(stop) if any(stop.values()) else "-",
+                own=_short(own) if any(own.values()) else "-",
+                own_exc="yes" if row["patient_limit_exceeded"] else "no",
+                stop="yes" if row["patient_into_stop"] else "no",
             )
         )
     off_exceeded = sum(row["supervisor_off_limit_exceeded"] for row in rows)
@@ -396,7 +532,9 @@ def markdown(rows: Sequence[dict[str, Any]], wall_s: float | None = None) -> str
         "",
         f"{len(rows)} scenarios: detected {detected}; a limit exceeded with the supervisor off "
         f"in {off_exceeded}, on in {on_exceeded}; rule kept in "
-        f"{sum(row['rule_kept'] for row in rows)}. False detections without a fault "
+        f"{sum(row['rule_kept'] for row in rows)}; the patient's own force alone exceeds a "
+        f"limit in {sum(row['patient_limit_exceeded'] for row in rows)}. "
+        "False detections without a fault "
         f"(supervisor on): {false}.",
     ]
     if wall_s is not None:
@@ -437,14 +575,19 @@ def _jsonable(value: Any) -> Any:
 __all__ = [
     "CAMPAIGN_FAULTS",
     "CONTRACT_KEYS",
+    "PEAK_TOLERANCE_FRACTION",
+    "PEAK_TOLERANCE_N",
     "DURATION",
     "FAULT_KINDS",
     "FAULT_TIME",
     "TASKS",
     "Scenario",
     "Variant",
+    "cuff_lever_arms",
     "load_variant",
     "markdown",
+    "patient_forces",
+    "peak_bound",
     "run_campaign",
     "scenarios",
     "supported_variants",

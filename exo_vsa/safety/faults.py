@@ -114,6 +114,17 @@ class Fault:
         """End time [s]."""
         return self.start + self.duration
 
+    def patient_torque(self, t: float) -> float:
+        """The torque a patient fault adds to its joint at time ``t`` [s] [N·m] (0 outside
+        ``[start, end]`` and for the other kinds): ``size`` times a raised-cosine rise over
+        the kind's rise time (:data:`_RISE_TIME`), then held. The one home of the law: the
+        schedule injects it, the campaign attributes the cuff forces it causes to the
+        patient (:mod:`exo_vsa.safety.campaign`)."""
+        if self.kind not in _PATIENT or not self.start <= t <= self.end:
+            return 0.0
+        rise = min(1.0, (t - self.start) / _RISE_TIME[self.kind])
+        return self.size * (0.5 - 0.5 * math.cos(math.pi * rise))
+
     def describe(self) -> dict[str, Any]:
         """JSON-ready description (the event details)."""
         out: dict[str, Any] = {"fault": self.kind, "duration": self.duration}
@@ -225,9 +236,7 @@ class FaultSchedule:
         for fault in self._python:
             if fault.kind in _PATIENT:
                 patient = patient.copy()
-                rise = min(1.0, (t - fault.start) / _RISE_TIME[fault.kind])
-                shape = 0.5 - 0.5 * math.cos(math.pi * rise)
-                patient[self._joint[fault]] += fault.size * shape
+                patient[self._joint[fault]] += fault.patient_torque(t)
             else:
                 # the commands of every joint travel in one message: all of them are late
                 self._history.append((q_eq.copy(), torque_ff.copy()))
