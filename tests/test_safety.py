@@ -11,7 +11,17 @@ from exo_vsa.cli import main
 from exo_vsa.exceptions import ParameterError
 from exo_vsa.robot import load_exoskeleton
 from exo_vsa.safety import Fault, SafetyEvent, SupervisorSettings
-from exo_vsa.safety.campaign import CONTRACT_KEYS, Variant, run_campaign, scenarios
+from exo_vsa.safety.campaign import (
+    CONTRACT_KEYS,
+    PEAK_TOLERANCE_FRACTION,
+    PEAK_TOLERANCE_N,
+    Variant,
+    cuff_lever_arms,
+    patient_forces,
+    peak_bound,
+    run_campaign,
+    scenarios,
+)
 from exo_vsa.safety.cuffs import cuff_force_map, cuff_frames, exceedances
 from exo_vsa.sim import SimSettings, simulate
 from exo_vsa.sim.log import SimLog
@@ -27,7 +37,13 @@ def exo():  # noqa: ANN201
 @pytest.fixture(scope="module")
 def campaign_rows():  # noqa: ANN201
     """A fast subset of the campaign on passive-rom (three runs each, shared baseline)."""
-    kinds = ["encoder_dropout", "encoder_nan", "motor_power_loss", "command_jitter"]
+    kinds = [
+        "encoder_dropout",
+        "encoder_nan",
+        "motor_power_loss",
+        "command_jitter",
+        "patient_spasm",
+    ]
     return {row["fault"]: row for row in run_campaign(scenarios(kinds, ["passive-rom"]))}
 
 
@@ -108,16 +124,112 @@ def test_supervisor_has_no_false_detection_without_a_fault(campaign_rows):  # no
 )
 def test_supervisor_detects_reacts_and_bounds_the_cuff_forces(campaign_rows, fault, reaction):  # noqa: ANN001
     """Each fault is detected within 50 ms with its documented reaction; with the supervisor on
-    no body-region limit is exceeded, and no cuff's peak is far above the supervisor-off peak
-    (within 1 N on the welded arm; with the compliant cuffs the NaN encoder's estimate and the
-    lost motor's hold measured up to 8.4 N and 1.6 N above it, far below every limit: the
-    supervisor's reactions were tuned on the welded arm, a known gap of issue 15)."""
+    no body-region limit is exceeded, and no cuff's peak is above the supervisor-off peak by
+    more than the stated numerical tolerance (``peak_bound``)."""
     row = campaign_rows[fault]
     assert row["detected"] and row["detection_delay_s"] <= 0.05
     assert row["reaction"] == reaction
     assert row["completed"] and not row["limit_exceeded"]
     for cuff, peak in row["cuff_force_peak_N"].items():
-        assert peak <= row["supervisor_off_peak_N"][cuff] + 10.0
+        assert peak <= peak_bound(row["supervisor_off_peak_N"][cuff])
+    assert row["rule_kept"]
+
+
+def test_peak_tolerance_is_the_larger_of_half_a_newton_and_one_percent():
+    """The rule's tolerance: 0.5 N below 50 N, 1 % above."""
+    assert (PEAK_TOLERANCE_N, PEAK_TOLERANCE_FRACTION) == (0.5, 0.01)
+    assert peak_bound(10.0) == pytest.approx(10.5)
+    assert peak_bound(400.0) == pytest.approx(404.0)
+
+
+@pytest.fixture(scope="module")
+def misaligned_rows():  # noqa: ANN201
+    """A representative subset on the 2 cm misaligned left arm: output-encoder, motor-side,
+    driver, command-path and allocator faults and the spasm, on assist-reaching."""
+    kinds = [
+        "encoder_stuck",
+        "motor_encoder_dropout",
+        "current_saturation",
+        "command_latency",
+        "allocator_timeout",
+        "patient_spasm",
+    ]
+    chosen = scenarios(kinds, ["assist-reaching"], [Variant("left", 0.02)])
+    return {row["fault"]: row for row in run_campaign(chosen)}
+
+
+def test_rule_holds_on_a_misaligned_arm(misaligned_rows):  # noqa: ANN001
+    """On the misaligned arm every fault is detected, the run completes, and no cuff's peak
+    with the supervisor on is above the supervisor-off peak (within the tolerance) and no
+    limit is exceeded beyond the patient's own force; no false detection without a fault."""
+    for row in misaligned_rows.values():
+        assert row["detected"] and row["completed"], row["scenario"]
+        assert not row["limit_exceeded"], row["scenario"]
+        for cuff, peak in row["cuff_force_peak_N"].items():
+            assert peak <= peak_bound(row["supervisor_off_peak_N"][cuff]), row["scenario"]
+        assert row["no_fault_false_detections"] == 0
+
+
+def test_patient_force_is_the_torque_over_the_cuff_lever(exo):  # noqa: ANN001
+    """The patient's own force of an elbow spasm is its torque over the forearm cuff's
+    distance from the elbow axis, the distance computed independently from the frame
+    placements (the cuff's origin to the joint's axis line); zero before the onset and on the
+    upper-arm cuff."""
+    import pinocchio as pin
+
+    fault = Fault("patient_spasm", "elbow_flexion", 0.1)
+    q = pin.neutral(exo.model)
+    q[list(exo.q_indices)] = [0.3, 0.5, 0.1, 1.0]
+    t = np.arange(0.0, 0.4, 1e-3)
+
+    class _Log:
+        """A log of the fields patient_forces reads."""
+
+        def __init__(self) -> None:
+            self.t, self.q = t, np.tile(q, (len(t), 1))
+
+        def __len__(self) -> int:
+            return len(t)
+
+    forces = patient_forces(exo, _Log(), [fault])
+    model, data = exo.model, exo.model.createData()
+    pin.forwardKinematics(model, data, q)
+    pin.updateFramePlacements(model, data)
+    elbow = model.getJointId("elbow_flexion")
+    placement = data.oMi[elbow]
+    axis = placement.rotation @ np.asarray(model.joints[elbow].extract().axis)  # unit, world
+    offset = data.oMf[model.getFrameId("forearm_cuff")].translation - placement.translation
+    lever = np.linalg.norm(offset - (offset @ axis) * axis)
+    assert cuff_lever_arms(exo, q)[1, 3] == pytest.approx(lever, rel=1e-9)
+    held = t >= 0.1 + 0.1  # after the 0.1 s rise
+    np.testing.assert_allclose(forces["forearm_cuff"][held], 60.0 / lever, rtol=1e-9)
+    assert not forces["forearm_cuff"][t < 0.1].any() and not forces["upper_arm_cuff"].any()
+
+
+def test_patient_torque_rises_as_a_raised_cosine():
+    """A patient fault's torque: 0 at the onset, half at half the rise, the size after it, 0
+    after the end; other kinds add none."""
+    push = Fault("patient_push", "elbow_flexion", 1.0, duration=1.0, magnitude=80.0)
+    assert push.patient_torque(1.0) == 0.0
+    assert push.patient_torque(1.025) == pytest.approx(40.0)
+    assert push.patient_torque(1.5) == 80.0 and push.patient_torque(2.5) == 0.0
+    assert Fault("encoder_nan", "elbow_flexion", 0.0).patient_torque(1.0) == 0.0
+
+
+def test_spasm_is_reported_as_the_patients_force(campaign_rows):  # noqa: ANN001
+    """The 60 N·m spasm on passive-rom: the supervisor yields, the patient's own force alone
+    exceeds the forearm's transient limit (60 N·m over a 0.15 m lever, about 390 N) and is
+    reported with its events; the force above it is not counted as exceeding a limit, and
+    the peak is not above the unsupervised one."""
+    row = campaign_rows["patient_spasm"]
+    assert row["reaction"] == "yield"
+    assert row["patient_limit_exceeded"]
+    assert 300.0 < row["patient_force_N"]["forearm_cuff"] < 450.0
+    events = {(e["details"]["cuff"], e["details"]["limit"]) for e in row["patient_events"]}
+    assert ("forearm_cuff", "transient") in events
+    assert not row["limit_exceeded"] and row["rule_kept"]
+    assert row["cuff_force_peak_N"]["forearm_cuff"] > row["patient_force_N"]["forearm_cuff"]
+    assert all(d["check"] != "output_encoder" for d in row["detections"])
 
 
 def test_output_encoder_faults_leave_the_no_fault_forces(campaign_rows):  # noqa: ANN001

@@ -12,9 +12,14 @@ once per arm variant. Cuff forces come from the cuff-force provider
 (:func:`exo_vsa.safety.cuffs.cuff_forces`). Rules (issue 15): with the supervisor on, no
 scenario exceeds a body-region limit (quasi-static: above it for longer than 0.5 s; transient:
 any sample above the transient limit) unless the run without the fault already does, and its
-peak is never above the supervisor-off peak. Samples where a patient fault drives the arm into
-a range-of-motion stop are the patient's own force: reported (``patient_stop_peak_N``), not
-counted (``counted_peak_N`` and ``limit_exceeded`` leave them out).
+peak is never above the supervisor-off peak (within :data:`PEAK_TOLERANCE_N` or
+:data:`PEAK_TOLERANCE_FRACTION`, the larger). A patient fault's own force is the patient's:
+the force its torque presses into the cuff that holds the segment it drives
+(:func:`patient_forces`, computed per sample from the fault's torque and the cuff's lever arm)
+is reported (``patient_force_N``, ``patient_limit_exceeded``, ``patient_events``; and
+``patient_into_stop``: the torque drove the joint into the exoskeleton's range-of-motion stop)
+and left out of the forces counted against the supervisor (``counted_peak_N``,
+``limit_exceeded``: the forces above it).
 
 Arm side and misalignment: passed to :func:`~exo_vsa.robot.load_exoskeleton` when it accepts
 them (``side`` / ``arm`` and ``misalignment`` keywords, or fields of

@@ -12,12 +12,15 @@ Checks (per joint unless said; thresholds in :class:`SupervisorSettings`) -> rea
 
 - ``sensor``: a reading is NaN, inf or absurd -> ``estimate`` (output side) or ``ramp``
   (motor side).
-- ``output_encoder``: the output encoder departs from the integrated tachometer -> ``estimate``.
+- ``output_encoder``: the output encoder departs from the integrated tachometer (by more than
+  the tolerance plus the speed times the reading's age) -> ``estimate``.
 - ``deflection_implausible``: the deflection implied by the motor encoders (DTM kinematics) and
   the output encoder is beyond the spring's stop
   (:func:`~exo_vsa.actuator.kernels.contact_deflection`) -> ``estimate`` or ``ramp`` (as
   ``sensor``).
-- ``deflection_near_stop``: the deflection approaches the stop -> ``yield``.
+- ``deflection_near_stop``: the deflection approaches the stop -> ``report`` (the spring's
+  hard stop is the actuator's designed end; giving way made the forces larger, see
+  :meth:`Supervisor._react`).
 - ``torque_rate``: the filtered rate of the measured spring torque -> ``compliant``.
 - ``driver``: a driver delivers less current than commanded -> ``hold`` (a motor delivers
   nothing: power lost) or ``compliant`` (less: a lowered current limit).
@@ -93,8 +96,10 @@ class SupervisorSettings:
     """Thresholds of the supervisor's checks and parameters of its reactions (SI).
 
     Attributes:
-        tachometer_tolerance: Output encoder vs integrated tachometer [rad]. Default 0.02 (1.1
-            deg: 52 output encoder counts, far above quantisation and integration drift).
+        tachometer_tolerance: Output encoder vs integrated tachometer [rad], plus the joint's
+            speed times the reading's age (one control period and one step: the encoder is
+            read on the last control tick). Default 0.02 (1.1 deg: 52 output encoder counts,
+            far above quantisation and integration drift).
         implausible_margin: Implied deflection beyond this multiple of the stop deflection is
             implausible [-]. Default 1.2 (the hard stop is stiff: a real deflection cannot go
             20 % beyond it).
@@ -173,6 +178,7 @@ SUPERVISED_ARM = record_dtype(
         ("yield_rate", "f8"),
         ("yield_margin", "f8"),
         ("dt", "f8"),
+        ("reading_lag", "f8"),  # how much older the encoder reading is than the tachometer [s]
         ("tripped", "i8"),  # bit per arm-wide check
         ("value", "f8"),
     ]
@@ -236,7 +242,7 @@ def check(joints, actuators, supervised, arm, cuff, v, t: float) -> int:  # noqa
         stop = kn.contact_deflection(a, pivot) if finite else math.inf
         if not finite:
             code = 1
-        elif abs(q_meas - s.q_tach) > a_rec.tachometer_tolerance:
+        elif abs(q_meas - s.q_tach) > a_rec.tachometer_tolerance + abs(vi) * a_rec.reading_lag:
             code, value = 2, q_meas - s.q_tach
         elif abs(q_meas - pos) > a_rec.implausible_margin * stop + 3.0 * a_rec.output_resolution:
             code, value = 3, (q_meas - pos) / stop
@@ -335,6 +341,11 @@ class Supervisor:
         arm[0]["rate_blend"] = min(1.0, sim.dt / s.torque_rate_filter)
         arm[0]["output_resolution"] = sim.settings.output_encoder_resolution
         arm[0]["dt"] = sim.dt
+        # the controllers read the encoder on the last control tick, the tachometer is
+        # integrated through this one: at 20 rad/s (a patient's push) the 2 ms between them
+        # are 0.04 rad, twice the tolerance (campaign: false output-encoder detections
+        # during the 100 N·m push)
+        arm[0]["reading_lag"] = sim.dt + sim.settings.control_period
         self.cuffs = cuff_frames(sim.exo)
         self.cuff = records(cuff_dtype(n, len(self.cuffs)))
         thresholds = [s.cuff_fraction * CUFF_LIMITS[name].quasi_static for name in self.cuffs]
@@ -440,7 +451,14 @@ class Supervisor:
             lost = min(abs(float(j["current_1"])), abs(float(j["current_2"]))) < 1e-9
             reaction = _HOLD if lost or delivered < 1e-9 else _COMPLIANT
         elif code == 4:
-            reaction = _YIELD
+            # reported, not acted on: the spring's hard stop is the actuator's designed end
+            # (the joint then holds rigidly); giving way in torque mode needs the internal
+            # gear (~0.7 kg·m^2) to follow the link, which it cannot under a patient's push:
+            # the spring slammed into its stop (campaign: 614 N at the forearm cuff against
+            # 582 N unsupervised under the 100 N·m push on assist-reaching), and under a held
+            # allocation it raised the upper-arm cuff's force (8.5 N against 7.0 N)
+            self._event(sim, t, sim.exo.joint_names[joint], name, "report", float(s["value"]))
+            return
         else:
             reaction = _COMPLIANT
         self._latch(sim, joint, reaction)
