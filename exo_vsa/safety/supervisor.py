@@ -96,9 +96,9 @@ class SupervisorSettings:
     """Thresholds of the supervisor's checks and parameters of its reactions (SI).
 
     Attributes:
-        tachometer_tolerance: Output encoder vs integrated tachometer [rad], plus the joint's
-            speed times the reading's age (one control period and one step: the encoder is
-            read on the last control tick). Default 0.02 (1.1 deg: 52 output encoder counts,
+        tachometer_tolerance: Output encoder vs integrated tachometer when the encoder was
+            read [rad] (plus the joint's speed times ``control_period - dt`` when the control
+            period is longer than the step). Default 0.02 (1.1 deg: 52 output encoder counts,
             far above quantisation and integration drift).
         implausible_margin: Implied deflection beyond this multiple of the stop deflection is
             implausible [-]. Default 1.2 (the hard stop is stiff: a real deflection cannot go
@@ -153,6 +153,11 @@ class SupervisorSettings:
 SUPERVISED_JOINT = record_dtype(
     [
         ("q_tach", "f8"),  # integrated tachometer [rad]
+        ("q_tach_read", "f8"),  # its value when the controllers last read the encoder [rad]
+        ("v_prev", "f8"),  # the last tick's tachometer rate [rad/s]
+        ("q_read", "f8"),  # the tachometer's integral when the checked reading was taken [rad]
+        ("rate_change", "f8"),  # the rate's change over the last step [rad/s]
+        ("short", "f8"),  # the driver's largest current shortfall [A]
         ("torque_prev", "f8"),  # last measured spring torque [N·m]
         ("torque_rate", "f8"),  # its filtered rate [N·m/s]
         ("mismatch_time", "f8"),  # how long a driver has delivered less than commanded [s]
@@ -200,9 +205,11 @@ def cuff_dtype(n: int, cuffs: int) -> np.dtype:
 
 
 @njit(cache=True)
-def check(joints, actuators, supervised, arm, cuff, v, t: float) -> int:  # noqa: ANN001
+def check(joints, actuators, supervised, arm, cuff, v, t: float, first: bool) -> int:  # noqa: ANN001
     """Run every check once (module docstring) on the controllers' last measurements and the
-    tachometers ``v`` [rad/s] (the true rates, indexed by ``joints.v_index``).
+    tachometers ``v`` [rad/s] (the true rates, indexed by ``joints.v_index``); ``first``: the
+    tick's first call (it advances the tachometers, filters and timers; a call after a
+    detection in the same tick only checks again).
 
     Returns:
         -1, or the first new detection as ``joint * 16 + check`` (``joint = -1`` for the
@@ -216,7 +223,6 @@ def check(joints, actuators, supervised, arm, cuff, v, t: float) -> int:  # noqa
     for i in range(n):
         j, s, a = joints[i], supervised[i], actuators[i]
         vi = v[j.v_index]
-        s.q_tach += vi * a_rec.dt
         q_meas, pos, pivot = j.measured_q, j.measured_pos, j.measured_pivot
         finite = math.isfinite(q_meas) and math.isfinite(pos) and math.isfinite(pivot)
         bound = kn.MEASUREMENT_BOUND
@@ -224,26 +230,45 @@ def check(joints, actuators, supervised, arm, cuff, v, t: float) -> int:  # noqa
         # the spring torque from the tachometer's position: a faulty output encoder must not
         # read as a cuff force (it is caught by its own check)
         stiffness = laws.series_stiffness(a, pivot) if finite else 0.0
-        deflection = (s.q_tach - pos) if finite else 0.0
-        torque = -stiffness * deflection
-        cuff_torque[i] = torque - c_rec.gravity_exo[i]
-        s.torque_rate += a_rec.rate_blend * ((torque - s.torque_prev) / a_rec.dt - s.torque_rate)
-        s.torque_prev = torque
-        delivered = min(abs(j.current_1 - j.commanded_1), abs(j.current_2 - j.commanded_2))
-        short = max(abs(j.commanded_1) - abs(j.current_1), abs(j.commanded_2) - abs(j.current_2))
-        if short > a_rec.current_tolerance:
-            s.mismatch_time += a_rec.dt
-        else:
-            s.mismatch_time = 0.0
-        _ = delivered
+        if first:
+            # the state advances once a tick (a tick with several detections calls this again:
+            # integrating again would double the step; the campaign's push showed 0.04 rad)
+            # the encoder was read on the last tick: the check compares it with the
+            # tachometer's integral as it stood then (before the last tick's increment)
+            s.q_read = s.q_tach_read
+            s.q_tach_read = s.q_tach
+            # trapezoidal: the links move by their midpoint rate; the rate's change over the
+            # step bounds this step's integration error (a spring reaching its hard stop
+            # under a patient's push changes the rate by rad/s within a step)
+            s.q_tach += 0.5 * (vi + s.v_prev) * a_rec.dt
+            s.rate_change = abs(vi - s.v_prev)
+            s.v_prev = vi
+            deflection = (s.q_tach - pos) if finite else 0.0
+            torque = -stiffness * deflection
+            s.torque_rate += a_rec.rate_blend * (
+                (torque - s.torque_prev) / a_rec.dt - s.torque_rate
+            )
+            s.torque_prev = torque
+            short = max(
+                abs(j.commanded_1) - abs(j.current_1), abs(j.commanded_2) - abs(j.current_2)
+            )
+            s.short = short
+            if short > a_rec.current_tolerance:
+                s.mismatch_time += a_rec.dt
+            else:
+                s.mismatch_time = 0.0
+        q_read, short, rate_change = s.q_read, s.short, s.rate_change
+        cuff_torque[i] = -stiffness * ((s.q_tach - pos) if finite else 0.0) - c_rec.gravity_exo[i]
         if found >= 0 or s.reaction != 0:
             continue
         code, value = 0, 0.0
         stop = kn.contact_deflection(a, pivot) if finite else math.inf
         if not finite:
             code = 1
-        elif abs(q_meas - s.q_tach) > a_rec.tachometer_tolerance + abs(vi) * a_rec.reading_lag:
-            code, value = 2, q_meas - s.q_tach
+        elif abs(q_meas - q_read) > (
+            a_rec.tachometer_tolerance + abs(vi) * a_rec.reading_lag + rate_change * a_rec.dt
+        ):
+            code, value = 2, q_meas - q_read
         elif abs(q_meas - pos) > a_rec.implausible_margin * stop + 3.0 * a_rec.output_resolution:
             code, value = 3, (q_meas - pos) / stop
         elif abs(q_meas - pos) > a_rec.near_stop * stop:
@@ -256,7 +281,7 @@ def check(joints, actuators, supervised, arm, cuff, v, t: float) -> int:  # noqa
             s.tripped |= 1 << code
             s.value = value
             found = i * 16 + code
-        elif finite:
+        elif finite and first:
             # a slow pull toward the encoder keeps the integration drift bounded (1 s)
             s.q_tach += a_rec.dt * (q_meas - s.q_tach)
     if found >= 0:
@@ -323,7 +348,8 @@ class Supervisor:
         self.supervised = records(SUPERVISED_JOINT, n)
         for i in range(n):
             q0 = float(sim.q[sim.exo.q_indices[i]])
-            self.supervised[i]["q_tach"] = q0
+            for name in ("q_tach", "q_tach_read", "q_read"):
+                self.supervised[i][name] = q0
             sim.joints[i]["measured_q"] = q0
         arm = self.arm = records(SUPERVISED_ARM)
         for name in (
@@ -341,11 +367,12 @@ class Supervisor:
         arm[0]["rate_blend"] = min(1.0, sim.dt / s.torque_rate_filter)
         arm[0]["output_resolution"] = sim.settings.output_encoder_resolution
         arm[0]["dt"] = sim.dt
-        # the controllers read the encoder on the last control tick, the tachometer is
-        # integrated through this one: at 20 rad/s (a patient's push) the 2 ms between them
-        # are 0.04 rad, twice the tolerance (campaign: false output-encoder detections
-        # during the 100 N·m push)
-        arm[0]["reading_lag"] = sim.dt + sim.settings.control_period
+        # the controllers read the encoder on the last control tick: the check compares it
+        # with the tachometer's integral of the last step (``q_tach_read``); a control period
+        # longer than the step leaves the reading up to ``control_period - dt`` older, allowed
+        # for at the joint's speed (at 20 rad/s, a patient's push, 1 ms is 0.02 rad: the
+        # whole tolerance; the campaign's push tripped the check falsely before)
+        arm[0]["reading_lag"] = sim.settings.control_period - sim.dt
         self.cuffs = cuff_frames(sim.exo)
         self.cuff = records(cuff_dtype(n, len(self.cuffs)))
         thresholds = [s.cuff_fraction * CUFF_LIMITS[name].quasi_static for name in self.cuffs]
@@ -372,8 +399,12 @@ class Supervisor:
             self._refresh(sim, t)
         if t >= self.settings.settle_time:
             joints, actuators = sim.joints, sim.bank.actuators
+            first = True
             while True:
-                found = check(joints, actuators, self.supervised, self.arm, self.cuff, sim._v, t)
+                found = check(
+                    joints, actuators, self.supervised, self.arm, self.cuff, sim._v, t, first
+                )
+                first = False
                 if found == -1:
                     break
                 self._react(sim, t, found, torque_ff)
@@ -432,6 +463,16 @@ class Supervisor:
         joint, code = divmod(found, 16)
         name = CHECKS[code]
         if joint < 0:
+            # the arm gives way only when every spring can: once one has reached its hard
+            # stop (``deflection_near_stop`` reported) the push pins the arm there, rigid;
+            # giving way at that joint in torque mode releases the push into the
+            # range-of-motion stop (the internal gear, ~0.7 kg·m^2, cannot follow the link
+            # under it), and at the others only turns the arm about the pinned joint: the
+            # joints hold and the cuffs carry the patient's push (reported as such)
+            pinned = any((int(s["tripped"]) >> 4) & 1 for s in self.supervised)
+            if pinned:
+                self._event(sim, t, None, name, "hold", float(self.arm[0]["value"]))
+                return
             for i in range(sim.n):
                 self._latch(sim, i, _YIELD)
             self._event(sim, t, None, name, "yield", float(self.arm[0]["value"]))
