@@ -127,6 +127,20 @@ class SupervisorSettings:
             the arm: 581 N at the forearm cuff against 27 N with 20 ms, campaign).
         settle_time: Checks start after this much of the run [s] (the start's transients).
             Default 0.02.
+        drive_stiffness: A joint at least this stiff at a detection is driving the patient
+            (module docstring, ``stop``) [N·m/rad]. Default 1000: a patient's own effort of a
+            few N·m (the assist-reaching patient's: 1-4 N·m) moves it by under 0.25 deg, so
+            the exoskeleton leads the motion (passive-rom's 3000 N·m/rad); below it the
+            patient shares the lead (assist-reaching's 20-130 N·m/rad) and the task goes on:
+            stopping it there made the patient push against the stopped joint (campaign:
+            25-32 N at the forearm cuff against 16 N).
+        stop_time: Time constant of the controlled stop [s]: a driving joint's equilibrium
+            decelerates as ``q0 + v0 tau (1 - exp(-t / tau))`` from its position ``q0`` and
+            rate ``v0`` at the detection. Default 0.15: stopping passive-rom's fastest motion
+            (25 deg/s = 0.44 rad/s) takes 2.9 rad/s^2 at first, about 1.5 N·m on the
+            ~0.5 kg·m^2 of exoskeleton and arm (6 N at a cuff 0.25 m out), where a step to
+            rest would put 0.44 rad/s into a 3000 N·m/rad spring (12 N·m); it travels 0.07
+            rad (4 deg) further.
     """
 
     tachometer_tolerance: float = 0.02
@@ -144,9 +158,13 @@ class SupervisorSettings:
     yield_margin: float = 0.2
     ramp_time: float = 0.02
     settle_time: float = 0.02
+    drive_stiffness: float = 1000.0
+    stop_time: float = 0.15
 
     def __post_init__(self) -> None:
-        check_finite_fields(self, 0.0, tuple(self.__dataclass_fields__), positive=("ramp_time",))
+        check_finite_fields(
+            self, 0.0, tuple(self.__dataclass_fields__), positive=("ramp_time", "stop_time")
+        )
 
 
 #: Per joint: the supervisor's state and latched reaction.
@@ -389,12 +407,18 @@ class Supervisor:
         self._allocation_time = 0.0
         self._allocation_tripped = self._age_tripped = False
         self._refresh_every = sim.allocate_every
+        # the controlled stop: onset [s]; per joint, stopping or not, the task's equilibrium
+        # [rad], its rate [rad/s] and the task's own feed-forward [N·m] at the onset
+        self._stop_start: float | None = None
+        self._stopping = np.zeros(n, dtype=bool)
+        self._stop_q = self._stop_rate = self._stop_ff = np.zeros(n)
+        self._previous_q_eq: np.ndarray | None = None
 
     def supervise(
         self, sim: Simulator, t: float, q_eq: np.ndarray, torque_ff: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """Check, react, and return the commands the controllers get (copies when changed)."""
-        self._last_q_eq = q_eq
+        self._last_q_eq, self._last_ff = q_eq, torque_ff
         if sim.tick % self._refresh_every == 0:
             self._refresh(sim, t)
         if t >= self.settings.settle_time:
@@ -410,14 +434,44 @@ class Supervisor:
                 self._react(sim, t, found, torque_ff)
             if self._measured:
                 self._check_measured_cuffs(sim, t, torque_ff)
+        task_q_eq = q_eq
         if self.active:
             q_eq, torque_ff = q_eq.copy(), torque_ff.copy()
             enforce(sim.joints, sim.bank.actuators, self.supervised, self.arm, q_eq, torque_ff)
+        if self._stop_start is not None:
+            self._stopped(sim, t, q_eq, torque_ff)
+        self._previous_q_eq = np.array(task_q_eq, dtype=float)
         for joint, start in self._ramps:
             fraction = min(1.0, (t - start) / self.settings.ramp_time)
             for motor in ("current_loss_1", "current_loss_2"):
                 sim.joints[joint][motor] = max(float(sim.joints[joint][motor]), fraction)
         return q_eq, torque_ff
+
+    def _begin_stop(self, sim: Simulator, t: float) -> None:
+        """Start the controlled stop (once, at the first detection that reacts): the joints
+        driving the patient (stiffness at least ``drive_stiffness``) decelerate to rest from
+        the task's equilibrium and rate at ``t`` [s], with the task's own feed-forward of that
+        tick (the rendered damping stays live)."""
+        if self._stop_start is not None:
+            return
+        q_eq = np.array(self._last_q_eq, dtype=float)
+        previous = self._previous_q_eq
+        self._stop_start = t
+        self._stopping = np.asarray(sim.joints["stiffness"]) >= self.settings.drive_stiffness
+        self._stop_q = q_eq
+        self._stop_rate = np.zeros(sim.n) if previous is None else (q_eq - previous) / sim.dt
+        self._stop_ff = np.array(self._last_ff, dtype=float) - sim._rendered
+        self.active = True
+
+    def _stopped(self, sim: Simulator, t: float, q_eq: np.ndarray, torque_ff: np.ndarray) -> None:
+        """The controlled stop on this tick's commands (in place: copies already), for the
+        stopping joints without a reaction of their own or on their motor-side estimate."""
+        tau = self.settings.stop_time
+        fraction = 1.0 - math.exp(-(t - self._stop_start) / tau)  # type: ignore[operator]
+        for i in np.flatnonzero(self._stopping):
+            if int(self.supervised[i]["reaction"]) in (0, _ESTIMATE):
+                q_eq[i] = self._stop_q[i] + self._stop_rate[i] * tau * fraction
+                torque_ff[i] = self._stop_ff[i] + sim._rendered[i]
 
     def _check_measured_cuffs(self, sim: Simulator, t: float, torque_ff: np.ndarray) -> None:
         """The ``cuff_force`` check on the cuffs' measured forces (upper arm, then forearm)."""
@@ -462,6 +516,8 @@ class Supervisor:
         """Latch the reaction of a detection (module docstring's table) and log it."""
         joint, code = divmod(found, 16)
         name = CHECKS[code]
+        if code != 4:  # every detection with a reaction stops the driving joints
+            self._begin_stop(sim, t)
         if joint < 0:
             # the arm gives way only when every spring can: once one has reached its hard
             # stop (``deflection_near_stop`` reported) the push pins the arm there, rigid;
