@@ -546,7 +546,12 @@ class Supervisor:
         elif code == 6:
             delivered = max(abs(float(j["current_1"])), abs(float(j["current_2"])))
             lost = min(abs(float(j["current_1"])), abs(float(j["current_2"]))) < 1e-9
-            reaction = _HOLD if lost or delivered < 1e-9 else _COMPLIANT
+            # a lost motor holds a joint that drives the patient; one the patient leads
+            # (below ``drive_stiffness``) keeps its task at the safe compliant stiffness:
+            # holding it made the patient push against it (campaign, assist-reaching on the
+            # misaligned arm: 18.3 N at the forearm cuff against 16.5 N unsupervised)
+            driving = float(j["stiffness"]) >= self.settings.drive_stiffness
+            reaction = _HOLD if (lost or delivered < 1e-9) and driving else _COMPLIANT
         elif code == 4:
             # reported, not acted on: the spring's hard stop is the actuator's designed end
             # (the joint then holds rigidly); giving way in torque mode needs the internal
