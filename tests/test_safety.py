@@ -232,13 +232,38 @@ def test_spasm_is_reported_as_the_patients_force(campaign_rows):  # noqa: ANN001
     assert all(d["check"] != "output_encoder" for d in row["detections"])
 
 
-def test_output_encoder_faults_leave_the_no_fault_forces(campaign_rows):  # noqa: ANN001
-    """On the motor-side estimate the joint renders the task's impedance: the cuff peaks stay
-    within 2 N of the run without the fault (they were 2-3 times higher unsupervised)."""
+def test_output_encoder_faults_stop_the_exercise_below_the_no_fault_forces(campaign_rows):  # noqa: ANN001
+    """On passive-rom every joint drives the patient: after an output-encoder fault the
+    exercise comes to rest on the motor-side estimate, so no cuff's peak is above the run
+    without the fault (and none above the unsupervised run's, 2-3 times higher)."""
     for fault in ("encoder_dropout", "encoder_nan"):
         row = campaign_rows[fault]
         for cuff, peak in row["cuff_force_peak_N"].items():
-            assert abs(peak - row["no_fault_peak_N"][cuff]) < 2.0
+            assert peak <= peak_bound(row["no_fault_peak_N"][cuff])
+
+
+def test_controlled_stop_decelerates_the_driving_joints_without_a_step(exo):  # noqa: ANN001
+    """After a detection on passive-rom (3000 N·m/rad: every joint drives) the equilibria
+    glide to rest: no tick moves them more than the task's own motion did before, after five
+    stop time constants they move under 1 % of that, and the task's reference goes on."""
+    settings = SupervisorSettings()
+    log = simulate(
+        exo,
+        PassiveROMTask(),
+        2.0,
+        settings=SimSettings(progress=False),
+        faults=[Fault("encoder_nan", "elbow_flexion", 1.0)],
+        supervisor=settings,
+    )
+    t, q_eq, q_ref = np.asarray(log.t), np.asarray(log.q_eq), np.asarray(log.q_ref)
+    detected = next(e["time"] for e in log.metrics["events"] if e["kind"] == "detected")
+    step = np.abs(np.diff(q_eq, axis=0)).max(axis=1)
+    before = step[(t[1:] > detected - 0.1) & (t[1:] < detected)].max()
+    assert before > 0.0
+    assert step[t[1:] >= detected].max() <= before * 1.01
+    assert step[t[1:] >= detected + 5.0 * settings.stop_time].max() < 0.01 * before
+    moving = np.abs(np.diff(q_ref, axis=0)).max(axis=1)
+    assert moving[t[1:] >= detected + 5.0 * settings.stop_time].max() > 0.5 * before
 
 
 def test_cli_writes_both_files_with_the_contract_keys(tmp_path):  # noqa: ANN001

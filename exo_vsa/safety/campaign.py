@@ -13,8 +13,9 @@ once per arm variant. Cuff forces come from the cuff-force provider
 scenario exceeds a body-region limit (quasi-static: above it for longer than 0.5 s; transient:
 any sample above the transient limit) unless the run without the fault already does, and its
 peak is never above the supervisor-off peak (within :data:`PEAK_TOLERANCE_N` or
-:data:`PEAK_TOLERANCE_FRACTION`, the larger). A patient fault's own force is the patient's:
-the force its torque presses into the cuff that holds the segment it drives
+:data:`PEAK_TOLERANCE_FRACTION`, the larger; when the supervisor-off run diverged, of the
+larger of its peak before the divergence and the no-fault peak). A patient fault's own force
+is the patient's: the force its torque presses into the cuff that holds the segment it drives
 (:func:`patient_forces`, computed per sample from the fault's torque and the cuff's lever arm)
 is reported (``patient_force_N``, ``patient_limit_exceeded``, ``patient_events``; and
 ``patient_into_stop``: the torque drove the joint into the exoskeleton's range-of-motion stop)
@@ -386,7 +387,15 @@ def _row(
     limit_flags = _limit_flags(on, counted=True)
     base_exceeded = _exceeded(_limit_flags(base, counted=False))
     exceeded = _exceeded(limit_flags)
-    bounded = all(on.peaks[name] <= peak_bound(off.peaks[name]) for name in on.peaks)
+    # a supervisor-off run that diverged (the arm thrown beyond the simulator's rate limit)
+    # has no peak, only the lower bound of its samples before the divergence: the supervised
+    # run is then held to the larger of that and the task's own (no-fault) peak
+    reference = (
+        off.peaks
+        if off.completed
+        else {name: max(off.peaks[name], base.peaks[name]) for name in off.peaks}
+    )
+    bounded = all(on.peaks[name] <= peak_bound(reference[name]) for name in on.peaks)
     rule_kept = (not exceeded or base_exceeded) and bounded
     patient_flags = exceedances(on.patient_force, on.dt)
     patient_events = _patient_events(scenario, on)
@@ -426,6 +435,7 @@ def _row(
         "patient_stop_peak_N": _round(_stop_peaks(on)),
         "patient_events": patient_events,
         "peak_bounded": bounded,
+        "supervisor_off_peak_is_lower_bound": not off.completed,
         "limit_exceeded_detail": limit_flags,
         "supervisor_off_limit_exceeded": _exceeded(_limit_flags(off, counted=True)),
         "no_fault_limit_exceeded": base_exceeded,
@@ -493,7 +503,10 @@ def markdown(rows: Sequence[dict[str, Any]], wall_s: float | None = None) -> str
         "*Counted* and *exceeded* are the supervisor-on run's forces above the patient's own "
         "(all of them without a patient fault). *Rule*: not exceeded unless the no-fault run "
         "already is, and every cuff's peak (on) not above the supervisor-off peak by more "
-        f"than the larger of {PEAK_TOLERANCE_N:g} N and {PEAK_TOLERANCE_FRACTION:.0%}.",
+        f"than the larger of {PEAK_TOLERANCE_N:g} N and {PEAK_TOLERANCE_FRACTION:.0%} (a "
+        "supervisor-off run that diverged, marked >=, has only the lower bound of its samples "
+        "before the divergence: the peak on is then held to the larger of that and the "
+        "no-fault peak).",
         "",
     ]
     notes = {row["variant_note"] for row in rows if row["variant_note"]}
@@ -518,7 +531,8 @@ def markdown(rows: Sequence[dict[str, Any]], wall_s: float | None = None) -> str
                 delay="-" if delay is None else f"{delay * 1e3:.0f}",
                 reaction=reaction,
                 on=_short(row["cuff_force_peak_N"]),
-                off=_short(row["supervisor_off_peak_N"]),
+                off=(">=" if row["supervisor_off_peak_is_lower_bound"] else "")
+                + _short(row["supervisor_off_peak_N"]),
                 base=_short(row["no_fault_peak_N"]),
                 counted=_short(row["counted_peak_N"]),
                 exc="yes" if row["limit_exceeded"] else "no",

@@ -12,8 +12,9 @@ Checks (per joint unless said; thresholds in :class:`SupervisorSettings`) -> rea
 
 - ``sensor``: a reading is NaN, inf or absurd -> ``estimate`` (output side) or ``ramp``
   (motor side).
-- ``output_encoder``: the output encoder departs from the integrated tachometer (by more than
-  the tolerance plus the speed times the reading's age) -> ``estimate``.
+- ``output_encoder``: the output encoder departs from the tachometer's trapezoidal integral at
+  the tick it was read (by more than the tolerance plus the rate's change over the step) ->
+  ``estimate``.
 - ``deflection_implausible``: the deflection implied by the motor encoders (DTM kinematics) and
   the output encoder is beyond the spring's stop
   (:func:`~exo_vsa.actuator.kernels.contact_deflection`) -> ``estimate`` or ``ramp`` (as
@@ -23,19 +24,29 @@ Checks (per joint unless said; thresholds in :class:`SupervisorSettings`) -> rea
   :meth:`Supervisor._react`).
 - ``torque_rate``: the filtered rate of the measured spring torque -> ``compliant``.
 - ``driver``: a driver delivers less current than commanded -> ``hold`` (a motor delivers
-  nothing: power lost) or ``compliant`` (less: a lowered current limit).
+  nothing: power lost, on a joint driving the patient) or ``compliant`` (less: a lowered
+  current limit; or power lost on a joint the patient leads).
 - ``cuff_force`` (arm-wide): a cuff's force, estimated from the measured spring torques over
   the cuffs' lever arms (:mod:`exo_vsa.safety.cuffs`), beyond its body region's quasi-static
-  limit -> ``yield`` on every joint.
+  limit -> ``yield`` on every joint; ``hold`` (none) when a spring has reached its hard stop
+  (the push pins the arm there: giving way would release it into the range-of-motion stop).
 - ``command_age`` (arm-wide): the controllers' commands are stale (latency, jitter) -> ``report``
   (holding the posture or softening made the forces larger than 50 ms late commands did).
 - ``allocator`` (arm-wide): no allocation for several periods -> ``hold_allocation``.
 
 Reactions (latched until the run ends; a supervisor on hardware latches until a reset):
 
+- ``stop`` (with every detection that reacts, i.e. not ``report``): the joints driving the
+  patient, those at least ``drive_stiffness`` stiff at the detection (the exoskeleton leads:
+  passive-rom), come to rest along ``q0 + v0 tau (1 - exp(-t / tau))`` from the task's
+  equilibrium and rate, with the task's feed-forward of that tick: the exercise does not go on
+  with a fault. Joints the patient leads (assist-reaching's 20-130 N·m/rad) keep their task: a
+  patient who keeps reaching would push against them.
+
 - ``estimate``: the controller's output encoder is replaced by the motor-side estimate
-  ``theta_pos - tau_ff / k``; the task's commands are kept. The spring is mechanical: the
-  stiffness is still rendered about the task's equilibrium without the faulty encoder.
+  ``theta_pos - tau_ff / k``; the task's commands are kept (or stopped, above). The spring is
+  mechanical: the stiffness is still rendered about the equilibrium without the faulty
+  encoder.
 - ``hold``: the joint's equilibrium is held at its last trusted position (the integrated
   tachometer's).
 - ``compliant``: the stiffness drops to the safe compliant one (the softest whose torque
