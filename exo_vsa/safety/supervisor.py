@@ -56,7 +56,10 @@ Reactions (latched until the run ends; a supervisor on hardware latches until a 
   compensation) alone: the internal gear follows the link, the joint gives way to the patient;
   within ``yield_margin`` of a range-of-motion stop it holds at the margin instead.
 - ``ramp``: both motors' currents are ramped to zero over ``ramp_time`` (the motor side cannot
-  be trusted); the actuator is then a passive spring.
+  be trusted); the actuator is then a passive spring. On a joint driving the patient (at least
+  ``drive_stiffness``) it is ``hold_currents`` instead: the drivers get, open loop, the
+  currents of the tick before the faulty reading (the joint keeps carrying the arm's weight;
+  passive, it let the arm fall about it while the stopped joints held).
 - ``hold_allocation``: the last allocation is kept (it is valid; the allocator's torque bound
   still applies).
 
@@ -98,7 +101,17 @@ CHECKS = (
     "allocator",
 )
 #: Reaction names, by code.
-REACTIONS = ("none", "hold", "compliant", "ramp", "yield", "estimate", "hold_allocation", "report")
+REACTIONS = (
+    "none",
+    "hold",
+    "compliant",
+    "ramp",
+    "yield",
+    "estimate",
+    "hold_allocation",
+    "report",
+    "hold_currents",  # the code of ``ramp`` on a joint driving the patient (module docstring)
+)
 _HOLD, _COMPLIANT, _RAMP, _YIELD, _ESTIMATE = 1, 2, 3, 4, 5
 
 
@@ -414,6 +427,10 @@ class Supervisor:
         self._arm_data = sim.exo.arm_model.createData() if sim.exo.arm_model is not None else None
         self.active = False  # a reaction is latched (enforce runs)
         self._ramps: list[tuple[int, float]] = []  # (joint, start time)
+        self._seen_currents = np.column_stack(
+            (sim.joints["current_1"], sim.joints["current_2"])
+        ).copy()
+        self._trusted_currents = self._seen_currents.copy()
         self._last_allocation: Any = None
         self._allocation_time = 0.0
         self._allocation_tripped = self._age_tripped = False
@@ -456,6 +473,12 @@ class Supervisor:
             fraction = min(1.0, (t - start) / self.settings.ramp_time)
             for motor in ("current_loss_1", "current_loss_2"):
                 sim.joints[joint][motor] = max(float(sim.joints[joint][motor]), fraction)
+        # the currents of the tick before the last (those the controllers computed before
+        # the reading a detection on this tick comes from)
+        self._trusted_currents, self._seen_currents = (
+            self._seen_currents,
+            np.column_stack((sim.joints["current_1"], sim.joints["current_2"])).copy(),
+        )
         return q_eq, torque_ff
 
     def _begin_stop(self, sim: Simulator, t: float) -> None:
@@ -575,9 +598,10 @@ class Supervisor:
         else:
             reaction = _COMPLIANT
         self._latch(sim, joint, reaction)
-        self._event(
-            sim, t, sim.exo.joint_names[joint], name, REACTIONS[reaction], float(s["value"])
-        )
+        label = REACTIONS[reaction]
+        if reaction == _RAMP and int(j["hold_currents"]) != 0:
+            label = "hold_currents"
+        self._event(sim, t, sim.exo.joint_names[joint], name, label, float(s["value"]))
 
     def _latch(self, sim: Simulator, joint: int, reaction: int) -> None:
         s, j = self.supervised[joint], sim.joints[joint]
@@ -588,7 +612,19 @@ class Supervisor:
         if reaction == _ESTIMATE:
             j["substitute_output"] = 1
         if reaction == _RAMP:
-            self._ramps.append((joint, sim.t))
+            if float(j["stiffness"]) >= self.settings.drive_stiffness:
+                # a joint driving the patient carries the arm: its drivers get the last
+                # currents from before the faulty reading (the PI has computed from it since),
+                # open loop; dropping them let the arm fall about it while the stopped joints
+                # held (campaign, passive-rom on the misaligned arm: 26 N at the upper-arm
+                # cuff against 24 N without the fault)
+                j["held_current_1"], j["held_current_2"] = self._trusted_currents[joint]
+                j["hold_currents"] = 1
+            else:
+                # one the patient leads goes passive: its currents ramp to zero (held open
+                # loop on assist-reaching's soft springs they threw the arm: 68 N at the
+                # forearm cuff against 20 N ramped)
+                self._ramps.append((joint, sim.t))
         self.active = True
 
     def _event(

@@ -63,6 +63,9 @@ JOINT = record_dtype(
         # safety supervisor override (exo_vsa.safety.supervisor; 0: none)
         ("substitute_output", "i8"),  # 1: the output encoder is replaced by theta_pos - tau/k
         ("torque_mode", "i8"),  # 1: the cascade PI renders tau_ff alone (follows the link)
+        ("hold_currents", "i8"),  # 1: the drivers get held_current_* instead of the PI's
+        ("held_current_1", _F),  # [A]
+        ("held_current_2", _F),
     ]
 )
 
@@ -186,6 +189,8 @@ def _actuate(bank, j, i, qi, vi, q_eq, ff, settings, row, sense) -> None:  # noq
         current_1, current_2, _ = kn.cascade_tick(
             a, s, j.stiffness, ff, q_eq, j.torque_mode == 0, phi_1, phi_2, q_meas, vi
         )
+        if j.hold_currents != 0:
+            current_1, current_2 = j.held_current_1, j.held_current_2
         j.commanded_1, j.commanded_2 = current_1, current_2
         j.current_1 = _driver(current_1, j.current_loss_1, j.current_cap)
         j.current_2 = _driver(current_2, j.current_loss_2, j.current_cap)
