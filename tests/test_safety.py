@@ -145,7 +145,10 @@ def test_peak_tolerance_is_the_larger_of_half_a_newton_and_one_percent():
 @pytest.fixture(scope="module")
 def misaligned_rows():  # noqa: ANN201
     """A representative subset on the 2 cm misaligned left arm: output-encoder, motor-side,
-    driver, command-path and allocator faults and the spasm, on assist-reaching."""
+    driver, command-path and allocator faults and the spasm on assist-reaching (joints the
+    patient leads), and the output- and motor-encoder faults on passive-rom (joints that drive
+    the patient: the unsupervised faults froze the elbow there, below the task's own forces)."""
+    variant = [Variant("left", 0.02)]
     kinds = [
         "encoder_stuck",
         "motor_encoder_dropout",
@@ -154,8 +157,9 @@ def misaligned_rows():  # noqa: ANN201
         "allocator_timeout",
         "patient_spasm",
     ]
-    chosen = scenarios(kinds, ["assist-reaching"], [Variant("left", 0.02)])
-    return {row["fault"]: row for row in run_campaign(chosen)}
+    chosen = scenarios(kinds, ["assist-reaching"], variant)
+    chosen += scenarios(["encoder_nan", "motor_encoder_dropout"], ["passive-rom"], variant)
+    return {(row["fault"], row["task"]): row for row in run_campaign(chosen)}
 
 
 def test_rule_holds_on_a_misaligned_arm(misaligned_rows):  # noqa: ANN001
@@ -168,6 +172,18 @@ def test_rule_holds_on_a_misaligned_arm(misaligned_rows):  # noqa: ANN001
         for cuff, peak in row["cuff_force_peak_N"].items():
             assert peak <= peak_bound(row["supervisor_off_peak_N"][cuff]), row["scenario"]
         assert row["no_fault_false_detections"] == 0
+
+
+def test_motor_side_fault_reaction_follows_who_leads(misaligned_rows):  # noqa: ANN001
+    """A motor-encoder fault holds the last trusted currents on a joint driving the patient
+    (passive-rom, 3000 N·m/rad) and ramps them to zero on one the patient leads
+    (assist-reaching); an output-encoder fault takes the motor-side estimate on both."""
+    assert misaligned_rows[("motor_encoder_dropout", "passive-rom")]["reaction"] == (
+        "hold_currents"
+    )
+    assert misaligned_rows[("motor_encoder_dropout", "assist-reaching")]["reaction"] == "ramp"
+    assert misaligned_rows[("encoder_nan", "passive-rom")]["reaction"] == "estimate"
+    assert misaligned_rows[("encoder_stuck", "assist-reaching")]["reaction"] == "estimate"
 
 
 def test_patient_force_is_the_torque_over_the_cuff_lever(exo):  # noqa: ANN001

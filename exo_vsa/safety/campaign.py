@@ -438,6 +438,9 @@ def _row(
         "supervisor_off_peak_is_lower_bound": not off.completed,
         "limit_exceeded_detail": limit_flags,
         "supervisor_off_limit_exceeded": _exceeded(_limit_flags(off, counted=True)),
+        # the forces the patient felt, the patient's own included
+        "felt_limit_exceeded": _exceeded(_limit_flags(on, counted=False)),
+        "supervisor_off_felt_limit_exceeded": _exceeded(_limit_flags(off, counted=False)),
         "no_fault_limit_exceeded": base_exceeded,
         "supervisor_off_completed": off.completed,
         "error": on.error,
@@ -549,8 +552,11 @@ def markdown(rows: Sequence[dict[str, Any]], wall_s: float | None = None) -> str
     false = {row["task"]: row["no_fault_false_detections"] for row in rows}
     lines += [
         "",
-        f"{len(rows)} scenarios: detected {detected}; a limit exceeded with the supervisor off "
-        f"in {off_exceeded}, on in {on_exceeded}; rule kept in "
+        f"{len(rows)} scenarios: detected {detected}; a limit exceeded by the counted forces "
+        f"with the supervisor off in {off_exceeded}, on in {on_exceeded}; by the forces felt "
+        f"(the patient's own included) off in "
+        f"{sum(row['supervisor_off_felt_limit_exceeded'] for row in rows)}, on in "
+        f"{sum(row['felt_limit_exceeded'] for row in rows)}; rule kept in "
         f"{sum(row['rule_kept'] for row in rows)}; the patient's own force alone exceeds a "
         f"limit in {sum(row['patient_limit_exceeded'] for row in rows)}. "
         "False detections without a fault "
