@@ -257,7 +257,8 @@ def patient_forces(exo: Any, log: Any, faults: Sequence[Fault]) -> dict[str, np.
     configurations = np.asarray(log.q)
     for k in np.flatnonzero(np.abs(torque).sum(axis=1) > 0.0):
         levers = cuff_lever_arms(exo, configurations[k], data)
-        for column in np.flatnonzero(torque[k]):
+        for pushed in np.flatnonzero(torque[k]):
+            column = int(pushed)
             # the segment the joint drives touches the exoskeleton first at the most proximal
             # cuff that the joint moves (lever arm above 1 cm)
             moved = np.flatnonzero(levers[:, column] > _LEVER_MIN)
