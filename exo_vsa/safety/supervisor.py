@@ -12,27 +12,41 @@ Checks (per joint unless said; thresholds in :class:`SupervisorSettings`) -> rea
 
 - ``sensor``: a reading is NaN, inf or absurd -> ``estimate`` (output side) or ``ramp``
   (motor side).
-- ``output_encoder``: the output encoder departs from the integrated tachometer -> ``estimate``.
+- ``output_encoder``: the output encoder departs from the tachometer's trapezoidal integral at
+  the tick it was read (by more than the tolerance plus the rate's change over the step) ->
+  ``estimate``.
 - ``deflection_implausible``: the deflection implied by the motor encoders (DTM kinematics) and
   the output encoder is beyond the spring's stop
   (:func:`~exo_vsa.actuator.kernels.contact_deflection`) -> ``estimate`` or ``ramp`` (as
   ``sensor``).
-- ``deflection_near_stop``: the deflection approaches the stop -> ``yield``.
+- ``deflection_near_stop``: the deflection approaches the stop -> ``report`` (the spring's
+  hard stop is the actuator's designed end; giving way made the forces larger, see
+  :meth:`Supervisor._react`).
 - ``torque_rate``: the filtered rate of the measured spring torque -> ``compliant``.
 - ``driver``: a driver delivers less current than commanded -> ``hold`` (a motor delivers
-  nothing: power lost) or ``compliant`` (less: a lowered current limit).
+  nothing: power lost, on a joint driving the patient) or ``compliant`` (less: a lowered
+  current limit; or power lost on a joint the patient leads).
 - ``cuff_force`` (arm-wide): a cuff's force, estimated from the measured spring torques over
   the cuffs' lever arms (:mod:`exo_vsa.safety.cuffs`), beyond its body region's quasi-static
-  limit -> ``yield`` on every joint.
+  limit -> ``yield`` on every joint; ``hold`` (none) when a spring has reached its hard stop
+  (the push pins the arm there: giving way would release it into the range-of-motion stop).
 - ``command_age`` (arm-wide): the controllers' commands are stale (latency, jitter) -> ``report``
   (holding the posture or softening made the forces larger than 50 ms late commands did).
 - ``allocator`` (arm-wide): no allocation for several periods -> ``hold_allocation``.
 
 Reactions (latched until the run ends; a supervisor on hardware latches until a reset):
 
+- ``stop`` (with every detection that reacts, i.e. not ``report``): the joints driving the
+  patient, those at least ``drive_stiffness`` stiff at the detection (the exoskeleton leads:
+  passive-rom), come to rest along ``q0 + v0 tau (1 - exp(-t / tau))`` from the task's
+  equilibrium and rate, with the task's feed-forward of that tick: the exercise does not go on
+  with a fault. Joints the patient leads (assist-reaching's 20-130 N·m/rad) keep their task: a
+  patient who keeps reaching would push against them.
+
 - ``estimate``: the controller's output encoder is replaced by the motor-side estimate
-  ``theta_pos - tau_ff / k``; the task's commands are kept. The spring is mechanical: the
-  stiffness is still rendered about the task's equilibrium without the faulty encoder.
+  ``theta_pos - tau_ff / k``; the task's commands are kept (or stopped, above). The spring is
+  mechanical: the stiffness is still rendered about the equilibrium without the faulty
+  encoder.
 - ``hold``: the joint's equilibrium is held at its last trusted position (the integrated
   tachometer's).
 - ``compliant``: the stiffness drops to the safe compliant one (the softest whose torque
@@ -42,7 +56,10 @@ Reactions (latched until the run ends; a supervisor on hardware latches until a 
   compensation) alone: the internal gear follows the link, the joint gives way to the patient;
   within ``yield_margin`` of a range-of-motion stop it holds at the margin instead.
 - ``ramp``: both motors' currents are ramped to zero over ``ramp_time`` (the motor side cannot
-  be trusted); the actuator is then a passive spring.
+  be trusted); the actuator is then a passive spring. On a joint driving the patient (at least
+  ``drive_stiffness``) it is ``hold_currents`` instead: the drivers get, open loop, the
+  currents of the tick before the faulty reading (the joint keeps carrying the arm's weight;
+  passive, it let the arm fall about it while the stopped joints held).
 - ``hold_allocation``: the last allocation is kept (it is valid; the allocator's torque bound
   still applies).
 
@@ -84,7 +101,17 @@ CHECKS = (
     "allocator",
 )
 #: Reaction names, by code.
-REACTIONS = ("none", "hold", "compliant", "ramp", "yield", "estimate", "hold_allocation", "report")
+REACTIONS = (
+    "none",
+    "hold",
+    "compliant",
+    "ramp",
+    "yield",
+    "estimate",
+    "hold_allocation",
+    "report",
+    "hold_currents",  # the code of ``ramp`` on a joint driving the patient (module docstring)
+)
 _HOLD, _COMPLIANT, _RAMP, _YIELD, _ESTIMATE = 1, 2, 3, 4, 5
 
 
@@ -93,8 +120,10 @@ class SupervisorSettings:
     """Thresholds of the supervisor's checks and parameters of its reactions (SI).
 
     Attributes:
-        tachometer_tolerance: Output encoder vs integrated tachometer [rad]. Default 0.02 (1.1
-            deg: 52 output encoder counts, far above quantisation and integration drift).
+        tachometer_tolerance: Output encoder vs integrated tachometer when the encoder was
+            read [rad] (plus the joint's speed times ``control_period - dt`` when the control
+            period is longer than the step). Default 0.02 (1.1 deg: 52 output encoder counts,
+            far above quantisation and integration drift).
         implausible_margin: Implied deflection beyond this multiple of the stop deflection is
             implausible [-]. Default 1.2 (the hard stop is stiff: a real deflection cannot go
             20 % beyond it).
@@ -122,6 +151,20 @@ class SupervisorSettings:
             the arm: 581 N at the forearm cuff against 27 N with 20 ms, campaign).
         settle_time: Checks start after this much of the run [s] (the start's transients).
             Default 0.02.
+        drive_stiffness: A joint at least this stiff at a detection is driving the patient
+            (module docstring, ``stop``) [N·m/rad]. Default 1000: a patient's own effort of a
+            few N·m (the assist-reaching patient's: 1-4 N·m) moves it by under 0.25 deg, so
+            the exoskeleton leads the motion (passive-rom's 3000 N·m/rad); below it the
+            patient shares the lead (assist-reaching's 20-130 N·m/rad) and the task goes on:
+            stopping it there made the patient push against the stopped joint (campaign:
+            25-32 N at the forearm cuff against 16 N).
+        stop_time: Time constant of the controlled stop [s]: a driving joint's equilibrium
+            decelerates as ``q0 + v0 tau (1 - exp(-t / tau))`` from its position ``q0`` and
+            rate ``v0`` at the detection. Default 0.15: stopping passive-rom's fastest motion
+            (25 deg/s = 0.44 rad/s) takes 2.9 rad/s^2 at first, about 1.5 N·m on the
+            ~0.5 kg·m^2 of exoskeleton and arm (6 N at a cuff 0.25 m out), where a step to
+            rest would put 0.44 rad/s into a 3000 N·m/rad spring (12 N·m); it travels 0.07
+            rad (4 deg) further.
     """
 
     tachometer_tolerance: float = 0.02
@@ -139,15 +182,24 @@ class SupervisorSettings:
     yield_margin: float = 0.2
     ramp_time: float = 0.02
     settle_time: float = 0.02
+    drive_stiffness: float = 1000.0
+    stop_time: float = 0.15
 
     def __post_init__(self) -> None:
-        check_finite_fields(self, 0.0, tuple(self.__dataclass_fields__), positive=("ramp_time",))
+        check_finite_fields(
+            self, 0.0, tuple(self.__dataclass_fields__), positive=("ramp_time", "stop_time")
+        )
 
 
 #: Per joint: the supervisor's state and latched reaction.
 SUPERVISED_JOINT = record_dtype(
     [
         ("q_tach", "f8"),  # integrated tachometer [rad]
+        ("q_tach_read", "f8"),  # its value when the controllers last read the encoder [rad]
+        ("v_prev", "f8"),  # the last tick's tachometer rate [rad/s]
+        ("q_read", "f8"),  # the tachometer's integral when the checked reading was taken [rad]
+        ("rate_change", "f8"),  # the rate's change over the last step [rad/s]
+        ("short", "f8"),  # the driver's largest current shortfall [A]
         ("torque_prev", "f8"),  # last measured spring torque [N·m]
         ("torque_rate", "f8"),  # its filtered rate [N·m/s]
         ("mismatch_time", "f8"),  # how long a driver has delivered less than commanded [s]
@@ -173,6 +225,7 @@ SUPERVISED_ARM = record_dtype(
         ("yield_rate", "f8"),
         ("yield_margin", "f8"),
         ("dt", "f8"),
+        ("reading_lag", "f8"),  # how much older the encoder reading is than the tachometer [s]
         ("tripped", "i8"),  # bit per arm-wide check
         ("value", "f8"),
     ]
@@ -194,9 +247,11 @@ def cuff_dtype(n: int, cuffs: int) -> np.dtype:
 
 
 @njit(cache=True)
-def check(joints, actuators, supervised, arm, cuff, v, t: float) -> int:  # noqa: ANN001
+def check(joints, actuators, supervised, arm, cuff, v, t: float, first: bool) -> int:  # noqa: ANN001
     """Run every check once (module docstring) on the controllers' last measurements and the
-    tachometers ``v`` [rad/s] (the true rates, indexed by ``joints.v_index``).
+    tachometers ``v`` [rad/s] (the true rates, indexed by ``joints.v_index``); ``first``: the
+    tick's first call (it advances the tachometers, filters and timers; a call after a
+    detection in the same tick only checks again).
 
     Returns:
         -1, or the first new detection as ``joint * 16 + check`` (``joint = -1`` for the
@@ -210,7 +265,6 @@ def check(joints, actuators, supervised, arm, cuff, v, t: float) -> int:  # noqa
     for i in range(n):
         j, s, a = joints[i], supervised[i], actuators[i]
         vi = v[j.v_index]
-        s.q_tach += vi * a_rec.dt
         q_meas, pos, pivot = j.measured_q, j.measured_pos, j.measured_pivot
         finite = math.isfinite(q_meas) and math.isfinite(pos) and math.isfinite(pivot)
         bound = kn.MEASUREMENT_BOUND
@@ -218,26 +272,45 @@ def check(joints, actuators, supervised, arm, cuff, v, t: float) -> int:  # noqa
         # the spring torque from the tachometer's position: a faulty output encoder must not
         # read as a cuff force (it is caught by its own check)
         stiffness = laws.series_stiffness(a, pivot) if finite else 0.0
-        deflection = (s.q_tach - pos) if finite else 0.0
-        torque = -stiffness * deflection
-        cuff_torque[i] = torque - c_rec.gravity_exo[i]
-        s.torque_rate += a_rec.rate_blend * ((torque - s.torque_prev) / a_rec.dt - s.torque_rate)
-        s.torque_prev = torque
-        delivered = min(abs(j.current_1 - j.commanded_1), abs(j.current_2 - j.commanded_2))
-        short = max(abs(j.commanded_1) - abs(j.current_1), abs(j.commanded_2) - abs(j.current_2))
-        if short > a_rec.current_tolerance:
-            s.mismatch_time += a_rec.dt
-        else:
-            s.mismatch_time = 0.0
-        _ = delivered
+        if first:
+            # the state advances once a tick (a tick with several detections calls this again:
+            # integrating again would double the step; the campaign's push showed 0.04 rad)
+            # the encoder was read on the last tick: the check compares it with the
+            # tachometer's integral as it stood then (before the last tick's increment)
+            s.q_read = s.q_tach_read
+            s.q_tach_read = s.q_tach
+            # trapezoidal: the links move by their midpoint rate; the rate's change over the
+            # step bounds this step's integration error (a spring reaching its hard stop
+            # under a patient's push changes the rate by rad/s within a step)
+            s.q_tach += 0.5 * (vi + s.v_prev) * a_rec.dt
+            s.rate_change = abs(vi - s.v_prev)
+            s.v_prev = vi
+            deflection = (s.q_tach - pos) if finite else 0.0
+            torque = -stiffness * deflection
+            s.torque_rate += a_rec.rate_blend * (
+                (torque - s.torque_prev) / a_rec.dt - s.torque_rate
+            )
+            s.torque_prev = torque
+            short = max(
+                abs(j.commanded_1) - abs(j.current_1), abs(j.commanded_2) - abs(j.current_2)
+            )
+            s.short = short
+            if short > a_rec.current_tolerance:
+                s.mismatch_time += a_rec.dt
+            else:
+                s.mismatch_time = 0.0
+        q_read, short, rate_change = s.q_read, s.short, s.rate_change
+        cuff_torque[i] = -stiffness * ((s.q_tach - pos) if finite else 0.0) - c_rec.gravity_exo[i]
         if found >= 0 or s.reaction != 0:
             continue
         code, value = 0, 0.0
         stop = kn.contact_deflection(a, pivot) if finite else math.inf
         if not finite:
             code = 1
-        elif abs(q_meas - s.q_tach) > a_rec.tachometer_tolerance:
-            code, value = 2, q_meas - s.q_tach
+        elif abs(q_meas - q_read) > (
+            a_rec.tachometer_tolerance + abs(vi) * a_rec.reading_lag + rate_change * a_rec.dt
+        ):
+            code, value = 2, q_meas - q_read
         elif abs(q_meas - pos) > a_rec.implausible_margin * stop + 3.0 * a_rec.output_resolution:
             code, value = 3, (q_meas - pos) / stop
         elif abs(q_meas - pos) > a_rec.near_stop * stop:
@@ -250,7 +323,7 @@ def check(joints, actuators, supervised, arm, cuff, v, t: float) -> int:  # noqa
             s.tripped |= 1 << code
             s.value = value
             found = i * 16 + code
-        elif finite:
+        elif finite and first:
             # a slow pull toward the encoder keeps the integration drift bounded (1 s)
             s.q_tach += a_rec.dt * (q_meas - s.q_tach)
     if found >= 0:
@@ -317,7 +390,8 @@ class Supervisor:
         self.supervised = records(SUPERVISED_JOINT, n)
         for i in range(n):
             q0 = float(sim.q[sim.exo.q_indices[i]])
-            self.supervised[i]["q_tach"] = q0
+            for name in ("q_tach", "q_tach_read", "q_read"):
+                self.supervised[i][name] = q0
             sim.joints[i]["measured_q"] = q0
         arm = self.arm = records(SUPERVISED_ARM)
         for name in (
@@ -335,6 +409,12 @@ class Supervisor:
         arm[0]["rate_blend"] = min(1.0, sim.dt / s.torque_rate_filter)
         arm[0]["output_resolution"] = sim.settings.output_encoder_resolution
         arm[0]["dt"] = sim.dt
+        # the controllers read the encoder on the last control tick: the check compares it
+        # with the tachometer's integral of the last step (``q_tach_read``); a control period
+        # longer than the step leaves the reading up to ``control_period - dt`` older, allowed
+        # for at the joint's speed (at 20 rad/s, a patient's push, 1 ms is 0.02 rad: the
+        # whole tolerance; the campaign's push tripped the check falsely before)
+        arm[0]["reading_lag"] = sim.settings.control_period - sim.dt
         self.cuffs = cuff_frames(sim.exo)
         self.cuff = records(cuff_dtype(n, len(self.cuffs)))
         thresholds = [s.cuff_fraction * CUFF_LIMITS[name].quasi_static for name in self.cuffs]
@@ -347,35 +427,85 @@ class Supervisor:
         self._arm_data = sim.exo.arm_model.createData() if sim.exo.arm_model is not None else None
         self.active = False  # a reaction is latched (enforce runs)
         self._ramps: list[tuple[int, float]] = []  # (joint, start time)
+        self._seen_currents = np.column_stack(
+            (sim.joints["current_1"], sim.joints["current_2"])
+        ).copy()
+        self._trusted_currents = self._seen_currents.copy()
         self._last_allocation: Any = None
         self._allocation_time = 0.0
         self._allocation_tripped = self._age_tripped = False
         self._refresh_every = sim.allocate_every
+        # the controlled stop: onset [s]; per joint, stopping or not, the task's equilibrium
+        # [rad], its rate [rad/s] and the task's own feed-forward [N·m] at the onset
+        self._stop_start: float | None = None
+        self._stopping = np.zeros(n, dtype=bool)
+        self._stop_q = self._stop_rate = self._stop_ff = np.zeros(n)
+        self._previous_q_eq: np.ndarray | None = None
 
     def supervise(
         self, sim: Simulator, t: float, q_eq: np.ndarray, torque_ff: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """Check, react, and return the commands the controllers get (copies when changed)."""
-        self._last_q_eq = q_eq
+        self._last_q_eq, self._last_ff = q_eq, torque_ff
         if sim.tick % self._refresh_every == 0:
             self._refresh(sim, t)
         if t >= self.settings.settle_time:
             joints, actuators = sim.joints, sim.bank.actuators
+            first = True
             while True:
-                found = check(joints, actuators, self.supervised, self.arm, self.cuff, sim._v, t)
+                found = check(
+                    joints, actuators, self.supervised, self.arm, self.cuff, sim._v, t, first
+                )
+                first = False
                 if found == -1:
                     break
                 self._react(sim, t, found, torque_ff)
             if self._measured:
                 self._check_measured_cuffs(sim, t, torque_ff)
+        task_q_eq = q_eq
         if self.active:
             q_eq, torque_ff = q_eq.copy(), torque_ff.copy()
             enforce(sim.joints, sim.bank.actuators, self.supervised, self.arm, q_eq, torque_ff)
+        if self._stop_start is not None:
+            self._stopped(sim, t, q_eq, torque_ff)
+        self._previous_q_eq = np.array(task_q_eq, dtype=float)
         for joint, start in self._ramps:
             fraction = min(1.0, (t - start) / self.settings.ramp_time)
             for motor in ("current_loss_1", "current_loss_2"):
                 sim.joints[joint][motor] = max(float(sim.joints[joint][motor]), fraction)
+        # the currents of the tick before the last (those the controllers computed before
+        # the reading a detection on this tick comes from)
+        self._trusted_currents, self._seen_currents = (
+            self._seen_currents,
+            np.column_stack((sim.joints["current_1"], sim.joints["current_2"])).copy(),
+        )
         return q_eq, torque_ff
+
+    def _begin_stop(self, sim: Simulator, t: float) -> None:
+        """Start the controlled stop (once, at the first detection that reacts): the joints
+        driving the patient (stiffness at least ``drive_stiffness``) decelerate to rest from
+        the task's equilibrium and rate at ``t`` [s], with the task's own feed-forward of that
+        tick (the rendered damping stays live)."""
+        if self._stop_start is not None:
+            return
+        q_eq = np.array(self._last_q_eq, dtype=float)
+        previous = self._previous_q_eq
+        self._stop_start = t
+        self._stopping = np.asarray(sim.joints["stiffness"]) >= self.settings.drive_stiffness
+        self._stop_q = q_eq
+        self._stop_rate = np.zeros(sim.n) if previous is None else (q_eq - previous) / sim.dt
+        self._stop_ff = np.array(self._last_ff, dtype=float) - sim._rendered
+        self.active = True
+
+    def _stopped(self, sim: Simulator, t: float, q_eq: np.ndarray, torque_ff: np.ndarray) -> None:
+        """The controlled stop on this tick's commands (in place: copies already), for the
+        stopping joints without a reaction of their own or on their motor-side estimate."""
+        tau = self.settings.stop_time
+        fraction = 1.0 - math.exp(-(t - self._stop_start) / tau)  # type: ignore[operator]
+        for i in np.flatnonzero(self._stopping):
+            if int(self.supervised[i]["reaction"]) in (0, _ESTIMATE):
+                q_eq[i] = self._stop_q[i] + self._stop_rate[i] * tau * fraction
+                torque_ff[i] = self._stop_ff[i] + sim._rendered[i]
 
     def _check_measured_cuffs(self, sim: Simulator, t: float, torque_ff: np.ndarray) -> None:
         """The ``cuff_force`` check on the cuffs' measured forces (upper arm, then forearm)."""
@@ -420,7 +550,19 @@ class Supervisor:
         """Latch the reaction of a detection (module docstring's table) and log it."""
         joint, code = divmod(found, 16)
         name = CHECKS[code]
+        if code != 4:  # every detection with a reaction stops the driving joints
+            self._begin_stop(sim, t)
         if joint < 0:
+            # the arm gives way only when every spring can: once one has reached its hard
+            # stop (``deflection_near_stop`` reported) the push pins the arm there, rigid;
+            # giving way at that joint in torque mode releases the push into the
+            # range-of-motion stop (the internal gear, ~0.7 kg·m^2, cannot follow the link
+            # under it), and at the others only turns the arm about the pinned joint: the
+            # joints hold and the cuffs carry the patient's push (reported as such)
+            pinned = any((int(s["tripped"]) >> 4) & 1 for s in self.supervised)
+            if pinned:
+                self._event(sim, t, None, name, "hold", float(self.arm[0]["value"]))
+                return
             for i in range(sim.n):
                 self._latch(sim, i, _YIELD)
             self._event(sim, t, None, name, "yield", float(self.arm[0]["value"]))
@@ -438,15 +580,28 @@ class Supervisor:
         elif code == 6:
             delivered = max(abs(float(j["current_1"])), abs(float(j["current_2"])))
             lost = min(abs(float(j["current_1"])), abs(float(j["current_2"]))) < 1e-9
-            reaction = _HOLD if lost or delivered < 1e-9 else _COMPLIANT
+            # a lost motor holds a joint that drives the patient; one the patient leads
+            # (below ``drive_stiffness``) keeps its task at the safe compliant stiffness:
+            # holding it made the patient push against it (campaign, assist-reaching on the
+            # misaligned arm: 18.3 N at the forearm cuff against 16.5 N unsupervised)
+            driving = float(j["stiffness"]) >= self.settings.drive_stiffness
+            reaction = _HOLD if (lost or delivered < 1e-9) and driving else _COMPLIANT
         elif code == 4:
-            reaction = _YIELD
+            # reported, not acted on: the spring's hard stop is the actuator's designed end
+            # (the joint then holds rigidly); giving way in torque mode needs the internal
+            # gear (~0.7 kg·m^2) to follow the link, which it cannot under a patient's push:
+            # the spring slammed into its stop (campaign: 614 N at the forearm cuff against
+            # 582 N unsupervised under the 100 N·m push on assist-reaching), and under a held
+            # allocation it raised the upper-arm cuff's force (8.5 N against 7.0 N)
+            self._event(sim, t, sim.exo.joint_names[joint], name, "report", float(s["value"]))
+            return
         else:
             reaction = _COMPLIANT
         self._latch(sim, joint, reaction)
-        self._event(
-            sim, t, sim.exo.joint_names[joint], name, REACTIONS[reaction], float(s["value"])
-        )
+        label = REACTIONS[reaction]
+        if reaction == _RAMP and int(j["hold_currents"]) != 0:
+            label = "hold_currents"
+        self._event(sim, t, sim.exo.joint_names[joint], name, label, float(s["value"]))
 
     def _latch(self, sim: Simulator, joint: int, reaction: int) -> None:
         s, j = self.supervised[joint], sim.joints[joint]
@@ -457,7 +612,19 @@ class Supervisor:
         if reaction == _ESTIMATE:
             j["substitute_output"] = 1
         if reaction == _RAMP:
-            self._ramps.append((joint, sim.t))
+            if float(j["stiffness"]) >= self.settings.drive_stiffness:
+                # a joint driving the patient carries the arm: its drivers get the last
+                # currents from before the faulty reading (the PI has computed from it since),
+                # open loop; dropping them let the arm fall about it while the stopped joints
+                # held (campaign, passive-rom on the misaligned arm: 26 N at the upper-arm
+                # cuff against 24 N without the fault)
+                j["held_current_1"], j["held_current_2"] = self._trusted_currents[joint]
+                j["hold_currents"] = 1
+            else:
+                # one the patient leads goes passive: its currents ramp to zero (held open
+                # loop on assist-reaching's soft springs they threw the arm: 68 N at the
+                # forearm cuff against 20 N ramped)
+                self._ramps.append((joint, sim.t))
         self.active = True
 
     def _event(
