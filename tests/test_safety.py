@@ -172,6 +172,9 @@ def test_rule_holds_on_a_misaligned_arm(misaligned_rows):  # noqa: ANN001
         for cuff, peak in row["cuff_force_peak_N"].items():
             assert peak <= peak_bound(row["supervisor_off_peak_N"][cuff]), row["scenario"]
         assert row["no_fault_false_detections"] == 0
+        for warning in row["no_fault_warnings"]:  # a state warning is true: the spring is there
+            assert warning["check"] == "deflection_near_stop"
+            assert abs(warning["value"]) > SupervisorSettings().near_stop
 
 
 def test_motor_side_fault_reaction_follows_who_leads(misaligned_rows):  # noqa: ANN001

@@ -3,7 +3,7 @@
 For each scenario (a fault on a task, for each arm side and misalignment the model supports):
 
 1. the task without the fault (shared by the task's scenarios; also run with the supervisor on,
-   to count false detections),
+   to count false detections; :data:`STATE_WARNINGS` listed apart),
 2. with the fault and the supervisor off,
 3. with the fault and the supervisor on.
 
@@ -375,6 +375,14 @@ def run_campaign(
     return rows
 
 
+#: Checks that report a state the actuator is really in, not a fault: ``deflection_near_stop``
+#: (the spring's deflection beyond ``near_stop`` of its stop, reaction ``report``) fires in a
+#: run without a fault whenever the task drives a spring that far (assist-reaching reaches
+#: 0.90 of the stop). In the run without the fault these are listed as ``no_fault_warnings``
+#: (time, joint, deflection fraction), not counted as false detections.
+STATE_WARNINGS = ("deflection_near_stop",)
+
+
 def _row(
     scenario: Scenario, base: _Run, base_on: _Run, off: _Run, on: _Run, note: str
 ) -> dict[str, Any]:
@@ -383,7 +391,9 @@ def _row(
         e for e in on.events if e["kind"] == "detected" and e["time"] >= fault.start - 1e-9
     ]
     first = detections[0] if detections else None
-    false_detections = [e for e in base_on.events if e["kind"] == "detected"]
+    no_fault = [e for e in base_on.events if e["kind"] == "detected"]
+    false_detections = [e for e in no_fault if e["details"]["check"] not in STATE_WARNINGS]
+    warnings = [e for e in no_fault if e["details"]["check"] in STATE_WARNINGS]
     counted_on = _counted_peaks(on)
     limit_flags = _limit_flags(on, counted=True)
     base_exceeded = _exceeded(_limit_flags(base, counted=False))
@@ -447,6 +457,15 @@ def _row(
         "error": on.error,
         "supervisor_off_error": off.error,
         "no_fault_false_detections": len(false_detections),
+        "no_fault_warnings": [
+            {
+                "time_s": e["time"],
+                "joint": e["joint"],
+                "check": e["details"]["check"],
+                "value": e["details"]["value"],
+            }
+            for e in warnings
+        ],
         "rule_kept": rule_kept,
         "limits_N": {
             name: [CUFF_LIMITS[name].quasi_static, CUFF_LIMITS[name].transient] for name in on.peaks
@@ -551,6 +570,7 @@ def markdown(rows: Sequence[dict[str, Any]], wall_s: float | None = None) -> str
     on_exceeded = sum(row["limit_exceeded"] for row in rows)
     detected = sum(row["detected"] for row in rows)
     false = {row["task"]: row["no_fault_false_detections"] for row in rows}
+    warned = {row["task"]: len(row["no_fault_warnings"]) for row in rows}
     lines += [
         "",
         f"{len(rows)} scenarios: detected {detected}; a limit exceeded by the counted forces "
@@ -561,7 +581,8 @@ def markdown(rows: Sequence[dict[str, Any]], wall_s: float | None = None) -> str
         f"{sum(row['rule_kept'] for row in rows)}; the patient's own force alone exceeds a "
         f"limit in {sum(row['patient_limit_exceeded'] for row in rows)}. "
         "False detections without a fault "
-        f"(supervisor on): {false}.",
+        f"(supervisor on): {false}; state warnings without a fault (a spring really near its "
+        f"stop, report only): {warned}.",
     ]
     if wall_s is not None:
         lines.append(f"Campaign wall time: {wall_s:.0f} s.")
