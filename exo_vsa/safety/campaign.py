@@ -383,6 +383,16 @@ def run_campaign(
 STATE_WARNINGS = ("deflection_near_stop",)
 
 
+
+def _summary(event: dict[str, Any], detail: str) -> dict[str, Any]:
+    """A detection event as a row's entry: time [s], joint, check and one more ``detail``."""
+    return {
+        "time_s": event["time"],
+        "joint": event["joint"],
+        "check": event["details"]["check"],
+        detail: event["details"][detail],
+    }
+
 def _row(
     scenario: Scenario, base: _Run, base_on: _Run, off: _Run, on: _Run, note: str
 ) -> dict[str, Any]:
@@ -429,15 +439,7 @@ def _row(
         "arm": scenario.variant.side,
         "misalignment_m": scenario.variant.misalignment,
         "variant_note": note,
-        "detections": [
-            {
-                "time_s": e["time"],
-                "joint": e["joint"],
-                "check": e["details"]["check"],
-                "reaction": e["details"]["reaction"],
-            }
-            for e in detections
-        ],
+        "detections": [_summary(e, "reaction") for e in detections],
         "counted_peak_N": _round(counted_on),
         "patient_force_N": _round(peaks(on.patient_force)),
         "patient_limit_exceeded": _exceeded(patient_flags),
@@ -457,15 +459,7 @@ def _row(
         "error": on.error,
         "supervisor_off_error": off.error,
         "no_fault_false_detections": len(false_detections),
-        "no_fault_warnings": [
-            {
-                "time_s": e["time"],
-                "joint": e["joint"],
-                "check": e["details"]["check"],
-                "value": e["details"]["value"],
-            }
-            for e in warnings
-        ],
+        "no_fault_warnings": [_summary(e, "value") for e in warnings],
         "rule_kept": rule_kept,
         "limits_N": {
             name: [CUFF_LIMITS[name].quasi_static, CUFF_LIMITS[name].transient] for name in on.peaks
