@@ -383,7 +383,6 @@ def run_campaign(
 STATE_WARNINGS = ("deflection_near_stop",)
 
 
-
 def _summary(event: dict[str, Any], detail: str) -> dict[str, Any]:
     """A detection event as a row's entry: time [s], joint, check and one more ``detail``."""
     return {
@@ -392,6 +391,7 @@ def _summary(event: dict[str, Any], detail: str) -> dict[str, Any]:
         "check": event["details"]["check"],
         detail: event["details"][detail],
     }
+
 
 def _row(
     scenario: Scenario, base: _Run, base_on: _Run, off: _Run, on: _Run, note: str
