@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -219,8 +221,10 @@ def main() -> None:
         },
     }
     peer = mujoco_peer(args.duration)
+    result["mujoco_same_work_us"] = None  # the contract key, null without mujoco
     if peer is not None:
         result.update(peer)
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
         from mujoco_peer import compare
 
         same = compare(args.task, args.duration)
@@ -259,7 +263,7 @@ def main() -> None:
     for label, key, limit in BUDGETS:
         verdict = "met" if result[key] <= limit else "NOT met"
         print(f"    {label}: {result[key]:.1f} (budget <= {limit:g}): {verdict}")
-    if "mujoco_same_work_us" in result:
+    if result["mujoco_same_work_us"] is not None:
         ratio, verdict = (
             result["ours_over_mujoco"],
             "met" if result["ours_over_mujoco"] >= 1.5 else "NOT met",

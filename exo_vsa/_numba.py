@@ -36,6 +36,8 @@ KERNEL_SOURCES = (
     "sim/kernel.py",
     "sim/cuffs.py",
     "allocation/envelope.py",
+    "allocation/problem.py",
+    "actuator/records.py",
     "allocation/damping.py",
     "allocation/kernel.py",
     "patients/kernels.py",
@@ -56,14 +58,15 @@ def sources_digest() -> str:
 
 
 def cache_root() -> Path:
-    """exo_vsa's cache folder: ``$NUMBA_CACHE_DIR`` or ``$XDG_CACHE_HOME`` (else ``~/.cache``,
-    else the temporary folder), then ``exo_vsa``."""
+    """exo_vsa's cache folder: ``$NUMBA_CACHE_DIR`` or ``$XDG_CACHE_HOME`` (else ``~/.cache``),
+    then ``exo_vsa``; without a home folder ``exo_vsa-<uid>`` in the temporary folder."""
     base = os.environ.get("NUMBA_CACHE_DIR") or os.environ.get("XDG_CACHE_HOME")
     if not base:
         try:
             base = str(Path.home() / ".cache")
-        except RuntimeError:  # no home directory
-            base = tempfile.gettempdir()
+        except RuntimeError:  # no home directory: a folder of this user's in the shared one
+            user = os.getuid() if hasattr(os, "getuid") else "user"
+            return Path(tempfile.gettempdir()) / f"exo_vsa-{user}"
     return Path(base) / "exo_vsa"
 
 

@@ -6,16 +6,18 @@ Plots are drawn cheaply (issue 19: a run's default figures took 5.7 s of a 12 s 
   the maximum of each bucket, in time order), so a one-tick peak is still drawn;
 - a figure may be laid out by fixed margins in inches (:func:`margins`) instead of
   ``tight_layout``, which draws every text once more to measure it;
-- :func:`draw_all` draws independent figures in forked worker processes where the platform
-  forks (Linux), sequentially elsewhere.
+- :func:`run_jobs` (and :func:`draw_all`) runs independent figures in forked worker processes
+  where the platform forks (Linux) when asked (``exo-vsa demo`` does), one after another
+  otherwise.
 """
 
 from __future__ import annotations
 
 import multiprocessing
-import os
 import sys
+import traceback
 from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -41,8 +43,8 @@ def envelope(
 ) -> tuple[np.ndarray, np.ndarray]:
     """``(t, y)`` of one series (1-D) reduced to about ``points`` samples: each of
     ``points / 2`` buckets keeps its minimum and its maximum, in time order; unchanged when
-    short. The drawn line reaches every peak of the full series; a bucket with a NaN keeps it
-    (a gap in the line)."""
+    short. The drawn line reaches every peak of the full series; a bucket with a NaN also keeps
+    its first NaN (a gap in the line), beside its extremes."""
     t, y = np.asarray(t), np.asarray(y)
     size = t.shape[0]
     if size <= points:
@@ -52,12 +54,12 @@ def envelope(
     head = buckets * width
     block = y[:head].reshape(buckets, width)
     gaps = np.isnan(block)
-    low = np.argmin(np.where(gaps, np.inf, block), axis=1)
-    high = np.argmax(np.where(gaps, -np.inf, block), axis=1)
-    low = np.where(gaps.any(axis=1), np.argmax(gaps, axis=1), low)
     start = np.arange(buckets) * width
-    index = np.stack([start + np.minimum(low, high), start + np.maximum(low, high)], axis=1)
-    index = np.concatenate([index.ravel(), np.arange(head, size)])
+    low = start + np.argmin(np.where(gaps, np.inf, block), axis=1)
+    high = start + np.argmax(np.where(gaps, -np.inf, block), axis=1)
+    gap = start + np.argmax(gaps, axis=1)  # a bucket's first NaN (where it has one)
+    index = np.concatenate([low, high, gap[gaps.any(axis=1)], np.arange(head, size)])
+    index = np.unique(index)  # sorted: time order, a sample once
     return t[index], y[index]
 
 
@@ -109,28 +111,51 @@ def save(fig: Any, path: Path, dpi: int = 110, caption_lines: int = 0, tight: bo
 _JOBS: Sequence[Callable[[], Any]] = ()
 
 
+class _Failed:
+    """A worker's job raised: its error's type and traceback (always picklable, unlike some
+    exceptions whose constructors take more than a message)."""
+
+    def __init__(self, error: BaseException) -> None:
+        self.kind = type(error).__name__
+        self.text = "".join(traceback.format_exception(error))
+
+
 def _run(index: int) -> Any:
-    return _JOBS[index]()
+    try:
+        return _JOBS[index]()
+    except BaseException as error:  # noqa: BLE001 - reported to the parent, which raises
+        return _Failed(error)
 
 
-def run_jobs(jobs: Sequence[Callable[[], Any]], workers: int | None = None) -> list[Any]:
+def run_jobs(jobs: Sequence[Callable[[], Any]], workers: int = 1) -> list[Any]:
     """Run independent output-writing ``jobs`` (figures, a replay) and return their results in
-    job order; in up to ``workers`` forked processes (default: two, or the CPU count if
-    smaller) where the platform forks, else one after another. A job's error is raised here;
-    results travel back pickled (paths, small records)."""
+    job order: one after another (``workers`` 1, the default), or in up to ``workers`` forked
+    processes where the platform forks (Linux; ``exo-vsa demo`` uses two). Results travel back
+    pickled (paths, small records).
+
+    A job that raises in a worker is run once more here, so that its own (typed) error is
+    raised in this process; a worker that dies (a crash, the OOM killer) raises
+    ``concurrent.futures.process.BrokenProcessPool``.
+    """
     global _JOBS
-    count = min(2, os.cpu_count() or 1) if workers is None else workers
-    if count <= 1 or len(jobs) <= 1 or not sys.platform.startswith("linux"):
+    count = min(workers, len(jobs))
+    if count <= 1 or not sys.platform.startswith("linux"):
         return [job() for job in jobs]
     _JOBS = jobs
     try:
-        with multiprocessing.get_context("fork").Pool(min(count, len(jobs))) as pool:
-            return pool.map(_run, range(len(jobs)), chunksize=1)
+        context = multiprocessing.get_context("fork")
+        with ProcessPoolExecutor(count, mp_context=context) as pool:
+            results = list(pool.map(_run, range(len(jobs))))
     finally:
         _JOBS = ()
+    for index, result in enumerate(results):
+        if isinstance(result, _Failed):
+            results[index] = jobs[index]()  # raises the job's own error here
+            raise RuntimeError(f"job {index} failed in a worker, not here:\n{result.text}")
+    return results
 
 
-def draw_all(jobs: Sequence[Callable[[], list[Path]]], workers: int | None = None) -> list[Path]:
+def draw_all(jobs: Sequence[Callable[[], list[Path]]], workers: int = 1) -> list[Path]:
     """:func:`run_jobs` of figure-drawing ``jobs`` (each returns the paths it wrote): every
     path, in job order."""
     return [path for paths in run_jobs(jobs, workers) for path in paths]

@@ -140,7 +140,7 @@ def plot_run(
     directory: str | Path,
     exo: Any | None = None,
     task: Any | None = None,
-    workers: int | None = None,
+    workers: int = 1,
 ) -> list[Path]:
     """Write the run's plots into ``directory``; returns the paths.
 
@@ -158,8 +158,8 @@ def plot_run(
         directory: Output folder (created).
         exo: The simulated :class:`~exo_vsa.robot.ExoModel` (joint indices of ``q``).
         task: The task object that ran (its stiffness history, a tunnel's geometry).
-        workers: Processes drawing the figures (:func:`exo_vsa.plotting.draw_all`; default
-            two where the platform forks).
+        workers: Processes drawing the figures (:func:`exo_vsa.plotting.run_jobs`; default
+            one: this process).
     """
     return draw_all(plot_jobs(log, directory, exo, task), workers)
 

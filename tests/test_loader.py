@@ -328,3 +328,11 @@ def test_fitted_urdf_is_cached_and_read_back_without_yourdfpy(tmp_path, monkeypa
     taller = loader.fitted_urdf(text, Anthropometry(height=1.9), True)
     assert taller[0] != fresh[0]
     assert len(list((tmp_path / "exo_vsa" / "fitted").iterdir())) == 2
+    # a cache folder others may write is not read: a planted entry is ignored
+    import json
+    import os
+
+    planted = json.dumps({"xml": fresh[0].replace('upper="', 'upper="6.0" old="'), "arm_xml": None})
+    entries[0].write_text(planted)
+    os.chmod(tmp_path / "exo_vsa" / "fitted", 0o777)
+    assert loader.fitted_urdf(text, Anthropometry(), True) == fresh

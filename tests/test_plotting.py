@@ -26,8 +26,11 @@ def test_envelope_keeps_a_gap():
     t = np.arange(5000, dtype=float)
     y = np.cos(t / 300.0)
     y[2501] = np.nan
+    y[2600], y[2602] = -7.0, 7.0  # extremes beside a gap survive too
+    y[2603] = np.nan
     _, y_out = plotting.envelope(t, y, points=500)
-    assert np.isnan(y_out).sum() == 1
+    assert np.isnan(y_out).sum() == 2
+    assert np.nanmin(y_out) == -7.0 and np.nanmax(y_out) == 7.0
 
 
 def test_workers_draw_the_same_files(tmp_path):
@@ -46,3 +49,19 @@ def test_workers_draw_the_same_files(tmp_path):
     paths = plotting.draw_all([job(n) for n in names], workers=2)
     assert [p.name for p in paths] == names
     assert all((tmp_path / n).read_bytes()[:4] == b"\x89PNG" for n in names)
+
+
+def test_a_workers_typed_error_is_raised_here_not_hung():
+    """A job raising one of the library's errors (whose constructor takes more than a message,
+    so it does not survive pickling) in a worker: the same typed error is raised in this
+    process, and the other jobs' results are not lost to a hang."""
+    import pytest
+
+    from exo_vsa.exceptions import ParameterError
+
+    def bad():
+        raise ParameterError("fps", 0, "> 0")
+
+    with pytest.raises(ParameterError, match="fps"):
+        plotting.run_jobs([lambda: 1, bad, lambda: 3], workers=2)
+    assert plotting.run_jobs([lambda: 1, lambda: 2, lambda: 3], workers=2) == [1, 2, 3]

@@ -83,7 +83,7 @@ def _sqrt_spd(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 @njit(cache=True)
-def modal_damping(
+def _modal_damping(
     stiffness: np.ndarray, mass: np.ndarray, ratio: float, ceiling: float = DAMPED_FREQUENCY
 ) -> np.ndarray:
     """``2 zeta M^1/2 (M^-1/2 K M^-1/2)^1/2 M^1/2`` [N·m·s/rad] (n, n) with every modal
@@ -103,7 +103,7 @@ def modal_damping(
 
 
 @njit(cache=True)
-def cap_damping(
+def _cap_damping(
     damping: np.ndarray, link_inertia: np.ndarray, ceiling: float = DAMPED_FREQUENCY
 ) -> np.ndarray:
     """``D`` [N·m·s/rad] (n, n) scaled so that ``D_ii <= ceiling * I_ii`` on every joint
@@ -123,7 +123,7 @@ def cap_damping(
 
 
 @njit(cache=True)
-def through_cuffs(
+def _through_cuffs(
     damping: np.ndarray, stiffness: np.ndarray, cuff_stiffness: np.ndarray, mass: np.ndarray
 ) -> np.ndarray:
     """``D`` [N·m·s/rad] (n, n) raised so that the arm, behind the cuffs, receives the damping
@@ -157,6 +157,37 @@ def through_cuffs(
     scale = np.sqrt(np.maximum(raised, wanted) / np.maximum(wanted, 1e-300))
     scale = np.where(wanted > 0.0, scale, 1.0)
     return scale[:, None] * damping * scale[None, :]  # type: ignore[no-any-return]
+
+
+def _floats(array: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(array, dtype=float)
+
+
+def modal_damping(
+    stiffness: np.ndarray, mass: np.ndarray, ratio: float, ceiling: float = DAMPED_FREQUENCY
+) -> np.ndarray:
+    """:func:`_modal_damping` (compiled) of float copies of the inputs: ``2 zeta M^1/2
+    (M^-1/2 K M^-1/2)^1/2 M^1/2`` [N·m·s/rad] with every modal frequency capped at
+    ``ceiling`` [rad/s]."""
+    return _modal_damping(_floats(stiffness), _floats(mass), float(ratio), float(ceiling))  # type: ignore[no-any-return]
+
+
+def cap_damping(
+    damping: np.ndarray, link_inertia: np.ndarray, ceiling: float = DAMPED_FREQUENCY
+) -> np.ndarray:
+    """:func:`_cap_damping` (compiled) of float copies: ``S D S`` with ``D_ii <= ceiling
+    I_ii`` [N·m·s/rad]."""
+    return _cap_damping(_floats(damping), _floats(link_inertia), float(ceiling))  # type: ignore[no-any-return]
+
+
+def through_cuffs(
+    damping: np.ndarray, stiffness: np.ndarray, cuff_stiffness: np.ndarray, mass: np.ndarray
+) -> np.ndarray:
+    """:func:`_through_cuffs` (compiled) of float copies: D raised so that the arm behind the
+    cuffs receives it [N·m·s/rad]."""
+    return _through_cuffs(
+        _floats(damping), _floats(stiffness), _floats(cuff_stiffness), _floats(mass)
+    )  # type: ignore[no-any-return]
 
 
 def joint_damping(

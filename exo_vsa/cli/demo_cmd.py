@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import inspect
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -129,7 +130,8 @@ def run(args: argparse.Namespace) -> int:
     if args.html is not None or args.report is not None:  # the replay beside the figures
         jobs.append(lambda: _write_replay(replay, log, args.task))
     jobs += plot_jobs(log, out, exo, task)
-    results = run_jobs(jobs)
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    results = run_jobs(jobs, workers=min(2, cores or 1))
     info = results.pop(0) if args.html is not None or args.report is not None else None
     plots = [path for paths in results for path in paths]
     if args.json:

@@ -16,6 +16,7 @@ import importlib.metadata
 import json
 import os
 import sys
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from importlib import resources
@@ -28,7 +29,7 @@ import pinocchio as pin
 from exo_vsa._numba import cache_root
 from exo_vsa.actuator import DSOVSAParams
 from exo_vsa.exceptions import ParameterError, URDFError
-from exo_vsa.robot import anthropometry, fit
+from exo_vsa.robot import fit
 from exo_vsa.robot.coupling import CoupledModel, build_coupled_model
 from exo_vsa.robot.model import ExoModel
 from exo_vsa.robot.patient import Anthropometry
@@ -131,41 +132,79 @@ def _leaf_link(checked: CheckedURDF) -> str:
     return max(reversed(leaves), key=depth) if leaves else checked.links[-1]
 
 
+#: Distributions whose version a fitted URDF depends on (the editor, its XML writer, the human
+#: model the segments are scaled from).
+_FIT_DEPENDENCIES = ("yourdfpy", "lxml", "example-robot-data")
+
+
 def _fit_key(text: str, patient: Anthropometry, attach_arm: bool) -> str:
-    """The fitted URDF's cache key: its input, the body size, and the code that fits it."""
+    """The fitted URDF's cache key: its input, the body size, the versions it depends on and
+    the code that fits it (every module of :mod:`exo_vsa.robot`)."""
     digest = hashlib.sha256()
-    for part in (text, repr(patient), repr(attach_arm), importlib.metadata.version("yourdfpy")):
+    versions = []
+    for name in _FIT_DEPENDENCIES:
+        try:
+            versions.append(f"{name} {importlib.metadata.version(name)}")
+        except importlib.metadata.PackageNotFoundError:
+            versions.append(f"{name} -")
+    for part in (text, repr(patient), repr(attach_arm), *versions):
         digest.update(part.encode())
         digest.update(b"\0")
-    for module in (fit, anthropometry):
-        digest.update(Path(module.__file__ or "").read_bytes())
+    for module in sorted(Path(fit.__file__ or "").parent.glob("*.py")):
+        digest.update(module.name.encode())
+        digest.update(module.read_bytes())
     return digest.hexdigest()[:32]
 
 
-def fitted_urdf(text: str, patient: Anthropometry, attach_arm: bool) -> tuple[str, str | None]:
+def _private_folder(folder: Path) -> bool:
+    """Whether ``folder`` exists, is this user's and is writable by nobody else (POSIX; True
+    where ownership cannot be checked): a cache entry elsewhere could be anyone's."""
+    try:
+        info = folder.stat()
+    except OSError:
+        return False
+    if not hasattr(os, "getuid"):
+        return True
+    return info.st_uid == os.getuid() and not info.st_mode & 0o022
+
+
+def fitted_urdf(
+    text: str,
+    patient: Anthropometry,
+    attach_arm: bool,
+    urdf_path: Path | None = None,
+    package_dirs: tuple[str, ...] = (),
+) -> tuple[str, str | None]:
     """``(fitted, arm)``: :func:`exo_vsa.robot.fit.fit_urdf` of ``text`` (already checked) and,
     with ``attach_arm``, :func:`~exo_vsa.robot.fit.arm_only_urdf` of it (else None), kept on
     disk.
 
     Both edit the URDF with yourdfpy, whose import (trimesh, scipy.spatial) costs about 0.5 s
     a process; the pair is cached in ``cache_root()/fitted`` under a hash of the input, the body
-    size, yourdfpy's version and the fitting code (:mod:`exo_vsa.robot.fit` and
-    :mod:`exo_vsa.robot.anthropometry`), so a run with the same inputs reads it back instead.
-    Cached texts go through the guard (:func:`check_urdf`) like any URDF; an unreadable or
-    refused entry is fitted again. A cache that cannot be written is skipped.
+    size, the versions of yourdfpy, lxml and example-robot-data and the fitting code (every
+    module of :mod:`exo_vsa.robot`), so a run with the same inputs reads it back instead.
+    The cache is used only in a folder of this user's that nobody else may write; cached texts
+    go through the guard (:func:`check_urdf`, with the input's ``urdf_path`` and
+    ``package_dirs`` for its meshes) like any URDF; an unreadable or refused entry is fitted
+    again. A cache that cannot be written is skipped.
     """
-    path = cache_root() / "fitted" / f"{_fit_key(text, patient, attach_arm)}.json"
-    with contextlib.suppress(OSError, ValueError, KeyError, TypeError, URDFError):
-        cached = json.loads(path.read_text(encoding="utf-8"))
-        xml, arm = str(cached["xml"]), cached["arm_xml"]
-        for part in (xml, arm) if arm is not None else (xml,):
-            check_urdf(str(part), None, ())
-        return xml, None if arm is None else str(arm)
+    folder = cache_root() / "fitted"
+    path = folder / f"{_fit_key(text, patient, attach_arm)}.json"
+    private = _private_folder(folder)
+    if private:
+        with contextlib.suppress(OSError, ValueError, KeyError, TypeError, URDFError):
+            cached = json.loads(path.read_text(encoding="utf-8"))
+            xml, arm = str(cached["xml"]), cached["arm_xml"]
+            for part in (xml, arm) if arm is not None else (xml,):
+                check_urdf(str(part), urdf_path, package_dirs)
+            return xml, None if arm is None else str(arm)
     xml = fit.fit_urdf(text, patient, attach_arm=attach_arm)
     arm_xml = fit.arm_only_urdf(xml) if attach_arm else None
     with contextlib.suppress(OSError):
-        path.parent.mkdir(parents=True, exist_ok=True)
-        temporary = path.with_suffix(f".{os.getpid()}.tmp")
+        folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+        if not _private_folder(folder):
+            return xml, arm_xml
+        temporary = path.with_suffix(f".{os.getpid()}.{threading.get_ident()}.tmp")
         temporary.write_text(json.dumps({"xml": xml, "arm_xml": arm_xml}), encoding="utf-8")
         os.replace(temporary, path)
     return xml, arm_xml
@@ -195,7 +234,9 @@ def _prepare(
         arm_xml, fitted_patient = fit.arm_only_urdf(xml), None
     elif cuffs:
         # fit_urdf reads only the body size (its annotation still names the deprecated alias)
-        xml, arm_xml = fitted_urdf(text, patient or Anthropometry(), attach_arm)
+        xml, arm_xml = fitted_urdf(
+            text, patient or Anthropometry(), attach_arm, urdf_path, package_dirs
+        )
     if checked.transmissions:
         actuated = {t.joint: t.actuator for t in checked.transmissions}
     else:

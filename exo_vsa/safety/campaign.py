@@ -378,8 +378,10 @@ def run_campaign(
 #: Checks that report a state the actuator is really in, not a fault: ``deflection_near_stop``
 #: (the spring's deflection beyond ``near_stop`` of its stop, reaction ``report``) fires in a
 #: run without a fault whenever the task drives a spring that far (assist-reaching reaches
-#: 0.90 of the stop). In the run without the fault these are listed as ``no_fault_warnings``
-#: (time, joint, deflection fraction), not counted as false detections.
+#: 0.90 of the stop). They never count as the detection of a fault (``detected``,
+#: ``detection_delay_s`` and ``reaction`` come from the other checks); they are listed as
+#: ``warnings`` in the faulted run and ``no_fault_warnings`` in the run without the fault
+#: (time, joint, deflection fraction), and are not false detections.
 STATE_WARNINGS = ("deflection_near_stop",)
 
 
@@ -397,9 +399,10 @@ def _row(
     scenario: Scenario, base: _Run, base_on: _Run, off: _Run, on: _Run, note: str
 ) -> dict[str, Any]:
     fault = scenario.fault
-    detections = [
-        e for e in on.events if e["kind"] == "detected" and e["time"] >= fault.start - 1e-9
-    ]
+    after = [e for e in on.events if e["kind"] == "detected" and e["time"] >= fault.start - 1e-9]
+    # a state warning is not a detection of the fault (STATE_WARNINGS): listed apart
+    detections = [e for e in after if e["details"]["check"] not in STATE_WARNINGS]
+    fault_warnings = [e for e in after if e["details"]["check"] in STATE_WARNINGS]
     first = detections[0] if detections else None
     no_fault = [e for e in base_on.events if e["kind"] == "detected"]
     false_detections = [e for e in no_fault if e["details"]["check"] not in STATE_WARNINGS]
@@ -440,6 +443,7 @@ def _row(
         "misalignment_m": scenario.variant.misalignment,
         "variant_note": note,
         "detections": [_summary(e, "reaction") for e in detections],
+        "warnings": [_summary(e, "value") for e in fault_warnings],
         "counted_peak_N": _round(counted_on),
         "patient_force_N": _round(peaks(on.patient_force)),
         "patient_limit_exceeded": _exceeded(patient_flags),

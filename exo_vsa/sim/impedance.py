@@ -43,6 +43,7 @@ import pinocchio as pin
 from exo_vsa._numba import records
 from exo_vsa.allocation.damping import cap_damping, joint_damping, through_cuffs
 from exo_vsa.allocation.hybrid import softening_part, softening_scale, stiffening_part
+from exo_vsa.exceptions import ParameterError
 from exo_vsa.sim.cuffs import joint_stiffness
 from exo_vsa.sim.kernel import damping_torque, rendering_dtype
 
@@ -226,9 +227,14 @@ class RenderedImpedance:
         """This control tick's rendered feed-forward [N·m] (n,) from the encoders at ``q``
         [rad], the damping acting on the rate relative to ``equilibrium_rate`` [rad/s] (n,)
         (the task's moving equilibrium; None: held), which passes through the same filter as
-        the encoders' rate so that the two carry the same lag."""
+        the encoders' rate so that the two carry the same lag. The returned array is this
+        object's buffer: the next call overwrites it (copy it to keep it)."""
         held = equilibrium_rate is None  # a held equilibrium: its filtered rate decays
         rate = self._no_rate if held else np.asarray(equilibrium_rate, dtype=float)
+        if rate.shape != self._no_rate.shape:  # the compiled call does not bounds-check
+            raise ParameterError(
+                "equilibrium_rate", rate.shape, f"shape {self._no_rate.shape} [rad/s]"
+            )
         torque = self._torque
         damping_torque(self._state, q, rate, held, torque)
         measured = self._measured

@@ -5,6 +5,7 @@ Used at task setup to turn hand paths into joint references; never per tick.
 
 from __future__ import annotations
 
+import inspect
 import math
 from typing import Any
 
@@ -126,6 +127,7 @@ def hand_path_ik(exo: Any, path: np.ndarray, q_start: np.ndarray, **kwargs: Any)
     out = np.empty((path.shape[0], exo.model.nq))
     if path.shape[0] == 0:
         return out
+    kwargs.pop("data", None)  # the path has its own workspace
     data = exo.model.createData()  # one workspace for the path (15 us to create one)
     q = solve_hand_ik(exo, path[0], q_start, data=data, **kwargs)
     out[0] = q
@@ -138,10 +140,9 @@ def hand_path_ik(exo: Any, path: np.ndarray, q_start: np.ndarray, **kwargs: Any)
     return out
 
 
-#: :func:`solve_hand_ik`'s defaults, shared by :func:`hand_path_ik`.
-_DEFAULTS: dict[str, float] = {
-    "tolerance": 1e-7,
-    "damping": 1e-3,
-    "max_iterations": 200,
-    "limit_margin": 0.02,
+#: :func:`solve_hand_ik`'s defaults (read from its signature), shared by :func:`hand_path_ik`.
+_DEFAULTS: dict[str, Any] = {
+    name: parameter.default
+    for name, parameter in inspect.signature(solve_hand_ik).parameters.items()
+    if name in ("tolerance", "damping", "max_iterations", "limit_margin")
 }
