@@ -12,20 +12,22 @@ from exo_vsa.exceptions import ParameterError
 from exo_vsa.robot import load_exoskeleton
 from exo_vsa.safety import Fault, SafetyEvent, SupervisorSettings
 from exo_vsa.safety.campaign import (
+    CAMPAIGN_FAULTS,
     CONTRACT_KEYS,
     PEAK_TOLERANCE_FRACTION,
     PEAK_TOLERANCE_N,
     Variant,
     cuff_lever_arms,
+    load_variant,
     patient_forces,
     peak_bound,
     run_campaign,
     scenarios,
 )
 from exo_vsa.safety.cuffs import cuff_force_map, cuff_frames, exceedances
-from exo_vsa.sim import SimSettings, simulate
+from exo_vsa.sim import SimSettings, Simulator, simulate
 from exo_vsa.sim.log import SimLog
-from exo_vsa.tasks import PassiveROMTask
+from exo_vsa.tasks import AssistReachingTask, PassiveROMTask
 
 
 @pytest.fixture(scope="module")
@@ -140,6 +142,45 @@ def test_peak_tolerance_is_the_larger_of_half_a_newton_and_one_percent():
     assert (PEAK_TOLERANCE_N, PEAK_TOLERANCE_FRACTION) == (0.5, 0.01)
     assert peak_bound(10.0) == pytest.approx(10.5)
     assert peak_bound(400.0) == pytest.approx(404.0)
+
+
+def test_push_on_the_misaligned_arm_is_not_an_output_encoder_fault():
+    """The 100 N·m push on the 2 cm misaligned left arm (assist-reaching) throws the elbow
+    faster than the tolerance per step (21 rad/s: 0.021 rad a tick): the tachometer's
+    integral the output-encoder check compares a reading with is the link's angle at that
+    reading's tick (within a quarter of the tolerance), and the push is detected as the
+    spring nearing its stop and as a cuff force, never as a faulty output encoder."""
+    exo, settings = load_variant(Variant("left", 0.02)), SupervisorSettings()
+    push = CAMPAIGN_FAULTS["patient_push"]
+    sim = Simulator(
+        exo,
+        AssistReachingTask(),
+        settings=SimSettings(progress=False),
+        duration=1.2,
+        faults=[push],
+        supervisor=settings,
+    )
+    supervisor = sim.supervisor
+    assert supervisor is not None
+    elbow = exo.joint_names.index("elbow_flexion")
+    q_index, v_index = exo.q_indices[elbow], exo.v_indices[elbow]
+    read_at = []  # the link's angle at each tick, when its encoder is read [rad]
+    gap, speed = 0.0, 0.0  # [rad], [rad/s]
+    while sim.t < 1.2 - 0.5 * sim.dt:
+        read_at.append(float(sim.q[q_index]))
+        sim.step()
+        if sim.t > push.start:
+            # this tick's check compared the last tick's reading with q_read
+            q_read = float(supervisor.supervised[elbow]["q_read"])
+            gap = max(gap, abs(q_read - read_at[-2]))
+            speed = max(speed, abs(float(sim.v[v_index])))
+    assert speed * sim.dt > settings.tachometer_tolerance  # a tick-old integral would trip
+    assert gap < 0.25 * settings.tachometer_tolerance
+    detections = [e for e in sim.events if e.kind == "detected" and e.time >= push.start]
+    assert detections and all(e.details["check"] != "output_encoder" for e in detections)
+    first = detections[0]
+    assert (first.joint, first.details["check"]) == ("elbow_flexion", "deflection_near_stop")
+    assert "cuff_force" in {e.details["check"] for e in detections}
 
 
 @pytest.fixture(scope="module")

@@ -195,10 +195,10 @@ class SupervisorSettings:
 SUPERVISED_JOINT = record_dtype(
     [
         ("q_tach", "f8"),  # integrated tachometer [rad]
-        ("q_tach_read", "f8"),  # its value when the controllers last read the encoder [rad]
         ("v_prev", "f8"),  # the last tick's tachometer rate [rad/s]
         ("q_read", "f8"),  # the tachometer's integral when the checked reading was taken [rad]
-        ("rate_change", "f8"),  # the rate's change over the last step [rad/s]
+        ("rate_change", "f8"),  # the rate's change over the step up to q_read [rad/s]
+        ("step_change", "f8"),  # the rate's change over this tick's step [rad/s]
         ("short", "f8"),  # the driver's largest current shortfall [A]
         ("torque_prev", "f8"),  # last measured spring torque [N·m]
         ("torque_rate", "f8"),  # its filtered rate [N·m/s]
@@ -275,15 +275,19 @@ def check(joints, actuators, supervised, arm, cuff, v, t: float, first: bool) ->
         if first:
             # the state advances once a tick (a tick with several detections calls this again:
             # integrating again would double the step; the campaign's push showed 0.04 rad)
-            # the encoder was read on the last tick: the check compares it with the
-            # tachometer's integral as it stood then (before the last tick's increment)
-            s.q_read = s.q_tach_read
-            s.q_tach_read = s.q_tach
-            # trapezoidal: the links move by their midpoint rate; the rate's change over the
-            # step bounds this step's integration error (a spring reaching its hard stop
-            # under a patient's push changes the rate by rad/s within a step)
+            # the encoder was read on the last tick, after that tick's check had integrated
+            # the tachometer to the same instant: the check compares the reading with the
+            # integral as it stands now, before this tick's increment (the integral a tick
+            # older, compared before, lagged by the speed times a step: 0.021 rad at the
+            # push's 21 rad/s on the misaligned arm, read as an output-encoder fault)
+            s.q_read = s.q_tach
+            # trapezoidal: the links move by their midpoint rate; the rate's change over a
+            # step bounds that step's integration error (a spring reaching its hard stop
+            # under a patient's push changes the rate by rad/s within a step): the check
+            # allows for the step that ended at the reading
             s.q_tach += 0.5 * (vi + s.v_prev) * a_rec.dt
-            s.rate_change = abs(vi - s.v_prev)
+            s.rate_change = s.step_change
+            s.step_change = abs(vi - s.v_prev)
             s.v_prev = vi
             deflection = (s.q_tach - pos) if finite else 0.0
             torque = -stiffness * deflection
@@ -324,8 +328,9 @@ def check(joints, actuators, supervised, arm, cuff, v, t: float, first: bool) ->
             s.value = value
             found = i * 16 + code
         elif finite and first:
-            # a slow pull toward the encoder keeps the integration drift bounded (1 s)
-            s.q_tach += a_rec.dt * (q_meas - s.q_tach)
+            # a slow pull toward the encoder keeps the integration drift bounded (1 s); the
+            # drift as it stood at the reading's tick (the integral since includes this step)
+            s.q_tach += a_rec.dt * (q_meas - q_read)
     if found >= 0:
         return found
     fm = c_rec.force_map
@@ -390,7 +395,7 @@ class Supervisor:
         self.supervised = records(SUPERVISED_JOINT, n)
         for i in range(n):
             q0 = float(sim.q[sim.exo.q_indices[i]])
-            for name in ("q_tach", "q_tach_read", "q_read"):
+            for name in ("q_tach", "q_read"):
                 self.supervised[i][name] = q0
             sim.joints[i]["measured_q"] = q0
         arm = self.arm = records(SUPERVISED_ARM)
@@ -410,7 +415,7 @@ class Supervisor:
         arm[0]["output_resolution"] = sim.settings.output_encoder_resolution
         arm[0]["dt"] = sim.dt
         # the controllers read the encoder on the last control tick: the check compares it
-        # with the tachometer's integral of the last step (``q_tach_read``); a control period
+        # with the tachometer's integral up to that tick (``q_read``); a control period
         # longer than the step leaves the reading up to ``control_period - dt`` older, allowed
         # for at the joint's speed (at 20 rad/s, a patient's push, 1 ms is 0.02 rad: the
         # whole tolerance; the campaign's push tripped the check falsely before)
@@ -570,7 +575,7 @@ class Supervisor:
         s, j = self.supervised[joint], sim.joints[joint]
         output_agrees = (
             math.isfinite(float(j["measured_q"]))
-            and abs(float(j["measured_q"]) - float(s["q_tach"]))
+            and abs(float(j["measured_q"]) - float(s["q_read"]))
             <= self.settings.tachometer_tolerance
         )
         if code in (1, 3):
