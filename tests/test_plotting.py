@@ -18,7 +18,7 @@ def test_envelope_keeps_every_peak_in_time_order():
     assert np.all(np.diff(t_out) > 0.0)
     assert np.array_equal(np.interp(t_out, t, y), y_out)  # every kept point is a sample
     short_t, short_y = plotting.envelope(t[:50], y[:50], points=1000)
-    assert short_t is not None and np.array_equal(short_y, y[:50])
+    assert np.array_equal(short_t, t[:50]) and np.array_equal(short_y, y[:50])
 
 
 def test_envelope_keeps_a_gap():

@@ -385,6 +385,14 @@ def run_campaign(
 STATE_WARNINGS = ("deflection_near_stop",)
 
 
+def _detections(events: list[dict[str, Any]], since: float) -> tuple[list[Any], list[Any]]:
+    """The supervisor's detections at or after ``since`` [s], split into those of a fault and
+    the state warnings (:data:`STATE_WARNINGS`, never a fault's detection), in time order."""
+    found = [e for e in events if e["kind"] == "detected" and e["time"] >= since]
+    warnings = [e for e in found if e["details"]["check"] in STATE_WARNINGS]
+    return [e for e in found if e["details"]["check"] not in STATE_WARNINGS], warnings
+
+
 def _summary(event: dict[str, Any], detail: str) -> dict[str, Any]:
     """A detection event as a row's entry: time [s], joint, check and one more ``detail``."""
     return {
@@ -399,14 +407,9 @@ def _row(
     scenario: Scenario, base: _Run, base_on: _Run, off: _Run, on: _Run, note: str
 ) -> dict[str, Any]:
     fault = scenario.fault
-    after = [e for e in on.events if e["kind"] == "detected" and e["time"] >= fault.start - 1e-9]
-    # a state warning is not a detection of the fault (STATE_WARNINGS): listed apart
-    detections = [e for e in after if e["details"]["check"] not in STATE_WARNINGS]
-    fault_warnings = [e for e in after if e["details"]["check"] in STATE_WARNINGS]
+    detections, fault_warnings = _detections(on.events, fault.start - 1e-9)
     first = detections[0] if detections else None
-    no_fault = [e for e in base_on.events if e["kind"] == "detected"]
-    false_detections = [e for e in no_fault if e["details"]["check"] not in STATE_WARNINGS]
-    warnings = [e for e in no_fault if e["details"]["check"] in STATE_WARNINGS]
+    false_detections, warnings = _detections(base_on.events, -math.inf)
     counted_on = _counted_peaks(on)
     limit_flags = _limit_flags(on, counted=True)
     base_exceeded = _exceeded(_limit_flags(base, counted=False))

@@ -58,8 +58,7 @@ def link_inertia(coupling: CoupledModel, data: pin.Data, q: np.ndarray) -> np.nd
     """The exoskeleton links' own joint-space inertia [kg·m^2] (n, n) at the encoders' posture
     ``q`` [rad]: the exoskeleton block of the two-chain model's ``crba`` (the arm at the same
     angles), without the arm the welded model adds."""
-    full = pin.crba(coupling.model, data, coupling.full_q(q))
-    return 0.5 * (full + full.T)[np.ix_(coupling.exo_v, coupling.exo_v)]  # type: ignore[no-any-return]
+    return _CuffTerms(coupling, data).link_inertia(coupling.full_q(q))
 
 
 def cuff_stiffness(
@@ -83,8 +82,6 @@ class _CuffTerms:
         self.columns = np.array(coupling.exo_v, dtype=np.int64)
         self.block = np.ix_(self.columns, self.columns)
         self.jacobians = np.zeros((len(coupling.exo_frames), 6, coupling.model.nv))
-        n = len(self.columns)
-        self._stiffness = np.zeros((n, n))
 
     def stiffness(self, full_q: np.ndarray, stiffness: np.ndarray) -> np.ndarray:
         """:func:`cuff_stiffness` at the two-chain configuration ``full_q`` [rad]."""
@@ -92,7 +89,7 @@ class _CuffTerms:
         pin.computeJointJacobians(model, data, full_q)
         for c, frame in enumerate(self.coupling.exo_frames):
             self.jacobians[c] = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
-        out = np.empty_like(self._stiffness)
+        out = np.empty((len(self.columns), len(self.columns)))
         joint_stiffness(self.jacobians, self.columns, stiffness[0], stiffness[1], out)
         return out
 
