@@ -40,8 +40,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from exo_vsa._numba import records
-from exo_vsa.allocation.damping import cap_damping, joint_damping, through_cuffs
+from exo_vsa._numba import njit, records
+from exo_vsa.allocation.damping import (
+    _cap_damping,
+    _modal_damping,
+    _through_cuffs,
+    joint_damping,
+)
 from exo_vsa.allocation.hybrid import softening_part, softening_scale, stiffening_part
 from exo_vsa.exceptions import ParameterError
 from exo_vsa.sim.cuffs import joint_stiffness
@@ -74,29 +79,120 @@ def cuff_stiffness(
 
 class _CuffTerms:
     """The coupled model's per-solve quantities :meth:`RenderedImpedance.update` needs, with
-    their index arrays built once: the cuffs' joint stiffness and the exoskeleton links' own
-    inertia (:func:`cuff_stiffness`, :func:`link_inertia`)."""
+    their buffers and index arrays built once: the two-chain posture, the exoskeleton-side
+    cuff Jacobians and the mass matrix, from which the cuffs' joint stiffness and the
+    exoskeleton links' own inertia follow (:func:`cuff_stiffness`, :func:`link_inertia`)."""
 
     def __init__(self, coupling: CoupledModel, data: pin.Data) -> None:
         self.coupling, self.data = coupling, data
         self.columns = np.array(coupling.exo_v, dtype=np.int64)
         self.block = np.ix_(self.columns, self.columns)
         self.jacobians = np.zeros((len(coupling.exo_frames), 6, coupling.model.nv))
+        self.full_q = pin.neutral(coupling.model)
+        self._exo_q = np.array(coupling.exo_q, dtype=np.int64)
+        self._arm_q = np.array(coupling.arm_q, dtype=np.int64)
 
-    def stiffness(self, full_q: np.ndarray, stiffness: np.ndarray) -> np.ndarray:
-        """:func:`cuff_stiffness` at the two-chain configuration ``full_q`` [rad]."""
+    def posture(self, q: np.ndarray) -> np.ndarray:
+        """:meth:`CoupledModel.full_q <exo_vsa.robot.coupling.CoupledModel.full_q>` of the
+        encoders' posture ``q`` [rad] (the arm at the same angles), in this object's buffer."""
+        self.full_q[self._exo_q] = q
+        self.full_q[self._arm_q] = q
+        return self.full_q
+
+    def frames(self, full_q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(cuff Jacobians (n_cuffs, 6, nv), mass matrix (nv, nv))`` of the two-chain model
+        at ``full_q`` [rad]: the exoskeleton-side cuff frames' ``LOCAL_WORLD_ALIGNED``
+        Jacobians and Pinocchio's ``crba``."""
         model, data = self.coupling.model, self.data
         pin.computeJointJacobians(model, data, full_q)
         for c, frame in enumerate(self.coupling.exo_frames):
             self.jacobians[c] = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
+        return self.jacobians, pin.crba(model, data, full_q)
+
+    def stiffness(self, full_q: np.ndarray, stiffness: np.ndarray) -> np.ndarray:
+        """:func:`cuff_stiffness` at the two-chain configuration ``full_q`` [rad]."""
+        jacobians, _ = self.frames(full_q)
         out = np.empty((len(self.columns), len(self.columns)))
-        joint_stiffness(self.jacobians, self.columns, stiffness[0], stiffness[1], out)
+        joint_stiffness(jacobians, self.columns, stiffness[0], stiffness[1], out)
         return out
 
     def link_inertia(self, full_q: np.ndarray) -> np.ndarray:
         """:func:`link_inertia` at the two-chain configuration ``full_q`` [rad]."""
         full = pin.crba(self.coupling.model, self.data, full_q)
         return 0.5 * (full + full.T)[self.block]  # type: ignore[no-any-return]
+
+
+@njit(cache=True)
+def _symmetric_block(full, index):  # noqa: ANN001, ANN202
+    """``0.5 (A + A^T)`` restricted to rows and columns ``index`` (n,)."""
+    n = index.shape[0]
+    out = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            out[i, j] = 0.5 * (full[index[i], index[j]] + full[index[j], index[i]])
+    return out
+
+
+@njit(cache=True)
+def resolve_damping(  # noqa: PLR0913
+    springs,  # noqa: ANN001
+    jacobian,  # noqa: ANN001
+    active,  # noqa: ANN001
+    mass_full,  # noqa: ANN001
+    v_index,  # noqa: ANN001
+    ratio: float,
+    base,  # noqa: ANN001
+    cuff_jacobians,  # noqa: ANN001
+    columns,  # noqa: ANN001
+    cuff,  # noqa: ANN001
+    link_mass_full,  # noqa: ANN001
+    cuffed: bool,
+    out,  # noqa: ANN001
+) -> None:
+    """One solve's joint damping [N·m·s/rad] into ``out`` (n, n), in one compiled call
+    (:meth:`RenderedImpedance.update`): the rendered stiffness ``K_q = diag(springs) + J^T
+    K_a J``, the modal damping at ``ratio`` against the welded inertia
+    (:func:`~exo_vsa.allocation.damping.modal_damping`; ``ratio`` 0: ``base``, a matrix
+    target's D or zeros), then with the cuffs (``cuffed``) raised through their joint
+    stiffness (:func:`~exo_vsa.allocation.damping.through_cuffs`, when D is not zero and
+    ``cuff`` holds (K_t [N/m], K_r [N·m/rad])) and capped by the exoskeleton links' own
+    inertia (:func:`~exo_vsa.allocation.damping.cap_damping`).
+
+    Args:
+        springs: The allocated spring stiffness [N·m/rad] (n,).
+        jacobian: Translational hand Jacobian (3, n) [m/rad] of the welded model.
+        active: Active hand stiffness as rendered [N/m] (3, 3).
+        mass_full: The welded model's ``crba`` (nv, nv) [kg·m^2]; ``v_index`` (n,) its
+            actuated block.
+        base: D when ``ratio`` is 0 (n, n).
+        cuff_jacobians: Exoskeleton-side cuff Jacobians of the two-chain model
+            (n_cuffs, 6, nv2); ``columns`` (n,) the exoskeleton's velocity indices there.
+        cuff: (K_t, K_r) of the cuffs; an empty array: no transmission rule.
+        link_mass_full: The two-chain model's ``crba`` (nv2, nv2) [kg·m^2].
+    """
+    n = springs.shape[0]
+    stiffness = np.zeros((n, n))
+    for i in range(n):
+        for j in range(n):
+            total = 0.0
+            for a in range(3):
+                row = 0.0
+                for b in range(3):
+                    row += active[a, b] * jacobian[b, j]
+                total += jacobian[a, i] * row
+            stiffness[i, j] = total
+        stiffness[i, i] += springs[i]
+    mass = _symmetric_block(mass_full, v_index)
+    damping = _modal_damping(stiffness, mass, ratio) if ratio > 0.0 else base.copy()
+    if cuffed:
+        if cuff.shape[0] >= 2 and np.any(damping != 0.0):
+            cuffs = np.empty((n, n))
+            joint_stiffness(cuff_jacobians, columns, cuff[0], cuff[1], cuffs)
+            damping = _through_cuffs(damping, stiffness, cuffs, mass)
+        damping = _cap_damping(damping, _symmetric_block(link_mass_full, columns))
+    for i in range(n):
+        for j in range(n):
+            out[i, j] = damping[i, j]
 
 
 class RenderedImpedance:
@@ -137,9 +233,9 @@ class RenderedImpedance:
         self._coupled = (
             None if coupling is None else _CuffTerms(coupling, coupling.model.createData())
         )
-        self._cuff_stiffness = None if cuff is None else cuff.pack()[:3]
-        self.q_index = np.array(exo.q_indices, dtype=int)
-        self.v_index = np.array(exo.v_indices, dtype=int)
+        self._cuff_stiffness = np.zeros(0) if cuff is None else cuff.pack()[:2].copy()
+        self.q_index = np.array(exo.q_indices, dtype=np.int64)
+        self.v_index = np.array(exo.v_indices, dtype=np.int64)
         self._block = np.ix_(self.v_index, self.v_index)
         self.frame = exo.hand_frame_id
         self.resolution, self.period = resolution, period
@@ -159,22 +255,41 @@ class RenderedImpedance:
         self._stiffening = self._softening = self.active_stiffness
         self._torque = np.zeros(n)
         self._no_rate = np.zeros(n)
+        self._zero = np.zeros((n, n))
+        self._no_jacobians = np.zeros((0, 6, self.model.nv))
 
     def update(self, q: np.ndarray, target: ImpedanceTarget, allocation: Allocation) -> None:
-        """Resolve the damping and take the active stiffness of a new solve at ``q`` [rad]."""
+        """Resolve the damping and take the active stiffness of a new solve at ``q`` [rad]
+        (Pinocchio's Jacobians and mass matrices here, the rest in one compiled call,
+        :func:`resolve_damping`)."""
         jacobian = self._jacobian(q)
         self.active_stiffness = self._passive(allocation, jacobian)
-        stiffness = np.diag(allocation.stiffness) + jacobian.T @ self.active_stiffness @ jacobian
         mass = pin.crba(self.model, self.data, q)
-        mass = 0.5 * (mass + mass.T)[self._block]
-        self.damping = joint_damping(target, stiffness, mass, jacobian)
+        if target.damped_by_matrix or target.damping_ratio == 0.0:
+            ratio, base = 0.0, joint_damping(target, self._zero, self._zero, jacobian)
+        else:
+            ratio, base = float(target.damping_ratio), self._zero
         coupled = self._coupled
-        if coupled is not None:  # the motors damp the exoskeleton's links, not the arm
-            full_q = coupled.coupling.full_q(q)
-            if self._cuff_stiffness is not None and self.damping.any():
-                cuffs = coupled.stiffness(full_q, self._cuff_stiffness)
-                self.damping = through_cuffs(self.damping, stiffness, cuffs, mass)
-            self.damping = cap_damping(self.damping, coupled.link_inertia(full_q))
+        if coupled is None:
+            cuff_jacobians, link_mass, columns = self._no_jacobians, mass, self.v_index
+        else:  # the motors damp the exoskeleton's links, not the arm
+            cuff_jacobians, link_mass = coupled.frames(coupled.posture(q))
+            columns = coupled.columns
+        resolve_damping(
+            np.ascontiguousarray(allocation.stiffness, dtype=float),
+            jacobian,
+            np.ascontiguousarray(self.active_stiffness, dtype=float),
+            mass,
+            self.v_index,
+            ratio,
+            base,
+            cuff_jacobians,
+            columns,
+            self._cuff_stiffness,
+            link_mass,
+            coupled is not None,
+            self.damping,
+        )
 
     @property
     def damping(self) -> np.ndarray:
@@ -249,4 +364,4 @@ class RenderedImpedance:
         return torque  # type: ignore[no-any-return]
 
 
-__all__ = ["RenderedImpedance", "link_inertia"]
+__all__ = ["RenderedImpedance", "cuff_stiffness", "link_inertia", "resolve_damping"]
