@@ -259,3 +259,83 @@ def test_cuff_damping_cap_bounds_each_link_and_keeps_the_matrix_passive(exo):
     under = np.diag(damping) <= DAMPED_FREQUENCY * np.diag(links)
     assert under.any() and np.allclose(np.diag(capped)[under], np.diag(damping)[under])
     assert np.diag(links)[3] < 0.5 * welded[3, 3]  # the arm is most of the elbow's inertia
+
+
+def _arm_mode_ratio(link, arm, joint, cuff, cuff_damping, damping):
+    """Damping ratio of the lower (arm-on-cuff) mode of the lumped elbow: the exoskeleton link
+    (inertia ``link`` [kg·m^2]) on its joint (``joint`` [N·m/rad], ``damping`` [N·m·s/rad] to
+    ground) and the forearm (``arm``) strapped to it by the cuff (``cuff`` [N·m/rad],
+    ``cuff_damping`` [N·m·s/rad]): eigenvalues of the first-order system, numpy only."""
+    mass = np.diag([link, arm])
+    stiffness = np.array([[joint + cuff, -cuff], [-cuff, cuff]])
+    viscous = np.array([[damping + cuff_damping, -cuff_damping], [-cuff_damping, cuff_damping]])
+    inverse = np.linalg.inv(mass)
+    system = np.block([[np.zeros((2, 2)), np.eye(2)], [-inverse @ stiffness, -inverse @ viscous]])
+    eigenvalues = np.linalg.eigvals(system)
+    oscillating = eigenvalues[eigenvalues.imag > 1e-9]
+    if oscillating.size == 0:
+        return 1.0
+    slowest = oscillating[np.argmin(np.abs(oscillating))]
+    return float(-slowest.real / abs(slowest))
+
+
+def _lumped_spasm_peak(link, arm, joint, cuff, cuff_damping, damping, spasm=15.0, h=2e-4):
+    """Peak cuff torque [N·m] on the lumped elbow of :func:`_arm_mode_ratio` under the 15 N·m
+    torque-source spasm of ``tests/test_rendering.py`` (50 ms rise, held 0.8 s) acting on the
+    forearm, by backward Euler at ``h`` [s] (its numerical damping omega h / 2 is 0.002)."""
+    mass = np.diag([link, arm])
+    stiffness = np.array([[joint + cuff, -cuff], [-cuff, cuff]])
+    viscous = np.array([[damping + cuff_damping, -cuff_damping], [-cuff_damping, cuff_damping]])
+    solve = np.linalg.inv(mass / h**2 + viscous / h + stiffness)
+    x = previous = np.zeros(2)
+    peak = 0.0
+    for k in range(int(1.0 / h)):
+        t = k * h
+        force = np.array([0.0, spasm * min(t / 0.05, 1.0) if t < 0.8 else 0.0])
+        new = solve @ (force + mass @ (2.0 * x - previous) / h**2 + viscous @ x / h)
+        rate = (new - x) / h
+        peak = max(peak, abs(cuff * (new[1] - new[0]) + cuff_damping * (rate[1] - rate[0])))
+        previous, x = x, new
+    return peak
+
+
+def test_no_joint_damping_reaches_the_cuffed_arm_mode(exo):
+    """The passive bound of ``allocation.damping``, cross-checked on a lumped elbow built from
+    Pinocchio's two-chain mass matrix and the cuffs' joint stiffness, over every joint damping
+    D from 0 to 1000 N·m·s/rad with no bandwidth cap: at 1000 N·m/rad the arm-on-cuff mode's
+    damping ratio stays below 0.3 (about 0.17 at best; the padding alone gives it
+    ``omega tau / 2``, 0.14; 0.15 measured in ``tests/test_rendering.py``), while a compliant
+    elbow (30 N·m/rad) can reach it; and at 120 N·m/rad the 15 N·m torque-source spasm's cuff
+    torque peaks above 1.3x of the spasm at every D (about 1.5x at best, 1.69x at the cap of
+    the rendered damping; 1.41x in the full simulator, whose shoulder adds damping)."""
+    from exo_vsa.allocation.damping import DAMPED_FREQUENCY
+    from exo_vsa.sim.cuffs import CuffParams
+    from exo_vsa.sim.impedance import cuff_stiffness
+
+    coupling = exo.coupling
+    q = exo.neutral()
+    full = pin.crba(coupling.model, coupling.model.createData(), coupling.full_q(q))
+    link = full[coupling.exo_v[3], coupling.exo_v[3]]
+    arm = full[coupling.arm_v[3], coupling.arm_v[3]]
+    params = CuffParams()
+    cuff = cuff_stiffness(coupling, coupling.model.createData(), q, params.pack()[:3])[3, 3]
+    padding = cuff * params.damping_time
+    assert 50.0 < cuff < 100.0 and arm > 4.0 * link  # about 72 N·m/rad; the forearm dominates
+    dampings = np.concatenate([[0.0], np.logspace(-3.0, 3.0, 400)])
+
+    def best(joint):
+        return max(_arm_mode_ratio(link, arm, joint, cuff, padding, d) for d in dampings)
+
+    series = 1000.0 * cuff / (1000.0 + cuff)
+    padding_only = math.sqrt(series / arm) * params.damping_time / 2.0
+    assert _arm_mode_ratio(link, arm, 1000.0, cuff, padding, 0.0) == pytest.approx(
+        padding_only, rel=0.1
+    )
+    assert best(1000.0) < 0.3
+    assert best(30.0) > 0.3
+    peaks = [
+        _lumped_spasm_peak(link, arm, 120.0, cuff, padding, d)
+        for d in [0.0, DAMPED_FREQUENCY * link, *np.logspace(-1.0, 2.0, 16)]
+    ]
+    assert min(peaks) > 1.3 * 15.0
+    assert peaks[1] < peaks[0]  # the capped damping helps, a little
