@@ -58,7 +58,11 @@ times the padding's damping). Damping the arm harder needs the arm's rate (the a
 estimated from the cuffs' load cells was tried: fed back with a share of 0.6 it gave zeta 0.26
 at 1000 N·m/rad but kept the hold hunting at 0.04 rad/s, at a share of 1 it oscillated at
 6 Hz: the exoskeleton's torque reaches the arm through K_c (K_q + K_c)^-1, which is not
-symmetric, so non-collocated damping is not passive).
+symmetric, so non-collocated damping is not passive). ``tests/test_impedance.py`` checks the
+bound on a lumped elbow (Pinocchio's two-chain inertias, the cuffs' joint stiffness) over every
+joint damping from 0 to 1000 N·m·s/rad with no bandwidth cap: a damping ratio of 0.165 at best
+at 1000 N·m/rad (the padding alone 0.137), and the 120 N·m/rad spasm's cuff torque at 1.50x of
+the spasm at best (1.69x at :data:`DAMPED_FREQUENCY`'s cap).
 """
 
 from __future__ import annotations
