@@ -483,3 +483,53 @@ def test_frame_not_found_lists_the_frames(exo):
         ImpedanceAllocator(exo).jacobian(ELBOW_BENT, "no_such_frame")
     assert exo.hand_frame in raised.value.frames
     assert exo.hand_frame in str(raised.value)
+
+
+def test_c_api_solves_bit_for_bit_as_the_binding(exo):
+    """OSQP through its C API (``allocation.osqp_capi``, the default where its layout check
+    passes) and through the ``osqp`` binding: the same statuses, iterations and allocations,
+    bit for bit, along 200 solves of a moving posture and a rotating target; a failure at the
+    iteration limit is the same on both."""
+    from exo_vsa.allocation.osqp_capi import library
+
+    assert library() is not None  # the wheel's library reads back OSQP's defaults
+    rng = np.random.default_rng(RNG_SEED)
+    for max_iter in (4000, 3):
+        c_api = ImpedanceAllocator(exo, max_iter=max_iter)
+        binding = ImpedanceAllocator(exo, max_iter=max_iter)
+        binding.solver.c_api = False
+        assert c_api.solver.c_api
+        q0 = exo.neutral()
+        for k in range(200 if max_iter > 3 else 20):
+            q = q0 + 0.3 * np.sin(0.01 * k + np.arange(4))
+            axes, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+            stiffness = axes @ np.diag(10 ** rng.uniform(2.0, 3.5, size=3)) @ axes.T
+            target = ImpedanceTarget(cartesian_stiffness=stiffness)
+            a, b = c_api.solve(q, target), binding.solve(q, target)
+            assert c_api.solution.status == binding.solution.status
+            assert a.iterations == b.iterations and a.fallback == b.fallback
+            np.testing.assert_array_equal(a.stiffness, b.stiffness)
+            np.testing.assert_array_equal(a.torque, b.torque)
+        assert c_api.solver._c_api and not binding.solver._c_api
+        assert c_api.failures == binding.failures
+        assert (c_api.failures > 0) == (max_iter == 3)
+
+
+def test_c_api_engine_checks_arrays_before_osqp_reads_them():
+    """The C engine refuses an array of the wrong length, dtype or layout with ValueError
+    before its address reaches OSQP, and an unknown setting by name."""
+    from exo_vsa.allocation.osqp_capi import Engine
+
+    p = (np.array([4.0, 1.0, 2.0]), np.array([0, 0, 1]), np.array([0, 1, 3]))
+    a = (np.ones(2), np.array([0, 1]), np.array([0, 1, 2]))
+    q, lower, upper = np.ones(2), np.full(2, -INFINITY), np.full(2, 10.0)
+    engine = Engine(p, q, a, lower, upper, {"verbose": False})
+    assert engine.solve() == 0 and engine.info.status == b"solved"
+    np.testing.assert_allclose(engine.x, np.linalg.solve([[4.0, 1.0], [1.0, 2.0]], -q), atol=1e-3)
+    for bad in (np.ones(2), np.ones(3, dtype=np.float32), np.ones(6)[::2]):
+        with pytest.raises(ValueError, match="P_x"):
+            engine.update_data_mat(bad, np.ones(2))
+    with pytest.raises(ValueError, match="unknown OSQP setting"):
+        Engine(p, q, a, lower, upper, {"no_such_setting": 1})
+    engine.close()
+    engine.close()  # idempotent

@@ -20,6 +20,8 @@ import numpy as np
 import osqp
 import scipy.sparse as sparse
 
+from exo_vsa.allocation.osqp_capi import Engine, library
+
 #: OSQP's infinity (bounds beyond it are treated as absent). The extension object takes bounds
 #: as given (the public wrapper clamps them), so buffers hold this value, not ``inf``.
 INFINITY = float(osqp.constant("OSQP_INFTY"))
@@ -60,6 +62,8 @@ class OSQPSolver:
         p_pattern: ``(rows, columns)`` of P's upper-triangle entries, in CSC order.
         a_pattern: ``(rows, columns)`` of A's entries, in CSC order.
         shape: ``(variables, constraints)``.
+        c_api: Call OSQP's C functions directly (default; :mod:`~exo_vsa.allocation.
+            osqp_capi`, when its layout check passes) rather than through the binding.
         settings: OSQP settings (``eps_abs``, ``max_iter``, ...).
 
     Attributes:
@@ -71,13 +75,18 @@ class OSQPSolver:
         p_pattern: tuple[np.ndarray, np.ndarray],
         a_pattern: tuple[np.ndarray, np.ndarray],
         shape: tuple[int, int],
+        c_api: bool = True,
         **settings: Any,
     ) -> None:
         self._p_pattern, self._a_pattern = p_pattern, a_pattern
         self.variables, self.constraints = shape
         self.settings = dict(settings)
-        self._osqp: osqp.OSQP | None = None
+        self._osqp: Any = None
         self._engine: Any = None
+        #: Solve through OSQP's C API (:mod:`exo_vsa.allocation.osqp_capi`) where it checks
+        #: out, else through the ``osqp`` binding; the same solver and results either way.
+        self.c_api = c_api and library() is not None
+        self._c_api = False
         self._zeros = (np.zeros(self.variables), np.zeros(self.constraints))
         self.cold = True
         self.refreshes = 0
@@ -109,7 +118,7 @@ class OSQPSolver:
         solution = self._solve_once(px, q, ax, lower, upper)
         if solution.status == "maximum iterations reached":
             self.refreshes += 1
-            self._osqp = self._engine = None
+            self._close()
             self.cold = True
             solution = self._solve_once(px, q, ax, lower, upper)
         return solution
@@ -123,23 +132,31 @@ class OSQPSolver:
             if self._osqp is None:
                 setup_time = self._setup(px, q, ax, lower, upper)
             engine = self._engine
-            code = engine.update_data_mat(P_x=px, P_i=None, A_x=ax, A_i=None)
-            code = code or engine.update_data_vec(q=q, l=lower, u=upper)
-            if self.cold and not code:
-                code = engine.warm_start(*self._zeros)
+            if self._c_api:
+                code = engine.update_data_mat(px, ax) or engine.update_data_vec(q, lower, upper)
+                if self.cold and not code:
+                    code = engine.warm_start_zero()
+            else:
+                code = engine.update_data_mat(P_x=px, P_i=None, A_x=ax, A_i=None)
+                code = code or engine.update_data_vec(q=q, l=lower, u=upper)
+                if self.cold and not code:
+                    code = engine.warm_start(*self._zeros)
             if code:  # OSQP refused the data (it prints why): nothing was solved
                 return self._failure(f"error: OSQP exit code {code} on update")
             engine.solve()
         except Exception as error:  # noqa: BLE001 - a failure is data, the loop goes on
             return self._failure(f"error: {type(error).__name__}")
         info = engine.info
-        status = str(info.status)
+        if self._c_api:
+            status, x = info.status.decode(), engine.x.copy()  # x: a view of OSQP's memory
+        else:
+            status, x = str(info.status), engine.solution.x  # a new array on every access
         found = status in ACCEPTED_STATUS
         self.cold = not found
         return Solution(
             status,
             found,
-            engine.solution.x,  # a new array on every access
+            x,
             int(info.iter),
             float(info.obj_val),
             setup_time,
@@ -156,6 +173,13 @@ class OSQPSolver:
     ) -> float:
         """Set OSQP up with the fixed pattern; returns OSQP's set-up time [s]."""
         n, m = self.variables, self.constraints
+        self._close()
+        if self.c_api:
+            p = (px, *_csc_arrays(self._p_pattern, n))
+            a = (ax, *_csc_arrays(self._a_pattern, n))
+            self._engine = Engine(p, q, a, lower, upper, self.settings)
+            self._osqp, self._c_api = self._engine, True
+            return float(self._engine.info.setup_time)
         solver = osqp.OSQP()
         solver.setup(
             _csc(px, self._p_pattern, (n, n)),
@@ -165,15 +189,28 @@ class OSQPSolver:
             upper,
             **self.settings,
         )
-        self._osqp, self._engine = solver, solver._solver
+        self._osqp, self._engine, self._c_api = solver, solver._solver, False
         return float(self._engine.info.setup_time)
+
+    def _close(self) -> None:
+        """Free a C-API engine's memory now (a binding's is freed with its object)."""
+        if self._c_api and self._engine is not None:
+            self._engine.close()
+        self._osqp = self._engine = None
+
+
+def _csc_arrays(
+    pattern: tuple[np.ndarray, np.ndarray], columns: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(row indices, column pointers)`` of a CSC-ordered ``(rows, columns)`` pattern."""
+    rows, cols = pattern
+    return np.asarray(rows), np.searchsorted(cols, np.arange(columns + 1))
 
 
 def _csc(
     values: np.ndarray, pattern: tuple[np.ndarray, np.ndarray], shape: tuple[int, int]
 ) -> sparse.csc_matrix:
-    rows, columns = pattern
-    indptr = np.searchsorted(columns, np.arange(shape[1] + 1))
+    rows, indptr = _csc_arrays(pattern, shape[1])
     return sparse.csc_matrix((values, rows, indptr), shape=shape)
 
 
