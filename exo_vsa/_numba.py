@@ -22,6 +22,7 @@ from __future__ import annotations
 import hashlib
 import os
 import tempfile
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +41,8 @@ KERNEL_SOURCES = (
     "actuator/records.py",
     "allocation/damping.py",
     "allocation/kernel.py",
+    "allocation/osqp_capi.py",
+    "sim/impedance.py",
     "patients/kernels.py",
     "safety/supervisor.py",
     "_numba.py",
@@ -51,10 +54,23 @@ _PACKAGE = Path(__file__).resolve().parent
 def sources_digest() -> str:
     """Hash of :data:`KERNEL_SOURCES` (16 hex digits)."""
     digest = hashlib.sha256()
+    digest.update(_osqp_build().encode())  # the OSQP calls are compiled for its build
     for name in KERNEL_SOURCES:
         digest.update(name.encode())
         digest.update((_PACKAGE / name).read_bytes())
     return digest.hexdigest()[:16]
+
+
+@cache
+def _osqp_build() -> str:
+    """The installed OSQP's version and integer and float widths (``osqp_capi``'s calls)."""
+    try:
+        from importlib.metadata import version
+
+        from osqp import ext_builtin
+    except ImportError:  # pragma: no cover - osqp is a dependency
+        return "no osqp"
+    return f"{version('osqp')} {ext_builtin.OSQP_USE_LONG} {ext_builtin.OSQP_USE_FLOAT}"
 
 
 def cache_root() -> Path:

@@ -487,9 +487,10 @@ def test_frame_not_found_lists_the_frames(exo):
 
 def test_c_api_solves_bit_for_bit_as_the_binding(exo):
     """OSQP through its C API (``allocation.osqp_capi``, the default where its layout check
-    passes) and through the ``osqp`` binding: the same statuses, iterations and allocations,
-    bit for bit, along 200 solves of a moving posture and a rotating target; a failure at the
-    iteration limit is the same on both."""
+    passes; after the first set-up the whole solve runs compiled, ``kernel.solve``) and
+    through the ``osqp`` binding: the same statuses, iterations and allocations, bit for bit,
+    along 200 solves of a moving posture and a rotating target; stops at the iteration limit
+    (refreshed on a fresh set-up, then the safe command) are the same on both."""
     from exo_vsa.allocation.osqp_capi import library
 
     assert library() is not None  # the wheel's library reads back OSQP's defaults
@@ -511,6 +512,9 @@ def test_c_api_solves_bit_for_bit_as_the_binding(exo):
             np.testing.assert_array_equal(a.stiffness, b.stiffness)
             np.testing.assert_array_equal(a.torque, b.torque)
         assert c_api.solver._c_api and not binding.solver._c_api
+        # after the first set-up the solves ran compiled (kernel.solve), the binding's not
+        assert c_api.solver.compiled_engine(c_api._vectors) is not None
+        assert binding.solver.compiled_engine(binding._vectors) is None
         assert c_api.failures == binding.failures
         assert (c_api.failures > 0) == (max_iter == 3)
 

@@ -44,7 +44,7 @@ from exo_vsa.actuator import laws
 from exo_vsa.actuator.records import ACTUATOR, pack_actuator
 from exo_vsa.allocation import kernel
 from exo_vsa.allocation.hybrid import active_part, physical_part, stiffening_part
-from exo_vsa.allocation.osqp_solver import INFINITY, OSQPSolver, Solution
+from exo_vsa.allocation.osqp_solver import INFINITY, MAX_ITER_REACHED, OSQPSolver, Solution
 from exo_vsa.allocation.problem import (
     ROWS_PER_JOINT,
     TORQUE_PRIORITY,
@@ -297,6 +297,7 @@ class ImpedanceAllocator:
         self._envelope = np.zeros(n)  # true envelope at the last command [N·m]
         self._no_wrench, self._no_torque, self._no_x = np.zeros(6), np.zeros(n), np.zeros(2 * n)
         self._no_active = np.zeros((3, 3))
+        self._result = np.zeros(9)  # kernel.solve's scalars
         self._no_active.setflags(write=False)  # shared by every all-physical allocation
         self._physical: tuple[ImpedanceTarget, ImpedanceTarget] | None = None
         self.reset()
@@ -464,12 +465,16 @@ class ImpedanceAllocator:
             self.linearise_at(pivot)
         physical = self._physical_target(target)
         jacobian = self.jacobian(q, target.frame)
-        self._fill(jacobian, physical)
-        osqp_start = time.perf_counter()
-        solution = self.solver.solve(*self._vectors)
-        osqp_time = time.perf_counter() - osqp_start
-        self.solution = solution
-        allocation = self._command(jacobian, solution, start, osqp_time)
+        engine = self.solver.compiled_engine(self._vectors)
+        if engine is not None:
+            allocation = self._solve_compiled(engine, jacobian, physical, start)
+        else:
+            self._fill(jacobian, physical)
+            osqp_start = time.perf_counter()
+            solution = self.solver.solve(*self._vectors)
+            osqp_time = time.perf_counter() - osqp_start
+            self.solution = solution
+            allocation = self._command(jacobian, solution, start, osqp_time)
         if physical is not target:
             active = active_part(target.cartesian_stiffness, allocation.cartesian_stiffness)
             allocation.__dict__["active_stiffness"] = active
@@ -497,6 +502,61 @@ class ImpedanceAllocator:
             self._physical = cached
         return cached[1]
 
+    def _solve_compiled(
+        self, engine: Any, jacobian: np.ndarray, target: ImpedanceTarget, start: float
+    ) -> Allocation:
+        """:meth:`solve` after the first set-up: the QP's assembly, OSQP's update and solve and
+        the command's record in one compiled call (:func:`kernel.solve`); ``osqp_time`` is
+        then OSQP's own update and solve time. A solve that stops at the iteration limit is
+        repeated on a fresh set-up (:meth:`OSQPSolver.solve
+        <exo_vsa.allocation.osqp_solver.OSQPSolver.solve>`'s rule) through the adapter."""
+        if target is not self._target:
+            self._load_target(target)
+        self.joints["scale"] = self.compliance
+        out_array = records(command_dtype(self.n), 1)
+        result = self._result
+        kernel.solve(  # type: ignore[call-arg]
+            self.joints,
+            self.actuators,
+            self._settings,
+            self._qp_array,
+            target.sqrt_stiffness,
+            jacobian,
+            self._no_wrench if target.wrench is None else target.wrench,
+            self._no_torque if target.joint_torque is None else target.joint_torque,
+            engine.functions,
+            engine.handle,
+            self.solver.cold,
+            *engine.zeros,
+            engine.x,
+            self._no_x,
+            engine.info_words,
+            engine.info_reals,
+            engine.info_layout,
+            out_array,
+            result,
+        )
+        code, status_value = int(result[0]), int(result[1])
+        if code:
+            solution = self.solver.failed(f"error: OSQP exit code {code}")
+        elif status_value == MAX_ITER_REACHED:  # the adapter's refresh, then the usual record
+            solution = self.solver.refresh(*self._vectors)
+            self.solution = solution
+            osqp_time = solution.update_time + solution.solve_time + solution.setup_time
+            return self._command(jacobian, solution, start, osqp_time)
+        else:
+            solution = self.solver.solved(engine, status_value, result)
+        self.solution = solution
+        return self._allocation(
+            out_array,
+            result[6] == 1.0,
+            float(result[7]),
+            result[8] == 1.0,
+            solution,
+            start,
+            solution.update_time + solution.solve_time,
+        )
+
     def _command(
         self, jacobian: np.ndarray, solution: Solution, start: float, osqp_time: float
     ) -> Allocation:
@@ -513,6 +573,23 @@ class ImpedanceAllocator:
             solution.obj_val,
             out_array,
         )
+        if accepted:
+            kernel.adapt_proximal(self.joints, out_array["compliance"][0])
+        return self._allocation(
+            out_array, accepted, objective, conditioned, solution, start, osqp_time
+        )
+
+    def _allocation(
+        self,
+        out_array: np.ndarray,
+        accepted: bool,
+        objective: float,
+        conditioned: bool,
+        solution: Solution,
+        start: float,
+        osqp_time: float,
+    ) -> Allocation:
+        """The :class:`Allocation` of a recorded command ``out_array``; counts failures."""
         fields: dict[str, Any] = {name: out_array[name][0] for name in _COMMAND_ARRAYS}
         fields.update((name, out_array[name][0].view(bool)) for name in _COMMAND_FLAGS)
         compliance_3x3 = out_array["cartesian_compliance"][0]
@@ -533,8 +610,6 @@ class ImpedanceAllocator:
             singular=singular,
             active_stiffness=self._no_active,
         )
-        if accepted:
-            kernel.adapt_proximal(self.joints, fields["compliance"])
         fields["solve_time"] = time.perf_counter() - start
         allocation = _new_allocation(fields)
         self.compliance = fields["compliance"]

@@ -28,6 +28,7 @@ import numpy as np
 from exo_vsa._numba import njit
 from exo_vsa.actuator import laws
 from exo_vsa.allocation.envelope import tangent_slopes
+from exo_vsa.allocation.osqp_capi import update_and_solve
 from exo_vsa.allocation.problem import PROXIMAL_FLOOR, PROXIMAL_GAIN_MAX, SOFTNESS_KAPPA
 
 #: A torque differing from its demand by more than this fraction of the nominal torque (plus
@@ -377,6 +378,65 @@ def constraint_rows(j, a, s, qp, i: int) -> None:  # noqa: ANN001
 
 
 # ============================================================================== command
+@njit(cache=True)
+def solve(  # noqa: PLR0913
+    joints,  # noqa: ANN001
+    actuators,  # noqa: ANN001
+    settings,  # noqa: ANN001
+    buffers,  # noqa: ANN001
+    sqrt_stiffness,  # noqa: ANN001
+    jacobian,  # noqa: ANN001
+    wrench,  # noqa: ANN001
+    joint_torque,  # noqa: ANN001
+    functions,  # noqa: ANN001
+    solver: int,
+    cold: bool,
+    zero_x,  # noqa: ANN001
+    zero_y,  # noqa: ANN001
+    x,  # noqa: ANN001
+    no_x,  # noqa: ANN001
+    info_words,  # noqa: ANN001
+    info_reals,  # noqa: ANN001
+    info_layout,  # noqa: ANN001
+    command,  # noqa: ANN001
+    result,  # noqa: ANN001
+) -> None:
+    """One whole solve in one compiled call: :func:`fill`, OSQP's update and solve through its
+    C API (:func:`~exo_vsa.allocation.osqp_capi.update_and_solve`, on the set-up solver at
+    address ``solver``), :func:`record` of its solution (``x``, a view of OSQP's; ``no_x``
+    when nothing was solved) and, if it was used, :func:`adapt_proximal`.
+
+    Args:
+        joints ... joint_torque: As for :func:`fill`.
+        functions, solver, cold, zero_x, zero_y: As for ``update_and_solve``.
+        info_words, info_reals, info_layout: OSQP's info struct and the indices of its fields
+            (:class:`~exo_vsa.allocation.osqp_capi.Engine`).
+        command: The command (one record), written.
+        result: (9,) written: exit code, status value, iterations, OSQP's objective, update
+            time [s], solve time [s], accepted (1/0), objective, well conditioned (1/0).
+    """
+    fill(joints, actuators, settings, buffers, sqrt_stiffness, jacobian, wrench, joint_torque)
+    qp = buffers[0]
+    code = update_and_solve(functions, solver, qp.px, qp.ax, qp.q, qp.l, qp.u, zero_x, zero_y, cold)
+    status = info_words[info_layout[0]] if code == 0 else 0
+    found = code == 0 and status == info_layout[5]
+    obj_val = info_reals[info_layout[2]] if code == 0 else math.nan
+    accepted, objective, conditioned = record(
+        joints, actuators, settings, jacobian, x if code == 0 else no_x, found, obj_val, command
+    )
+    if accepted:
+        adapt_proximal(joints, command[0].compliance)
+    result[0] = code
+    result[1] = status
+    result[2] = info_words[info_layout[1]] if code == 0 else 0
+    result[3] = obj_val
+    result[4] = info_reals[info_layout[3]] if code == 0 else 0.0
+    result[5] = info_reals[info_layout[4]] if code == 0 else 0.0
+    result[6] = 1.0 if accepted else 0.0
+    result[7] = objective
+    result[8] = 1.0 if conditioned else 0.0
+
+
 @njit(cache=True)
 def record(joints, actuators, settings, jacobian, x, solved: bool, obj_val: float, command):  # noqa: ANN001, ANN201
     """The command of a solve: OSQP's solution if ``solved`` and finite, else the safe command

@@ -28,7 +28,12 @@ from functools import cache
 from typing import Any
 
 import numpy as np
+from llvmlite import ir
+from numba.core import types
+from numba.extending import intrinsic
 from osqp import ext_builtin
+
+from exo_vsa._numba import jit_disabled, njit
 
 _INT = ctypes.c_int64 if ext_builtin.OSQP_USE_LONG == 1 else ctypes.c_int32
 _FLOAT = ctypes.c_double
@@ -188,6 +193,91 @@ def library() -> Any | None:
     return lib
 
 
+def compiled_calls() -> bool:
+    """Whether compiled code may call OSQP (:func:`update_and_solve`): the C API checks out,
+    the JIT is on, and ``OSQPInt`` is the 32-bit ``int`` its call sites are compiled for."""
+    return library() is not None and not jit_disabled() and ext_builtin.OSQP_USE_LONG == 0
+
+
+def _c_call(kinds: str) -> Any:
+    """A numba intrinsic calling the C function at an address (an int) with arguments of
+    ``kinds`` (``p``: a pointer passed as an int, ``i``: a 32-bit ``OSQPInt``) and an
+    ``OSQPInt`` result: OSQP's functions from compiled code without Python in between."""
+    c_types = {"p": ir.IntType(8).as_pointer(), "i": ir.IntType(32)}
+    nb_types = {"p": types.intp, "i": types.int32}
+
+    def typer(typingctx: Any, address: Any, *args: Any) -> Any:
+        signature = types.int32(types.intp, *[nb_types[k] for k in kinds])  # type: ignore[call-overload]
+
+        def codegen(context: Any, builder: Any, sig: Any, values: Any) -> Any:
+            function_type = ir.FunctionType(ir.IntType(32), [c_types[k] for k in kinds])
+            function = builder.inttoptr(values[0], function_type.as_pointer())
+            arguments = [  # pointers from their int addresses; ints are int32 already
+                builder.inttoptr(v, c_types[k]) if k == "p" else v
+                for k, v in zip(kinds, values[1:], strict=True)
+            ]
+            return builder.call(function, arguments)
+
+        return signature, codegen
+
+    return typer
+
+
+# fixed arities (numba's intrinsic typer takes positional arguments)
+def _typer_p(typingctx, address, a):  # noqa: ANN001, ANN202
+    return _c_call("p")(typingctx, address, a)
+
+
+def _typer_ppp(typingctx, address, a, b, c):  # noqa: ANN001, ANN202
+    return _c_call("ppp")(typingctx, address, a, b, c)
+
+
+def _typer_pppp(typingctx, address, a, b, c, d):  # noqa: ANN001, ANN202
+    return _c_call("pppp")(typingctx, address, a, b, c, d)
+
+
+def _typer_mat(typingctx, address, a, b, c, d, e, f, g):  # noqa: ANN001, ANN202
+    return _c_call("pppippi")(typingctx, address, a, b, c, d, e, f, g)
+
+
+_call_p: Any = intrinsic(_typer_p)
+_call_ppp: Any = intrinsic(_typer_ppp)
+_call_pppp: Any = intrinsic(_typer_pppp)
+_call_mat: Any = intrinsic(_typer_mat)
+
+#: Index of each C function's address in :meth:`Engine.functions`.
+UPDATE_MAT, UPDATE_VEC, WARM_START, SOLVE = 0, 1, 2, 3
+
+
+@njit(cache=True)
+def update_and_solve(
+    functions, solver: int, px, ax, q, lower, upper, zero_x, zero_y, cold: bool
+) -> int:  # noqa: ANN001
+    """OSQP's update of all of P's and A's values and of q, l, u, a warm start from zero if
+    ``cold``, and the solve, from compiled code (the same C calls as :class:`Engine`'s
+    methods; the arrays' sizes are the caller's to check, :meth:`Engine.check_buffers`).
+    Returns the first non-zero exit code, or 0."""
+    code: int = _call_mat(
+        functions[UPDATE_MAT],
+        solver,
+        px.ctypes.data,
+        0,
+        np.int32(px.shape[0]),
+        ax.ctypes.data,
+        0,
+        np.int32(ax.shape[0]),
+    )
+    if code == 0:
+        code = _call_pppp(
+            functions[UPDATE_VEC], solver, q.ctypes.data, lower.ctypes.data, upper.ctypes.data
+        )
+    if code == 0 and cold:
+        code = _call_ppp(functions[WARM_START], solver, zero_x.ctypes.data, zero_y.ctypes.data)
+    if code == 0:
+        code = _call_p(functions[SOLVE], solver)
+    return code
+
+
 def _address(array: np.ndarray, length: int, dtype: type, name: str) -> int:
     """The data address of ``array`` after checking that OSQP may read ``length`` entries of
     ``dtype`` from it (``ValueError`` otherwise, before any C call)."""
@@ -285,6 +375,52 @@ class Engine:
         self.x = np.ctypeslib.as_array(ctypes.cast(address, ctypes.POINTER(_FLOAT)), (n,))
         self._zeros = (np.zeros(n), np.zeros(m))
         self._addresses: dict[str, tuple[np.ndarray, int]] = {}
+        #: The C functions' addresses for :func:`update_and_solve` (int64, by its indices).
+        self.functions = np.array(
+            [
+                ctypes.cast(getattr(lib, name), _VOID).value
+                for name in (
+                    "osqp_update_data_mat",
+                    "osqp_update_data_vec",
+                    "osqp_warm_start",
+                    "osqp_solve",
+                )
+            ],
+            dtype=np.int64,
+        )
+        # the info struct's words and reals as arrays over OSQP's memory, for compiled reads
+        size = ctypes.sizeof(_Info)
+        raw = memoryview((ctypes.c_char * size).from_address(ctypes.addressof(self.info)))
+        self.info_words = np.frombuffer(raw, dtype=np.int32 if _INT is ctypes.c_int32 else np.int64)
+        self.info_reals = np.frombuffer(raw, dtype=np.float64, count=size // 8)
+        word = ctypes.sizeof(_INT)
+        #: ``(status_val, iter)`` word indices and ``(obj_val, update_time, solve_time)`` real
+        #: indices into :attr:`info_words` / :attr:`info_reals`, then OSQP_SOLVED's value.
+        self.info_layout = np.array(
+            [
+                _Info.status_val.offset // word,
+                _Info.iter.offset // word,
+                _Info.obj_val.offset // 8,
+                _Info.update_time.offset // 8,
+                _Info.solve_time.offset // 8,
+                int(ext_builtin.OSQP_SOLVED),
+            ],
+            dtype=np.int64,
+        )
+        self.zeros = self._zeros
+
+    def check_buffers(
+        self, px: np.ndarray, q: np.ndarray, ax: np.ndarray, lower: np.ndarray, upper: np.ndarray
+    ) -> None:
+        """``ValueError`` unless OSQP may read these buffers as this problem's (lengths,
+        dtype, layout): the check :func:`update_and_solve`'s caller owes it, done once for
+        buffers that are reused."""
+        n, m = self.variables, self.constraints
+        self._cached(px, self.p_entries, "P_x")
+        self._cached(ax, self.a_entries, "A_x")
+        self._cached(q, n, "q")
+        self._cached(lower, m, "l")
+        self._cached(upper, m, "u")
 
     def _cached(self, array: np.ndarray, length: int, name: str) -> int:
         """:func:`_address`, remembered for the last array passed as ``name`` (the allocator
@@ -341,4 +477,4 @@ class Engine:
         self.close()
 
 
-__all__ = ["Engine", "library"]
+__all__ = ["Engine", "compiled_calls", "library", "update_and_solve"]

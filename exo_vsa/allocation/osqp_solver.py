@@ -20,13 +20,17 @@ import numpy as np
 import osqp
 import scipy.sparse as sparse
 
-from exo_vsa.allocation.osqp_capi import Engine, library
+from exo_vsa.allocation.osqp_capi import Engine, compiled_calls, library
 
+#: OSQP's status value of an accepted solution.
+SOLVED = int(osqp.ext_builtin.OSQP_SOLVED)
 #: OSQP's infinity (bounds beyond it are treated as absent). The extension object takes bounds
 #: as given (the public wrapper clamps them), so buffers hold this value, not ``inf``.
 INFINITY = float(osqp.constant("OSQP_INFTY"))
 #: OSQP status names accepted as a solution.
 ACCEPTED_STATUS = ("solved",)
+#: OSQP's status value for a solve stopped at the iteration limit (refreshed once).
+MAX_ITER_REACHED = int(osqp.ext_builtin.OSQP_MAX_ITER_REACHED)
 
 
 @dataclass(frozen=True)
@@ -87,6 +91,8 @@ class OSQPSolver:
         #: out, else through the ``osqp`` binding; the same solver and results either way.
         self.c_api = c_api and library() is not None
         self._c_api = False
+        self._compiled = compiled_calls()
+        self._checked: Any = None
         self._zeros = (np.zeros(self.variables), np.zeros(self.constraints))
         self.cold = True
         self.refreshes = 0
@@ -117,11 +123,51 @@ class OSQPSolver:
         """
         solution = self._solve_once(px, q, ax, lower, upper)
         if solution.status == "maximum iterations reached":
-            self.refreshes += 1
-            self._close()
-            self.cold = True
-            solution = self._solve_once(px, q, ax, lower, upper)
+            solution = self.refresh(px, q, ax, lower, upper)
         return solution
+
+    def refresh(
+        self, px: np.ndarray, q: np.ndarray, ax: np.ndarray, lower: np.ndarray, upper: np.ndarray
+    ) -> Solution:
+        """The same data solved on a fresh set-up, cold (after a stop at the iteration
+        limit: :meth:`solve`'s rule); counted in ``refreshes``."""
+        self.refreshes += 1
+        self._close()
+        self.cold = True
+        return self._solve_once(px, q, ax, lower, upper)
+
+    def compiled_engine(self, vectors: tuple[np.ndarray, ...]) -> Any:
+        """The C-API engine compiled code may drive directly (:func:`exo_vsa.allocation.
+        kernel.solve`), once OSQP is set up and ``vectors`` (the caller's ``(px, q, ax, l, u)``
+        buffers, the same objects every solve) have been checked against it; else None (the
+        first solve, the binding, or ``NUMBA_DISABLE_JIT``)."""
+        engine = self._engine
+        if not (self._c_api and self._compiled):
+            return None
+        if self._checked is not engine:
+            engine.check_buffers(*vectors)
+            self._checked = engine
+        return engine
+
+    def solved(self, engine: Any, status_value: int, result: np.ndarray) -> Solution:
+        """The :class:`Solution` of a compiled solve on ``engine`` (``result``: the kernel's
+        exit code, status value, iterations, objective, update and solve times)."""
+        found = status_value == SOLVED
+        self.cold = not found
+        return Solution(
+            engine.info.status.decode(),
+            found,
+            engine.x.copy(),
+            int(result[2]),
+            float(result[3]),
+            0.0,
+            float(result[4]),
+            float(result[5]),
+        )
+
+    def failed(self, status: str) -> Solution:
+        """A failed solve as data (``status``); the next one cold-starts."""
+        return self._failure(status)
 
     def _solve_once(
         self, px: np.ndarray, q: np.ndarray, ax: np.ndarray, lower: np.ndarray, upper: np.ndarray
@@ -143,7 +189,9 @@ class OSQPSolver:
                     code = engine.warm_start(*self._zeros)
             if code:  # OSQP refused the data (it prints why): nothing was solved
                 return self._failure(f"error: OSQP exit code {code} on update")
-            engine.solve()
+            code = engine.solve()
+            if self._c_api and code:
+                return self._failure(f"error: OSQP exit code {code} on solve")
         except Exception as error:  # noqa: BLE001 - a failure is data, the loop goes on
             return self._failure(f"error: {type(error).__name__}")
         info = engine.info
@@ -214,4 +262,4 @@ def _csc(
     return sparse.csc_matrix((values, rows, indptr), shape=shape)
 
 
-__all__ = ["ACCEPTED_STATUS", "INFINITY", "OSQPSolver", "Solution"]
+__all__ = ["ACCEPTED_STATUS", "INFINITY", "MAX_ITER_REACHED", "OSQPSolver", "SOLVED", "Solution"]
