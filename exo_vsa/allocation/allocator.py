@@ -475,6 +475,9 @@ class ImpedanceAllocator:
             osqp_time = time.perf_counter() - osqp_start
             self.solution = solution
             allocation = self._command(jacobian, solution, start, osqp_time)
+            engine = self.solver.compiled_engine(self._vectors)
+            if engine is not None:  # the compiled solve's code, loaded in this first solve
+                self._solve_compiled(engine, jacobian, physical, start, dry=True)
         if physical is not target:
             active = active_part(target.cartesian_stiffness, allocation.cartesian_stiffness)
             allocation.__dict__["active_stiffness"] = active
@@ -503,16 +506,24 @@ class ImpedanceAllocator:
         return cached[1]
 
     def _solve_compiled(
-        self, engine: Any, jacobian: np.ndarray, target: ImpedanceTarget, start: float
+        self,
+        engine: Any,
+        jacobian: np.ndarray,
+        target: ImpedanceTarget,
+        start: float,
+        dry: bool = False,
     ) -> Allocation:
         """:meth:`solve` after the first set-up: the QP's assembly, OSQP's update and solve and
         the command's record in one compiled call (:func:`kernel.solve`); ``osqp_time`` is
         then OSQP's own update and solve time. A solve that stops at the iteration limit is
         repeated on a fresh set-up (:meth:`OSQPSolver.solve
-        <exo_vsa.allocation.osqp_solver.OSQPSolver.solve>`'s rule) through the adapter."""
-        if target is not self._target:
-            self._load_target(target)
-        self.joints["scale"] = self.compliance
+        <exo_vsa.allocation.osqp_solver.OSQPSolver.solve>`'s rule) through the adapter.
+        ``dry``: only load the compiled code (the first solve does, so that no later one pays
+        for it); returns the last allocation."""
+        if not dry:
+            if target is not self._target:
+                self._load_target(target)
+            self.joints["scale"] = self.compliance
         out_array = records(command_dtype(self.n), 1)
         result = self._result
         kernel.solve(  # type: ignore[call-arg]
@@ -535,7 +546,10 @@ class ImpedanceAllocator:
             engine.info_layout,
             out_array,
             result,
+            dry,
         )
+        if dry:
+            return self._last  # type: ignore[return-value]
         code, status_value = int(result[0]), int(result[1])
         if code:
             solution = self.solver.failed(f"error: OSQP exit code {code}")

@@ -400,6 +400,7 @@ def solve(  # noqa: PLR0913
     info_layout,  # noqa: ANN001
     command,  # noqa: ANN001
     result,  # noqa: ANN001
+    dry: bool,
 ) -> None:
     """One whole solve in one compiled call: :func:`fill`, OSQP's update and solve through its
     C API (:func:`~exo_vsa.allocation.osqp_capi.update_and_solve`, on the set-up solver at
@@ -414,7 +415,10 @@ def solve(  # noqa: PLR0913
         command: The command (one record), written.
         result: (9,) written: exit code, status value, iterations, OSQP's objective, update
             time [s], solve time [s], accepted (1/0), objective, well conditioned (1/0).
+        dry: Return at once (loads the compiled code outside the timed ticks).
     """
+    if dry:
+        return
     fill(joints, actuators, settings, buffers, sqrt_stiffness, jacobian, wrench, joint_torque)
     qp = buffers[0]
     code = update_and_solve(functions, solver, qp.px, qp.ax, qp.q, qp.l, qp.u, zero_x, zero_y, cold)
