@@ -292,6 +292,16 @@ class RenderedImpedance:
         )
 
     @property
+    def active_stiffness(self) -> np.ndarray:
+        """Active hand stiffness of the last solve as rendered [N/m] (3, 3) (class docstring)."""
+        return self._active_stiffness
+
+    @active_stiffness.setter
+    def active_stiffness(self, value: np.ndarray) -> None:
+        self._active_stiffness = value
+        self._active = bool(np.any(value))  # read on every control tick (:meth:`torque`)
+
+    @property
     def damping(self) -> np.ndarray:
         """Joint damping matrix of the last solve [N·m·s/rad] (n, n)."""
         return self._state["damping"][0]  # type: ignore[no-any-return]
@@ -351,7 +361,7 @@ class RenderedImpedance:
         damping_torque(self._state, q, rate, held, torque)
         measured = self._measured
         self.equilibrium_shift[:] = 0.0
-        if self.active_stiffness.any():
+        if self._active:
             equilibrium = measured.copy()
             equilibrium[self.q_index] = q_eq
             offset = self._hand(equilibrium) - self._hand(measured)

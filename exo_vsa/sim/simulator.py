@@ -581,10 +581,12 @@ class Simulator:
         if sense and self.settings.actuators and self.settings.controlled:
             rate = self.task.equilibrium_rate(t)
             self._rendered = impedance.torque(self._task_q, q_eq, rate)
+        columns = self.recorder.columns
+        if not impedance._active:  # no active stiffness: no shift of the springs' equilibrium
+            columns["rendered_torque"][row] = self._rendered
+            return q_eq.copy(), torque_ff + self._rendered  # copies: the supervisor edits them
         shift = impedance.equilibrium_shift
-        self.recorder.columns["rendered_torque"][row] = (
-            self._rendered + impedance.spring_stiffness * shift
-        )
+        columns["rendered_torque"][row] = self._rendered + impedance.spring_stiffness * shift
         return q_eq + shift, torque_ff + self._rendered
 
     def _commands(
