@@ -298,6 +298,7 @@ class ImpedanceAllocator:
         self._no_wrench, self._no_torque, self._no_x = np.zeros(6), np.zeros(n), np.zeros(2 * n)
         self._no_active = np.zeros((3, 3))
         self._result = np.zeros(9)  # kernel.solve's scalars
+        self._strokes = self.actuators["stroke"].tolist()  # [m]
         self._no_active.setflags(write=False)  # shared by every all-physical allocation
         self._physical: tuple[ImpedanceTarget, ImpedanceTarget] | None = None
         self.reset()
@@ -436,8 +437,9 @@ class ImpedanceAllocator:
             ParameterError: Wrong shape, or a pivot outside (0, stroke).
         """
         values = np.asarray(pivot, dtype=float)
-        strokes = self.actuators["stroke"]
-        if values.shape != (self.n,) or not ((values > 0.0) & (values < strokes)).all():
+        if values.shape != (self.n,) or not all(
+            0.0 < p < stroke for p, stroke in zip(values.tolist(), self._strokes, strict=True)
+        ):
             raise ParameterError("pivot", pivot, f"({self.n},) pivots in (0, stroke) [m]")
         self.compliance = np.empty(self.n)
         kernel.compliances(self.actuators, values, self.compliance)

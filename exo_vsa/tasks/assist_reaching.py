@@ -179,7 +179,7 @@ class AssistReachingTask(ReferenceTask):
         pin.forwardKinematics(self.exo.model, self._data, q)
         hand = pin.updateFramePlacement(self.exo.model, self._data, self.exo.hand_frame_id)
         hand_ref: np.ndarray = self.hand_ref  # type: ignore[assignment]  # set in setup
-        return float(np.linalg.norm(hand.translation - hand_ref[self.index(t)]))
+        return math.dist(hand.translation.tolist(), hand_ref[self.index(t)].tolist())
 
     def target(self, t: float, q: np.ndarray, v: np.ndarray) -> ImpedanceTarget:
         elapsed = 0.0 if self._last_t is None else max(t - self._last_t, 0.0)

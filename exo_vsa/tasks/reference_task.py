@@ -76,6 +76,19 @@ def stroke_end(exo: Any, start: np.ndarray, offset: float) -> np.ndarray:
     return end
 
 
+def _largest_change(new: np.ndarray, old: np.ndarray) -> float:
+    """``max |new - old|`` of two short vectors, as Python floats (cheaper than numpy's
+    reductions on four entries); NaN if either holds one, as ``np.max`` gives."""
+    largest = 0.0
+    for a, b in zip(new.tolist(), old.tolist(), strict=True):
+        change = abs(a - b)
+        if change != change:
+            return change
+        if change > largest:
+            largest = change
+    return largest
+
+
 class TargetCache:
     """Rebuild an :class:`ImpedanceTarget` only when its inputs moved by more than a tolerance.
 
@@ -101,7 +114,7 @@ class TargetCache:
             self.target is None
             or key != self._key
             or abs(scale - self._scale) > self.stiffness_tolerance * max(abs(self._scale), 1e-9)
-            or float(np.max(np.abs(torque - self._torque))) > self.torque_tolerance  # type: ignore[operator]
+            or _largest_change(torque, self._torque) > self.torque_tolerance  # type: ignore[arg-type]
         ):
             self.target = build()
             self._torque = np.array(torque, dtype=float)
