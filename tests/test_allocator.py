@@ -491,6 +491,7 @@ def test_c_api_solves_bit_for_bit_as_the_binding(exo):
     through the ``osqp`` binding: the same statuses, iterations and allocations, bit for bit,
     along 200 solves of a moving posture and a rotating target; stops at the iteration limit
     (refreshed on a fresh set-up, then the safe command) are the same on both."""
+    from exo_vsa._numba import jit_disabled
     from exo_vsa.allocation.osqp_capi import library
 
     assert library() is not None  # the wheel's library reads back OSQP's defaults
@@ -512,8 +513,10 @@ def test_c_api_solves_bit_for_bit_as_the_binding(exo):
             np.testing.assert_array_equal(a.stiffness, b.stiffness)
             np.testing.assert_array_equal(a.torque, b.torque)
         assert c_api.solver._c_api and not binding.solver._c_api
-        # after the first set-up the solves ran compiled (kernel.solve), the binding's not
-        assert c_api.solver.compiled_engine(c_api._vectors) is not None
+        # after the first set-up the solves ran compiled (kernel.solve; with the JIT off
+        # through the C API from Python), the binding's never
+        compiled = c_api.solver.compiled_engine(c_api._vectors) is not None
+        assert compiled == (not jit_disabled())
         assert binding.solver.compiled_engine(binding._vectors) is None
         assert c_api.failures == binding.failures
         assert (c_api.failures > 0) == (max_iter == 3)
