@@ -553,6 +553,17 @@ def advance(bank, joints, links, acc, settings, t: float, rows, tick: int) -> in
 
 
 @njit(cache=True)
+def correct_and_advance(minv, acc, bank, joints, links, settings, t: float, rows, tick: int):  # noqa: ANN001, ANN201
+    """:func:`spring_correct`, then, if it solved, :func:`advance`, in one compiled call (the
+    arguments as theirs). Returns ``(failed, diverged)``: ``spring_correct``'s result (the
+    step is not advanced unless it is -1) and ``advance``'s (-1 if not advanced)."""
+    failed = spring_correct(minv, acc, bank, joints, links, settings)
+    if failed >= 0:
+        return failed, -1
+    return -1, advance(bank, joints, links, acc, settings, t, rows, tick)
+
+
+@njit(cache=True)
 def measured_pivots(bank, joints, out) -> None:  # noqa: ANN001
     """Each actuator's pivot [m] as its quantised motor encoders give it (``out``, n): the
     pivot gear angle ``(phi_1 / n_1 - phi_2 / n_2) / (1 + rho)`` (the encoders of

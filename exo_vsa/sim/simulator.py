@@ -666,22 +666,24 @@ class Simulator:
             self._check_springs(kernel.spring_solve(minv, acc, *springs), t)
             self._cuffs_at_midpoint()
             acc = pin.aba(model, data, self._q_mid, self._v_mid, self._tau)
-            corrected = kernel.spring_correct(minv, acc, self.bank.arrays, *springs[1:])
+            corrected, diverged = kernel.correct_and_advance(
+                minv, acc, self.bank.arrays, *springs[1:], t, self.recorder.rows, row
+            )
             self._check_springs(corrected, t)
         else:
             kernel.half_step(self.links, acc, self.kernel_settings)
             self._cuffs_at_midpoint()
             acc = pin.aba(model, data, self._q_mid, self._v_mid, self._tau)
-        diverged = kernel.advance(
-            self.bank.arrays,
-            self.joints,
-            self.links,
-            acc,
-            self.kernel_settings,
-            t,
-            self.recorder.rows,
-            row,
-        )
+            diverged = kernel.advance(
+                self.bank.arrays,
+                self.joints,
+                self.links,
+                acc,
+                self.kernel_settings,
+                t,
+                self.recorder.rows,
+                row,
+            )
         if diverged >= 0:
             self._diverged(diverged, t + h)
 
