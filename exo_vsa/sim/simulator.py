@@ -611,9 +611,10 @@ class Simulator:
             np.asarray(patient, dtype=float),
         )
         shape = (self.n,)
-        for name, value in zip(("q_eq", "tau_ff", "patient"), inputs, strict=True):
-            if value.shape != shape:
-                raise ParameterError(name, value.shape, f"shape {shape}, one per joint")
+        if inputs[0].shape != shape or inputs[1].shape != shape or inputs[2].shape != shape:
+            for name, value in zip(("q_eq", "tau_ff", "patient"), inputs, strict=True):
+                if value.shape != shape:
+                    raise ParameterError(name, value.shape, f"shape {shape}, one per joint")
         return inputs
 
     def _external_wrench(self, t: float, row: int) -> None:
