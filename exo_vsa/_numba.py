@@ -65,12 +65,12 @@ def sources_digest() -> str:
 def _osqp_build() -> str:
     """The installed OSQP's version and integer and float widths (``osqp_capi``'s calls)."""
     try:
-        from importlib.metadata import version
-
+        import osqp
         from osqp import ext_builtin
     except ImportError:  # pragma: no cover - osqp is a dependency
         return "no osqp"
-    return f"{version('osqp')} {ext_builtin.OSQP_USE_LONG} {ext_builtin.OSQP_USE_FLOAT}"
+    version = getattr(osqp, "__version__", "unknown")
+    return f"{version} {ext_builtin.OSQP_USE_LONG} {ext_builtin.OSQP_USE_FLOAT}"
 
 
 def cache_root() -> Path:

@@ -492,7 +492,7 @@ def test_c_api_solves_bit_for_bit_as_the_binding(exo):
     along 200 solves of a moving posture and a rotating target; stops at the iteration limit
     (refreshed on a fresh set-up, then the safe command) are the same on both."""
     from exo_vsa._numba import jit_disabled
-    from exo_vsa.allocation.osqp_capi import library
+    from exo_vsa.allocation.osqp_capi import Engine, library
 
     assert library() is not None  # the wheel's library reads back OSQP's defaults
     rng = np.random.default_rng(RNG_SEED)
@@ -512,7 +512,8 @@ def test_c_api_solves_bit_for_bit_as_the_binding(exo):
             assert a.iterations == b.iterations and a.fallback == b.fallback
             np.testing.assert_array_equal(a.stiffness, b.stiffness)
             np.testing.assert_array_equal(a.torque, b.torque)
-        assert c_api.solver._c_api and not binding.solver._c_api
+        assert isinstance(c_api.solver._engine, Engine)
+        assert not isinstance(binding.solver._engine, Engine)
         # after the first set-up the solves ran compiled (kernel.solve; with the JIT off
         # through the C API from Python), the binding's never
         compiled = c_api.solver.compiled_engine(c_api._vectors) is not None
@@ -538,5 +539,85 @@ def test_c_api_engine_checks_arrays_before_osqp_reads_them():
             engine.update_data_mat(bad, np.ones(2))
     with pytest.raises(ValueError, match="unknown OSQP setting"):
         Engine(p, q, a, lower, upper, {"no_such_setting": 1})
+    with pytest.raises(ValueError, match="CSC"):
+        Engine((p[0], p[1], np.array([0, 1, 4])), q, a, lower, upper, {"verbose": False})
     engine.close()
     engine.close()  # idempotent
+    assert engine.x is None and engine.info is None  # the views of freed memory are gone
+
+
+def _stalling_allocator(exo, **settings):
+    """An allocator whose OSQP stops at its 3-iteration limit on every solve."""
+    return ImpedanceAllocator(exo, max_iter=3, **settings)
+
+
+def test_a_refused_fresh_set_up_is_a_failure_and_the_next_solve_runs(exo, monkeypatch):
+    """After a stop at the iteration limit the solve is refreshed on a fresh set-up; when
+    OSQP refuses that set-up, the solve is a failure as data (the safe command) and the next
+    solve still runs (it sets OSQP up again), on the C API as through the binding."""
+    from exo_vsa.allocation import osqp_solver
+
+    target = ImpedanceTarget(cartesian_stiffness=np.diag([800.0, 300.0, 500.0]))
+    for c_api in (True, False):
+        allocator = _stalling_allocator(exo)
+        allocator.solver.c_api = c_api
+        allocator.solve(exo.neutral(), target)
+        real = osqp_solver.OSQPSolver._setup
+        refusals = []
+
+        def refuse(self, *args, real=real, refusals=refusals):  # the refresh's set-up fails
+            if not refusals:
+                refusals.append(1)
+                raise RuntimeError("refused")
+            return real(self, *args)
+
+        monkeypatch.setattr(osqp_solver.OSQPSolver, "_setup", refuse)
+        failed = allocator.solve(exo.neutral(), target)
+        assert failed.fallback and allocator.solution.status == "error: RuntimeError"
+        after = allocator.solve(exo.neutral(), target)  # no exception: set up anew
+        assert allocator.solver.ready and after.fallback  # (still stalling at 3 iterations)
+        monkeypatch.undo()
+
+
+def test_osqp_time_of_a_refreshed_solve_counts_both_attempts(exo):
+    """A solve refreshed after a stop at the iteration limit reports OSQP's time of both
+    attempts (the stalled one and the fresh set-up's), on the compiled path too."""
+    allocator = _stalling_allocator(exo)
+    target = ImpedanceTarget(cartesian_stiffness=np.diag([800.0, 300.0, 500.0]))
+    for _ in range(3):
+        allocation = allocator.solve(exo.neutral(), target)
+        second = allocator.solution
+        assert allocator.solver.refreshes > 0
+        assert allocation.osqp_time > second.setup_time + second.update_time + second.solve_time
+
+
+def test_binding_setting_names_are_taken_and_unknown_ones_refused(exo):
+    """The binding's old names (``polish``, ``warm_start``) work on the C API, settings only
+    the binding converts (``solver_type``) select it, and an unknown name is a
+    ParameterError at construction (before any solve)."""
+    from exo_vsa.allocation.osqp_capi import Engine
+
+    target = ImpedanceTarget(cartesian_stiffness=np.diag([800.0, 300.0, 500.0]))
+    allocator = ImpedanceAllocator(exo, polish=False, warm_start=True)
+    assert allocator.solver.c_api and not allocator.solve(exo.neutral(), target).fallback
+    assert isinstance(allocator.solver._engine, Engine)
+    direct = ImpedanceAllocator(exo, solver_type="direct")
+    assert not direct.solver.c_api
+    with pytest.warns(DeprecationWarning):  # the binding's own warning for the old name
+        ImpedanceAllocator(exo, polish=False, solver_type="direct").solve(exo.neutral(), target)
+    with pytest.raises(ParameterError, match="no_such_setting"):
+        ImpedanceAllocator(exo, no_such_setting=1)
+
+
+def test_a_ctrl_c_osqp_caught_is_raised_again(exo):
+    """OSQP catches a SIGINT during its solve itself (status ``interrupted``); the adapter
+    raises it again, so that Python's handling of Ctrl-C (KeyboardInterrupt here) happens."""
+    from exo_vsa.allocation.osqp_solver import INTERRUPTED
+    from exo_vsa.allocation.records import SOLVE_RESULT
+
+    allocator = ImpedanceAllocator(exo)
+    allocator.solve(exo.neutral(), ImpedanceTarget(cartesian_stiffness=np.eye(3) * 500.0))
+    outcome = np.zeros(1, dtype=SOLVE_RESULT)[0]
+    outcome["stage"], outcome["status"] = 2, INTERRUPTED
+    with pytest.raises(KeyboardInterrupt):
+        allocator.solver.solved(allocator.solver._engine, outcome)

@@ -339,3 +339,33 @@ def test_no_joint_damping_reaches_the_cuffed_arm_mode(exo):
     ]
     assert min(peaks) > 1.3 * 15.0
     assert peaks[1] < peaks[0]  # the capped damping helps, a little
+
+
+def test_compiled_damping_update_is_the_public_composition(exo):
+    """RenderedImpedance.update (one compiled call, ``sim.impedance.resolve_damping``) gives
+    what the public functions compose to: ``joint_damping`` against the welded inertia, then
+    ``through_cuffs`` with the cuffs' joint stiffness and ``cap_damping`` by the links' own
+    inertia, over random postures and spring stiffnesses (to 1e-12 relative)."""
+    from exo_vsa.allocation.damping import cap_damping, joint_damping, through_cuffs
+    from exo_vsa.sim.cuffs import CuffParams
+    from exo_vsa.sim.impedance import RenderedImpedance, cuff_stiffness, link_inertia
+
+    coupling, params = exo.coupling, CuffParams()
+    impedance = RenderedImpedance(exo, 0.0, 1e-3, 40.0, coupling, params)
+    allocator = ImpedanceAllocator(exo)
+    rng = np.random.default_rng(SEED)
+    target = ImpedanceTarget(cartesian_stiffness=np.diag([600.0, 300.0, 900.0]))
+    for _ in range(10):
+        q = exo.neutral() + rng.uniform(-0.3, 0.3, size=4)
+        allocation = allocator.solve(q, target)
+        impedance.update(q, target, allocation)
+        jacobian = allocator.jacobian(q)[:3]
+        stiffness = np.diag(allocation.stiffness)
+        mass = pin.crba(exo.model, exo.model.createData(), q)
+        mass = 0.5 * (mass + mass.T)[np.ix_(exo.v_indices, exo.v_indices)]
+        expected = joint_damping(target, stiffness, mass, jacobian)
+        data = coupling.model.createData()
+        cuffs = cuff_stiffness(coupling, data, q, params.pack()[:3])
+        expected = through_cuffs(expected, stiffness, cuffs, mass)
+        expected = cap_damping(expected, link_inertia(coupling, data, q))
+        np.testing.assert_allclose(impedance.damping, expected, rtol=1e-12, atol=1e-15)

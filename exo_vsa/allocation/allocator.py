@@ -44,7 +44,7 @@ from exo_vsa.actuator import laws
 from exo_vsa.actuator.records import ACTUATOR, pack_actuator
 from exo_vsa.allocation import kernel
 from exo_vsa.allocation.hybrid import active_part, physical_part, stiffening_part
-from exo_vsa.allocation.osqp_solver import INFINITY, MAX_ITER_REACHED, OSQPSolver, Solution
+from exo_vsa.allocation.osqp_solver import INFINITY, OSQPSolver, Solution
 from exo_vsa.allocation.problem import (
     ROWS_PER_JOINT,
     TORQUE_PRIORITY,
@@ -53,6 +53,7 @@ from exo_vsa.allocation.problem import (
     layout,
 )
 from exo_vsa.allocation.records import (
+    SOLVE_RESULT,
     command_dtype,
     compliance_block,
     pack_joints,
@@ -197,7 +198,10 @@ class Allocation:
             refused the data; see :class:`~exo_vsa.allocation.osqp_solver.Solution`).
         iterations: OSQP iterations.
         solve_time: Wall time of the whole ``solve`` call [s].
-        osqp_time: Wall time of OSQP's update and solve [s] (setup included on the first call).
+        osqp_time: OSQP's update and solve [s] (its set-up included on the first call, both
+            attempts when a stop at the iteration limit was refreshed): OSQP's own timers
+            when the solve ran on its C API (the default), the adapter's wall time through
+            the binding.
         objective: Objective value [-].
         fallback: The safe command was used (solver failure).
         torque_cut: Per joint: the torque differs from its demand (infeasible demand).
@@ -297,7 +301,7 @@ class ImpedanceAllocator:
         self._envelope = np.zeros(n)  # true envelope at the last command [N·m]
         self._no_wrench, self._no_torque, self._no_x = np.zeros(6), np.zeros(n), np.zeros(2 * n)
         self._no_active = np.zeros((3, 3))
-        self._result = np.zeros(9)  # kernel.solve's scalars
+        self._result = np.zeros(1, dtype=SOLVE_RESULT)  # kernel.solve's outcome
         self._strokes = self.actuators["stroke"].tolist()  # [m]
         self._no_active.setflags(write=False)  # shared by every all-physical allocation
         self._physical: tuple[ImpedanceTarget, ImpedanceTarget] | None = None
@@ -467,19 +471,23 @@ class ImpedanceAllocator:
             self.linearise_at(pivot)
         physical = self._physical_target(target)
         jacobian = self.jacobian(q, target.frame)
-        engine = self.solver.compiled_engine(self._vectors)
-        if engine is not None:
-            allocation = self._solve_compiled(engine, jacobian, physical, start)
-        else:
+        engine, setup_time, refused = self.solver.compiled_engine(self._vectors), 0.0, None
+        if engine is None and self.solver.compiles and not self.solver.ready:
+            self._fill(jacobian, physical)  # the first solve: OSQP is set up on its data
+            setup_time, refused = self.solver.set_up(*self._vectors)
+            engine = self.solver.compiled_engine(self._vectors)
+        if refused is not None:  # OSQP refused the set-up: a failure, as data
+            self.solution = refused
+            allocation = self._command(jacobian, refused, start, 0.0)
+        elif engine is not None:
+            allocation = self._solve_compiled(engine, jacobian, physical, start, setup_time)
+        else:  # through the adapter: the binding, or the JIT off
             self._fill(jacobian, physical)
             osqp_start = time.perf_counter()
             solution = self.solver.solve(*self._vectors)
             osqp_time = time.perf_counter() - osqp_start
             self.solution = solution
             allocation = self._command(jacobian, solution, start, osqp_time)
-            engine = self.solver.compiled_engine(self._vectors)
-            if engine is not None:  # the compiled solve's code, loaded in this first solve
-                self._solve_compiled(engine, jacobian, physical, start, dry=True)
         if physical is not target:
             active = active_part(target.cartesian_stiffness, allocation.cartesian_stiffness)
             allocation.__dict__["active_stiffness"] = active
@@ -513,19 +521,18 @@ class ImpedanceAllocator:
         jacobian: np.ndarray,
         target: ImpedanceTarget,
         start: float,
-        dry: bool = False,
+        setup_time: float = 0.0,
     ) -> Allocation:
-        """:meth:`solve` after the first set-up: the QP's assembly, OSQP's update and solve and
-        the command's record in one compiled call (:func:`kernel.solve`); ``osqp_time`` is
-        then OSQP's own update and solve time. A solve that stops at the iteration limit is
-        repeated on a fresh set-up (:meth:`OSQPSolver.solve
-        <exo_vsa.allocation.osqp_solver.OSQPSolver.solve>`'s rule) through the adapter.
-        ``dry``: only load the compiled code (the first solve does, so that no later one pays
-        for it); returns the last allocation."""
-        if not dry:
-            if target is not self._target:
-                self._load_target(target)
-            self.joints["scale"] = self.compliance
+        """:meth:`solve` on the C API: the QP's assembly, OSQP's update and solve and the
+        command's record in one compiled call (:func:`kernel.solve`); ``osqp_time`` is then
+        OSQP's own set-up (``setup_time`` [s], on the first solve), update and solve time. A
+        solve that stops at the iteration limit is repeated on a fresh set-up
+        (:meth:`OSQPSolver.solve <exo_vsa.allocation.osqp_solver.OSQPSolver.solve>`'s rule)
+        through the adapter; its ``osqp_time`` includes both attempts. A Ctrl-C that OSQP
+        caught during its solve is raised again here (:meth:`OSQPSolver.solved`)."""
+        if target is not self._target:
+            self._load_target(target)
+        self.joints["scale"] = self.compliance
         out_array = records(command_dtype(self.n), 1)
         result = self._result
         kernel.solve(  # type: ignore[call-arg]
@@ -537,8 +544,7 @@ class ImpedanceAllocator:
             jacobian,
             self._no_wrench if target.wrench is None else target.wrench,
             self._no_torque if target.joint_torque is None else target.joint_torque,
-            engine.functions,
-            engine.handle,
+            engine.calls,
             self.solver.cold,
             *engine.zeros,
             engine.x,
@@ -548,29 +554,24 @@ class ImpedanceAllocator:
             engine.info_layout,
             out_array,
             result,
-            dry,
         )
-        if dry:
-            return self._last  # type: ignore[return-value]
-        code, status_value = int(result[0]), int(result[1])
-        if code:
-            solution = self.solver.failed(f"error: OSQP exit code {code}")
-        elif status_value == MAX_ITER_REACHED:  # the adapter's refresh, then the usual record
+        outcome = result[0]
+        own_time = setup_time + float(outcome["update_time"]) + float(outcome["solve_time"])
+        solution = self.solver.solved(engine, outcome)
+        if solution.status == "maximum iterations reached":  # refreshed, then recorded anew
             solution = self.solver.refresh(*self._vectors)
             self.solution = solution
-            osqp_time = solution.update_time + solution.solve_time + solution.setup_time
-            return self._command(jacobian, solution, start, osqp_time)
-        else:
-            solution = self.solver.solved(engine, status_value, result)
+            own_time += solution.setup_time + solution.update_time + solution.solve_time
+            return self._command(jacobian, solution, start, own_time)
         self.solution = solution
         return self._allocation(
             out_array,
-            result[6] == 1.0,
-            float(result[7]),
-            result[8] == 1.0,
+            bool(outcome["accepted"]),
+            float(outcome["objective"]),
+            bool(outcome["conditioned"]),
             solution,
             start,
-            solution.update_time + solution.solve_time,
+            own_time,
         )
 
     def _command(

@@ -388,8 +388,7 @@ def solve(  # noqa: PLR0913
     jacobian,  # noqa: ANN001
     wrench,  # noqa: ANN001
     joint_torque,  # noqa: ANN001
-    functions,  # noqa: ANN001
-    solver: int,
+    calls,  # noqa: ANN001
     cold: bool,
     zero_x,  # noqa: ANN001
     zero_y,  # noqa: ANN001
@@ -400,45 +399,47 @@ def solve(  # noqa: PLR0913
     info_layout,  # noqa: ANN001
     command,  # noqa: ANN001
     result,  # noqa: ANN001
-    dry: bool,
 ) -> None:
     """One whole solve in one compiled call: :func:`fill`, OSQP's update and solve through its
-    C API (:func:`~exo_vsa.allocation.osqp_capi.update_and_solve`, on the set-up solver at
-    address ``solver``), :func:`record` of its solution (``x``, a view of OSQP's; ``no_x``
+    C API (:func:`~exo_vsa.allocation.osqp_capi.update_and_solve` on the set-up solver
+    ``calls`` describes), :func:`record` of its solution (``x``, a view of OSQP's; ``no_x``
     when nothing was solved) and, if it was used, :func:`adapt_proximal`.
 
     Args:
         joints ... joint_torque: As for :func:`fill`.
-        functions, solver, cold, zero_x, zero_y: As for ``update_and_solve``.
-        info_words, info_reals, info_layout: OSQP's info struct and the indices of its fields
-            (:class:`~exo_vsa.allocation.osqp_capi.Engine`).
+        calls, cold, zero_x, zero_y: As for ``update_and_solve`` (:class:`~exo_vsa.
+            allocation.osqp_capi.Engine`'s ``calls`` and ``zeros``).
+        info_words, info_reals, info_layout: OSQP's info struct as words and reals, and where
+            its fields are (:data:`~exo_vsa.allocation.osqp_capi.INFO_LAYOUT`).
         command: The command (one record), written.
-        result: (9,) written: exit code, status value, iterations, OSQP's objective, update
-            time [s], solve time [s], accepted (1/0), objective, well conditioned (1/0).
-        dry: Return at once (loads the compiled code outside the timed ticks).
+        result: One :data:`~exo_vsa.allocation.records.SOLVE_RESULT` record, written.
     """
-    if dry:
-        return
     fill(joints, actuators, settings, buffers, sqrt_stiffness, jacobian, wrench, joint_torque)
-    qp = buffers[0]
-    code = update_and_solve(functions, solver, qp.px, qp.ax, qp.q, qp.l, qp.u, zero_x, zero_y, cold)
-    status = info_words[info_layout[0]] if code == 0 else 0
-    found = code == 0 and status == info_layout[5]
-    obj_val = info_reals[info_layout[2]] if code == 0 else math.nan
+    qp, where, out = buffers[0], info_layout[0], result[0]
+    code, stage = update_and_solve(calls, qp.px, qp.ax, qp.q, qp.l, qp.u, zero_x, zero_y, cold)
+    ran = stage == 2  # the solve itself ran (its status is fresh, even after a non-zero exit)
+    out.code, out.stage = code, stage
+    out.status = info_words[where.status] if ran else 0
+    out.iterations = info_words[where.iterations] if ran else 0
+    out.osqp_objective = info_reals[where.objective] if ran else math.nan
+    out.update_time = info_reals[where.update_time] if ran else 0.0
+    out.solve_time = info_reals[where.solve_time] if ran else 0.0
+    found = code == 0 and out.status == where.solved
     accepted, objective, conditioned = record(
-        joints, actuators, settings, jacobian, x if code == 0 else no_x, found, obj_val, command
+        joints,
+        actuators,
+        settings,
+        jacobian,
+        x if code == 0 else no_x,
+        found,
+        out.osqp_objective,
+        command,
     )
     if accepted:
         adapt_proximal(joints, command[0].compliance)
-    result[0] = code
-    result[1] = status
-    result[2] = info_words[info_layout[1]] if code == 0 else 0
-    result[3] = obj_val
-    result[4] = info_reals[info_layout[3]] if code == 0 else 0.0
-    result[5] = info_reals[info_layout[4]] if code == 0 else 0.0
-    result[6] = 1.0 if accepted else 0.0
-    result[7] = objective
-    result[8] = 1.0 if conditioned else 0.0
+    out.accepted = 1 if accepted else 0
+    out.objective = objective
+    out.conditioned = 1 if conditioned else 0
 
 
 @njit(cache=True)

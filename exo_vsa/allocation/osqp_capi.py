@@ -28,12 +28,13 @@ from functools import cache
 from typing import Any
 
 import numpy as np
+import osqp
 from llvmlite import ir
 from numba.core import types
 from numba.extending import intrinsic
 from osqp import ext_builtin
 
-from exo_vsa._numba import jit_disabled, njit
+from exo_vsa._numba import jit_disabled, njit, record_dtype
 
 _INT = ctypes.c_int64 if ext_builtin.OSQP_USE_LONG == 1 else ctypes.c_int32
 _FLOAT = ctypes.c_double
@@ -126,6 +127,20 @@ class _Solver(ctypes.Structure):
     )
 
 
+#: Where compiled code reads OSQP's info struct (:attr:`Engine.info_layout`): word indices of
+#: the status value and the iteration count, real indices of the objective and the update and
+#: solve times [s], and OSQP_SOLVED's value.
+INFO_LAYOUT = record_dtype(
+    [
+        ("status", "i8"),
+        ("iterations", "i8"),
+        ("objective", "i8"),
+        ("update_time", "i8"),
+        ("solve_time", "i8"),
+        ("solved", "i8"),
+    ]
+)
+
 #: OSQP 1.x's defaults (``osqp_api_constants.h``) of the fields this module relies on: the
 #: layout check of :func:`library`.
 _DEFAULTS = {
@@ -148,18 +163,27 @@ _DEFAULTS = {
 }
 
 
+#: The settings struct is filled by OSQP into a buffer this many times its size here, so that
+#: a later OSQP with a longer struct cannot write past it before the layout check runs.
+_SETTINGS_SLACK = 4
+
+
 @cache
 def library() -> Any | None:
     """The wheel's OSQP library with its functions' C signatures set, or None when it cannot
-    be used safely (single precision, a struct layout that does not read back OSQP's
-    defaults, or symbols missing: :class:`~exo_vsa.allocation.osqp_solver.OSQPSolver` then
-    uses the binding)."""
+    be used safely (not OSQP 1.x, single precision, a struct layout that does not read back
+    OSQP's defaults, or symbols missing: :class:`~exo_vsa.allocation.osqp_solver.OSQPSolver`
+    then uses the binding). Loaded as a ``ctypes.PyDLL``: calls keep the GIL (they are a few
+    microseconds) and cost less than ``CDLL``'s."""
     if ext_builtin.OSQP_USE_FLOAT == 1:
         return None
     try:
-        lib = ctypes.CDLL(ext_builtin.__file__)
+        lib = ctypes.PyDLL(ext_builtin.__file__)
+        lib.osqp_version.restype, lib.osqp_version.argtypes = ctypes.c_char_p, []
+        if not lib.osqp_version().startswith(b"1."):
+            return None
         signatures = {
-            "osqp_set_default_settings": (None, [ctypes.POINTER(_Settings)]),
+            "osqp_set_default_settings": (None, [_VOID]),
             "osqp_setup": (
                 _INT,
                 [
@@ -171,7 +195,7 @@ def library() -> Any | None:
                     _VOID,
                     _INT,
                     _INT,
-                    ctypes.POINTER(_Settings),
+                    _VOID,
                 ],
             ),
             "osqp_update_data_mat": (_INT, [_VOID, _VOID, _VOID, _INT, _VOID, _VOID, _INT]),
@@ -185,12 +209,20 @@ def library() -> Any | None:
             function.restype, function.argtypes = restype, argtypes
     except (OSError, AttributeError):
         return None
-    settings = _Settings()
-    lib.osqp_set_default_settings(ctypes.byref(settings))
+    settings = default_settings(lib)
     for name, value in _DEFAULTS.items():
         if getattr(settings, name) != value:
             return None
     return lib
+
+
+def default_settings(lib: Any) -> Any:
+    """OSQP's default settings, written by ``osqp_set_default_settings`` into a buffer with
+    slack (:data:`_SETTINGS_SLACK`), read through this module's struct."""
+    buffer = ctypes.create_string_buffer(ctypes.sizeof(_Settings) * _SETTINGS_SLACK)
+    lib.osqp_set_default_settings(ctypes.addressof(buffer))
+    settings = _Settings.from_buffer(buffer)
+    return settings
 
 
 def compiled_calls() -> bool:
@@ -207,6 +239,8 @@ def _c_call(kinds: str) -> Any:
     nb_types = {"p": types.intp, "i": types.int32}
 
     def typer(typingctx: Any, address: Any, *args: Any) -> Any:
+        if not all(isinstance(t, types.Integer) for t in (address, *args)):
+            return None  # addresses and OSQPInts only: nothing else is cast to a pointer
         signature = types.int32(types.intp, *[nb_types[k] for k in kinds])  # type: ignore[call-overload]
 
         def codegen(context: Any, builder: Any, sig: Any, values: Any) -> Any:
@@ -245,20 +279,40 @@ _call_ppp: Any = intrinsic(_typer_ppp)
 _call_pppp: Any = intrinsic(_typer_pppp)
 _call_mat: Any = intrinsic(_typer_mat)
 
-#: Index of each C function's address in :meth:`Engine.functions`.
-UPDATE_MAT, UPDATE_VEC, WARM_START, SOLVE = 0, 1, 2, 3
+#: Entries of :attr:`Engine.calls`, the int64 array compiled code drives OSQP with: the solver's
+#: address, the C functions' addresses, then the problem's sizes (P's and A's entries,
+#: variables, constraints).
+HANDLE, UPDATE_MAT, UPDATE_VEC, WARM_START, SOLVE, P_ENTRIES, A_ENTRIES, VARIABLES, ROWS = range(9)
+#: Exit code :func:`update_and_solve` returns when a buffer's length is not the problem's
+#: (nothing reaches OSQP).
+SIZE_MISMATCH = -1
 
 
 @njit(cache=True)
-def update_and_solve(
-    functions, solver: int, px, ax, q, lower, upper, zero_x, zero_y, cold: bool
-) -> int:  # noqa: ANN001
+def update_and_solve(calls, px, ax, q, lower, upper, zero_x, zero_y, cold: bool):  # noqa: ANN001, ANN201
     """OSQP's update of all of P's and A's values and of q, l, u, a warm start from zero if
     ``cold``, and the solve, from compiled code (the same C calls as :class:`Engine`'s
-    methods; the arrays' sizes are the caller's to check, :meth:`Engine.check_buffers`).
-    Returns the first non-zero exit code, or 0."""
-    code: int = _call_mat(
-        functions[UPDATE_MAT],
+    methods) on the solver ``calls`` describes (:attr:`Engine.calls`), after checking the
+    buffers' lengths against its sizes.
+
+    Returns:
+        ``(code, stage)``: the first non-zero exit code (:data:`SIZE_MISMATCH` for a wrong
+        length) and the call that gave it (0 update, 1 warm start, 2 solve), or ``(0, 2)``.
+    """
+    n, m = calls[VARIABLES], calls[ROWS]
+    if (
+        px.shape[0] != calls[P_ENTRIES]
+        or ax.shape[0] != calls[A_ENTRIES]
+        or q.shape[0] != n
+        or zero_x.shape[0] != n
+        or lower.shape[0] != m
+        or upper.shape[0] != m
+        or zero_y.shape[0] != m
+    ):
+        return SIZE_MISMATCH, 0
+    solver = calls[HANDLE]
+    code = _call_mat(
+        calls[UPDATE_MAT],
         solver,
         px.ctypes.data,
         0,
@@ -269,13 +323,15 @@ def update_and_solve(
     )
     if code == 0:
         code = _call_pppp(
-            functions[UPDATE_VEC], solver, q.ctypes.data, lower.ctypes.data, upper.ctypes.data
+            calls[UPDATE_VEC], solver, q.ctypes.data, lower.ctypes.data, upper.ctypes.data
         )
-    if code == 0 and cold:
-        code = _call_ppp(functions[WARM_START], solver, zero_x.ctypes.data, zero_y.ctypes.data)
-    if code == 0:
-        code = _call_p(functions[SOLVE], solver)
-    return code
+    if code != 0:
+        return code, 0
+    if cold:
+        code = _call_ppp(calls[WARM_START], solver, zero_x.ctypes.data, zero_y.ctypes.data)
+        if code != 0:
+            return code, 1
+    return _call_p(calls[SOLVE], solver), 2
 
 
 def _address(array: np.ndarray, length: int, dtype: type, name: str) -> int:
@@ -286,14 +342,25 @@ def _address(array: np.ndarray, length: int, dtype: type, name: str) -> int:
         and array.dtype == dtype
         and array.shape == (length,)
         and array.flags.c_contiguous
+        and array.flags.aligned
     ):
         shape = getattr(array, "shape", None)
         raise ValueError(f"{name}: shape {shape}, expected ({length},) of {np.dtype(dtype)}")
     return int(array.ctypes.data)
 
 
+#: Settings the ``osqp`` binding still takes under their OSQP 0.6 names.
+RENAMED_SETTINGS = {"polish": "polishing", "warm_start": "warm_starting"}
+#: The names :class:`Engine` takes: the fields of ``OSQPSettings``.
+SETTING_NAMES = frozenset(name for name, _ in _Settings._fields_)
+
+
 class Engine:
     """One OSQP solver set up through the C API (module docstring).
+
+    The arrays :attr:`x`, :attr:`info_words` and :attr:`info_reals` and the struct
+    :attr:`info` are views of OSQP's own memory: valid until :meth:`close`, which sets them to
+    None.
 
     Args:
         p: P's upper triangle ``(values, row indices, column pointers)`` (CSC), (n, n).
@@ -301,11 +368,13 @@ class Engine:
         a: A ``(values, row indices, column pointers)`` (CSC), (m, n).
         lower: Lower bounds (m,).
         upper: Upper bounds (m,).
-        settings: OSQP settings by name (the fields of ``OSQPSettings``; booleans as 0/1).
+        settings: OSQP settings by name (:data:`SETTING_NAMES`; booleans as 0/1).
 
     Raises:
-        ValueError: An unknown setting, or an array OSQP cannot read as given.
-        RuntimeError: ``osqp_setup`` refused the problem (its exit code).
+        ValueError: An unknown setting, an array OSQP cannot read as given, or column
+            pointers and row indices that do not describe a CSC matrix of that shape.
+        osqp.OSQPException: ``osqp_setup`` refused the problem (its exit code), as the binding
+            raises it.
     """
 
     def __init__(
@@ -324,14 +393,23 @@ class Engine:
         self._lib = lib
         n, m = q.shape[0], lower.shape[0]
         self.variables, self.constraints = n, m
-        self._keep = [np.ascontiguousarray(x) for x in (q, lower, upper)]
+        self._keep = [np.ascontiguousarray(x, dtype=float) for x in (q, lower, upper)]
         matrices = []
         for (values, rows, pointers), shape in zip((p, a), ((n, n), (m, n)), strict=True):
             values = np.ascontiguousarray(values, dtype=float)
             rows = np.ascontiguousarray(rows, dtype=_INDEX)
             pointers = np.ascontiguousarray(pointers, dtype=_INDEX)
-            self._keep += [values, rows, pointers]
             nonzeros = values.shape[0]
+            if not (
+                pointers.shape == (shape[1] + 1,)
+                and pointers[0] == 0
+                and pointers[-1] == nonzeros
+                and np.all(np.diff(pointers) >= 0)
+                and rows.shape == (nonzeros,)
+                and (nonzeros == 0 or (rows.min() >= 0 and rows.max() < shape[0]))
+            ):
+                raise ValueError(f"not a CSC matrix of shape {shape} with {nonzeros} entries")
+            self._keep += [values, rows, pointers]
             matrices.append(
                 _Csc(
                     shape[0],
@@ -345,11 +423,10 @@ class Engine:
                 )
             )
         self.p_entries, self.a_entries = (matrix.nzmax for matrix in matrices)
-        options = _Settings()
-        lib.osqp_set_default_settings(ctypes.byref(options))
-        names = {field for field, _ in _Settings._fields_}
+        options = default_settings(lib)
         for name, value in settings.items():
-            if name not in names:
+            name = RENAMED_SETTINGS.get(name, name)
+            if name not in SETTING_NAMES:
                 raise ValueError(f"unknown OSQP setting {name!r}")
             setattr(options, name, type(getattr(options, name))(value))
         solver = ctypes.POINTER(_Solver)()
@@ -362,65 +439,57 @@ class Engine:
             _address(self._keep[2], m, float, "u"),
             m,
             n,
-            ctypes.byref(options),
+            ctypes.addressof(options),
         )
         if code or not solver:
             if solver:
-                lib.osqp_cleanup(solver)
-            raise RuntimeError(f"osqp_setup exit code {code}")
+                lib.osqp_cleanup(ctypes.cast(solver, _VOID))
+            raise osqp.OSQPException(code)
         self._solver = solver
         self.handle = ctypes.cast(solver, _VOID).value
-        self.info = solver.contents.info.contents  # reads OSQP's memory, no copy
+        self.info: Any = solver.contents.info.contents  # reads OSQP's memory, no copy
         address = solver.contents.solution.contents.x
-        self.x = np.ctypeslib.as_array(ctypes.cast(address, ctypes.POINTER(_FLOAT)), (n,))
-        self._zeros = (np.zeros(n), np.zeros(m))
+        self.x: Any = np.ctypeslib.as_array(ctypes.cast(address, ctypes.POINTER(_FLOAT)), (n,))
+        #: ``(x, y)`` zeros for a cold start.
+        self.zeros = (np.zeros(n), np.zeros(m))
         self._addresses: dict[str, tuple[np.ndarray, int]] = {}
-        #: The C functions' addresses for :func:`update_and_solve` (int64, by its indices).
-        self.functions = np.array(
+        #: The solver's and the C functions' addresses and the sizes, for
+        #: :func:`update_and_solve` (int64, indexed by :data:`HANDLE` ... :data:`ROWS`).
+        self.calls = np.array(
             [
-                ctypes.cast(getattr(lib, name), _VOID).value
-                for name in (
-                    "osqp_update_data_mat",
-                    "osqp_update_data_vec",
-                    "osqp_warm_start",
-                    "osqp_solve",
-                )
+                self.handle,
+                *(
+                    ctypes.cast(getattr(lib, name), _VOID).value
+                    for name in (
+                        "osqp_update_data_mat",
+                        "osqp_update_data_vec",
+                        "osqp_warm_start",
+                        "osqp_solve",
+                    )
+                ),
+                self.p_entries,
+                self.a_entries,
+                n,
+                m,
             ],
             dtype=np.int64,
         )
         # the info struct's words and reals as arrays over OSQP's memory, for compiled reads
         size = ctypes.sizeof(_Info)
         raw = memoryview((ctypes.c_char * size).from_address(ctypes.addressof(self.info)))
-        self.info_words = np.frombuffer(raw, dtype=np.int32 if _INT is ctypes.c_int32 else np.int64)
-        self.info_reals = np.frombuffer(raw, dtype=np.float64, count=size // 8)
         word = ctypes.sizeof(_INT)
-        #: ``(status_val, iter)`` word indices and ``(obj_val, update_time, solve_time)`` real
-        #: indices into :attr:`info_words` / :attr:`info_reals`, then OSQP_SOLVED's value.
-        self.info_layout = np.array(
-            [
-                _Info.status_val.offset // word,
-                _Info.iter.offset // word,
-                _Info.obj_val.offset // 8,
-                _Info.update_time.offset // 8,
-                _Info.solve_time.offset // 8,
-                int(ext_builtin.OSQP_SOLVED),
-            ],
-            dtype=np.int64,
-        )
-        self.zeros = self._zeros
-
-    def check_buffers(
-        self, px: np.ndarray, q: np.ndarray, ax: np.ndarray, lower: np.ndarray, upper: np.ndarray
-    ) -> None:
-        """``ValueError`` unless OSQP may read these buffers as this problem's (lengths,
-        dtype, layout): the check :func:`update_and_solve`'s caller owes it, done once for
-        buffers that are reused."""
-        n, m = self.variables, self.constraints
-        self._cached(px, self.p_entries, "P_x")
-        self._cached(ax, self.a_entries, "A_x")
-        self._cached(q, n, "q")
-        self._cached(lower, m, "l")
-        self._cached(upper, m, "u")
+        self.info_words: Any = np.frombuffer(raw, dtype=np.int32 if word == 4 else np.int64)
+        self.info_reals: Any = np.frombuffer(raw, dtype=np.float64, count=size // 8)
+        #: Where :func:`~exo_vsa.allocation.kernel.solve` reads OSQP's info: a one-record
+        #: :data:`INFO_LAYOUT` array of word and real indices, and the status values it tests.
+        self.info_layout = np.zeros(1, dtype=INFO_LAYOUT)
+        layout = self.info_layout[0]
+        layout["status"] = _Info.status_val.offset // word
+        layout["iterations"] = _Info.iter.offset // word
+        layout["objective"] = _Info.obj_val.offset // 8
+        layout["update_time"] = _Info.update_time.offset // 8
+        layout["solve_time"] = _Info.solve_time.offset // 8
+        layout["solved"] = int(ext_builtin.OSQP_SOLVED)
 
     def _cached(self, array: np.ndarray, length: int, name: str) -> int:
         """:func:`_address`, remembered for the last array passed as ``name`` (the allocator
@@ -431,6 +500,19 @@ class Engine:
         address = _address(array, length, float, name)
         self._addresses[name] = (array, address)
         return address
+
+    def check_buffers(
+        self, px: np.ndarray, q: np.ndarray, ax: np.ndarray, lower: np.ndarray, upper: np.ndarray
+    ) -> None:
+        """``ValueError`` unless OSQP may read these buffers as this problem's (lengths,
+        dtype, layout): done once for buffers that compiled code then passes every solve
+        (:func:`update_and_solve` checks their lengths again itself)."""
+        n, m = self.variables, self.constraints
+        self._cached(px, self.p_entries, "P_x")
+        self._cached(ax, self.a_entries, "A_x")
+        self._cached(q, n, "q")
+        self._cached(lower, m, "l")
+        self._cached(upper, m, "u")
 
     def update_data_mat(self, px: np.ndarray, ax: np.ndarray) -> int:
         """New values of P's and A's entries (all of them, in the set-up pattern's order)."""
@@ -460,7 +542,7 @@ class Engine:
 
     def warm_start_zero(self) -> int:
         """Start the next solve from x = 0, y = 0."""
-        x, y = self._zeros
+        x, y = self.zeros
         return int(self._lib.osqp_warm_start(self.handle, x.ctypes.data, y.ctypes.data))
 
     def solve(self) -> int:
@@ -468,13 +550,26 @@ class Engine:
         return int(self._lib.osqp_solve(self.handle))
 
     def close(self) -> None:
-        """Free OSQP's memory (idempotent)."""
+        """Free OSQP's memory (idempotent); the views of it become None."""
         if self.handle is not None:
             self._lib.osqp_cleanup(self.handle)
             self.handle = None
+            if getattr(self, "calls", None) is not None:
+                self.calls[HANDLE] = 0
+        self.x = self.info = self.info_words = self.info_reals = None
 
     def __del__(self) -> None:
         self.close()
 
 
-__all__ = ["Engine", "compiled_calls", "library", "update_and_solve"]
+__all__ = [
+    "INFO_LAYOUT",
+    "RENAMED_SETTINGS",
+    "SETTING_NAMES",
+    "SIZE_MISMATCH",
+    "Engine",
+    "compiled_calls",
+    "default_settings",
+    "library",
+    "update_and_solve",
+]

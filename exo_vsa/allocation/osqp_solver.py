@@ -1,18 +1,24 @@
 """OSQP behind one small adapter: a fixed sparsity set up once, fast updates, a result record.
 
-:class:`OSQPSolver` owns the OSQP object. Each :meth:`~OSQPSolver.solve` writes the new values of
-P, A, q, l and u through OSQP's extension object (``update_data_mat``, ``update_data_vec``,
-``warm_start``, ``solve``): the public ``OSQP.update`` / ``OSQP.solve`` wrappers add Python
-bookkeeping per call (measured 42 us against 18 us for this 8-variable problem,
-``bench/allocator.py``). Nothing outside this module touches OSQP's private attributes.
+:class:`OSQPSolver` owns one OSQP solver. By default it drives OSQP's C API directly
+(:mod:`exo_vsa.allocation.osqp_capi`: the library the ``osqp`` wheel ships, through ctypes, and
+from compiled code, :func:`exo_vsa.allocation.kernel.solve`); where that cannot be used (its
+layout check fails, or settings only the binding knows) it goes through the binding's extension
+object (``update_data_mat``, ``update_data_vec``, ``warm_start``, ``solve``), not the public
+``OSQP.update`` / ``OSQP.solve`` wrappers, which add Python bookkeeping per call (42 us against
+18 us for this 8-variable problem, ``bench/allocator.py``). Either way it is the same solver,
+bit for bit. Nothing outside this module and ``osqp_capi`` touches OSQP's internals.
 
 Solver failure is data (the way ``qpsolvers/solvers/osqp_.py`` reports it): :class:`Solution`
 carries the status, and the next solve after a failure cold-starts from zero. An exception from
 OSQP, or an exit code refusing the data, is reported as status ``"error: ..."``, never raised.
+OSQP catches a Ctrl-C during its solve itself (status ``interrupted``); the adapter raises it
+again as SIGINT, so that the program's own handling of Ctrl-C still happens.
 """
 
 from __future__ import annotations
 
+import signal
 from dataclasses import dataclass
 from typing import Any
 
@@ -20,7 +26,15 @@ import numpy as np
 import osqp
 import scipy.sparse as sparse
 
-from exo_vsa.allocation.osqp_capi import Engine, compiled_calls, library
+from exo_vsa.allocation.osqp_capi import (
+    RENAMED_SETTINGS,
+    SETTING_NAMES,
+    SIZE_MISMATCH,
+    Engine,
+    compiled_calls,
+    library,
+)
+from exo_vsa.exceptions import ParameterError
 
 #: OSQP's status value of an accepted solution.
 SOLVED = int(osqp.ext_builtin.OSQP_SOLVED)
@@ -31,6 +45,10 @@ INFINITY = float(osqp.constant("OSQP_INFTY"))
 ACCEPTED_STATUS = ("solved",)
 #: OSQP's status value for a solve stopped at the iteration limit (refreshed once).
 MAX_ITER_REACHED = int(osqp.ext_builtin.OSQP_MAX_ITER_REACHED)
+#: OSQP's status value for a solve it stopped on SIGINT (Ctrl-C).
+INTERRUPTED = int(osqp.ext_builtin.OSQP_SIGINT)
+#: Settings only the binding converts (strings to OSQP's enums): with them the solver uses it.
+BINDING_SETTINGS = frozenset({"solver_type", "cg_preconditioner"})
 
 
 @dataclass(frozen=True)
@@ -85,14 +103,19 @@ class OSQPSolver:
         self._p_pattern, self._a_pattern = p_pattern, a_pattern
         self.variables, self.constraints = shape
         self.settings = dict(settings)
-        self._osqp: Any = None
-        self._engine: Any = None
-        #: Solve through OSQP's C API (:mod:`exo_vsa.allocation.osqp_capi`) where it checks
-        #: out, else through the ``osqp`` binding; the same solver and results either way.
-        self.c_api = c_api and library() is not None
-        self._c_api = False
-        self._compiled = compiled_calls()
-        self._checked: Any = None
+        names = {RENAMED_SETTINGS.get(name, name) for name in settings}
+        unknown = names - SETTING_NAMES - BINDING_SETTINGS
+        if unknown:
+            raise ParameterError(
+                "osqp settings", sorted(unknown), f"OSQP's settings: {sorted(SETTING_NAMES)}"
+            )
+        #: Whether this solver drives OSQP's C API (:mod:`exo_vsa.allocation.osqp_capi`)
+        #: rather than the binding: asked for, its layout check passed, and no setting that
+        #: only the binding converts.
+        self.c_api = c_api and library() is not None and not names & BINDING_SETTINGS
+        self._binding: osqp.OSQP | None = None  # the binding's OSQP object, if used
+        self._engine: Any = None  # the binding's extension solver, or an osqp_capi.Engine
+        self._checked: Any = None  # the engine compiled code was last cleared to drive
         self._zeros = (np.zeros(self.variables), np.zeros(self.constraints))
         self.cold = True
         self.refreshes = 0
@@ -100,7 +123,13 @@ class OSQPSolver:
     @property
     def ready(self) -> bool:
         """Whether OSQP has been set up (on the first :meth:`solve`)."""
-        return self._osqp is not None
+        return self._engine is not None
+
+    @property
+    def compiles(self) -> bool:
+        """Whether the solves may run compiled (:func:`exo_vsa.allocation.kernel.solve`): the
+        C API with the JIT on (:func:`~exo_vsa.allocation.osqp_capi.compiled_calls`)."""
+        return self.c_api and compiled_calls()
 
     def discard_warm_start(self) -> None:
         """Start the next solve from zero (after a failure or a reset)."""
@@ -136,49 +165,66 @@ class OSQPSolver:
         self.cold = True
         return self._solve_once(px, q, ax, lower, upper)
 
+    def set_up(
+        self, px: np.ndarray, q: np.ndarray, ax: np.ndarray, lower: np.ndarray, upper: np.ndarray
+    ) -> tuple[float, Solution | None]:
+        """Set OSQP up on this data without solving (the compiled path's first solve then
+        solves it). Returns ``(OSQP's set-up time [s], None)``, or ``(0, failure)`` if OSQP
+        refused it (never raises)."""
+        try:
+            return self._setup(px, q, ax, lower, upper), None
+        except Exception as error:  # noqa: BLE001 - a failure is data, the loop goes on
+            return 0.0, self._failure(f"error: {type(error).__name__}")
+
     def compiled_engine(self, vectors: tuple[np.ndarray, ...]) -> Any:
         """The C-API engine compiled code may drive directly (:func:`exo_vsa.allocation.
         kernel.solve`), once OSQP is set up and ``vectors`` (the caller's ``(px, q, ax, l, u)``
-        buffers, the same objects every solve) have been checked against it; else None (the
-        first solve, the binding, or ``NUMBA_DISABLE_JIT``)."""
+        buffers, the same objects every solve) have been checked against it; else None (not
+        set up, the binding, or ``NUMBA_DISABLE_JIT``)."""
         engine = self._engine
-        if not (self._c_api and self._compiled):
+        if engine is None or not isinstance(engine, Engine) or not compiled_calls():
             return None
         if self._checked is not engine:
             engine.check_buffers(*vectors)
             self._checked = engine
         return engine
 
-    def solved(self, engine: Any, status_value: int, result: np.ndarray) -> Solution:
-        """The :class:`Solution` of a compiled solve on ``engine`` (``result``: the kernel's
-        exit code, status value, iterations, objective, update and solve times)."""
-        found = status_value == SOLVED
+    def solved(self, engine: Any, outcome: np.void) -> Solution:
+        """The :class:`Solution` of a compiled solve on ``engine`` from its
+        :data:`~exo_vsa.allocation.records.SOLVE_RESULT` record ``outcome``, with the
+        adapter's statuses (a Ctrl-C OSQP caught is raised again as SIGINT)."""
+        code, stage, status = int(outcome["code"]), int(outcome["stage"]), int(outcome["status"])
+        if stage == 2 and status == INTERRUPTED:
+            signal.raise_signal(signal.SIGINT)
+        if code == SIZE_MISMATCH:
+            return self._failure("error: ValueError")
+        if code:
+            return self._failure(f"error: OSQP exit code {code} on {_STAGES[stage]}")
+        found = status == SOLVED
         self.cold = not found
         return Solution(
             engine.info.status.decode(),
             found,
             engine.x.copy(),
-            int(result[2]),
-            float(result[3]),
+            int(outcome["iterations"]),
+            float(outcome["osqp_objective"]),
             0.0,
-            float(result[4]),
-            float(result[5]),
+            float(outcome["update_time"]),
+            float(outcome["solve_time"]),
         )
-
-    def failed(self, status: str) -> Solution:
-        """A failed solve as data (``status``); the next one cold-starts."""
-        return self._failure(status)
 
     def _solve_once(
         self, px: np.ndarray, q: np.ndarray, ax: np.ndarray, lower: np.ndarray, upper: np.ndarray
     ) -> Solution:
-        """One update-and-solve (set up first if needed); never raises."""
+        """One update-and-solve (set up first if needed); never raises (but for a Ctrl-C
+        OSQP caught, raised again)."""
         setup_time = 0.0
         try:
-            if self._osqp is None:
+            if self._engine is None:
                 setup_time = self._setup(px, q, ax, lower, upper)
             engine = self._engine
-            if self._c_api:
+            on_c = isinstance(engine, Engine)
+            if on_c:
                 code = engine.update_data_mat(px, ax) or engine.update_data_vec(q, lower, upper)
                 if self.cold and not code:
                     code = engine.warm_start_zero()
@@ -190,12 +236,14 @@ class OSQPSolver:
             if code:  # OSQP refused the data (it prints why): nothing was solved
                 return self._failure(f"error: OSQP exit code {code} on update")
             code = engine.solve()
-            if self._c_api and code:
+            if int(engine.info.status_val) == INTERRUPTED:
+                signal.raise_signal(signal.SIGINT)
+            if on_c and code:
                 return self._failure(f"error: OSQP exit code {code} on solve")
         except Exception as error:  # noqa: BLE001 - a failure is data, the loop goes on
             return self._failure(f"error: {type(error).__name__}")
         info = engine.info
-        if self._c_api:
+        if on_c:
             status, x = info.status.decode(), engine.x.copy()  # x: a view of OSQP's memory
         else:
             status, x = str(info.status), engine.solution.x  # a new array on every access
@@ -219,14 +267,16 @@ class OSQPSolver:
     def _setup(
         self, px: np.ndarray, q: np.ndarray, ax: np.ndarray, lower: np.ndarray, upper: np.ndarray
     ) -> float:
-        """Set OSQP up with the fixed pattern; returns OSQP's set-up time [s]."""
+        """Set OSQP up with the fixed pattern; returns OSQP's set-up time [s]. Raises what
+        OSQP raises (the callers turn it into a failure)."""
         n, m = self.variables, self.constraints
         self._close()
-        if self.c_api:
+        if self.c_api:  # bounds clamped to OSQP's infinity, as the binding's setup does
+            lower = np.maximum(lower, -INFINITY)
+            upper = np.minimum(upper, INFINITY)
             p = (px, *_csc_arrays(self._p_pattern, n))
             a = (ax, *_csc_arrays(self._a_pattern, n))
             self._engine = Engine(p, q, a, lower, upper, self.settings)
-            self._osqp, self._c_api = self._engine, True
             return float(self._engine.info.setup_time)
         solver = osqp.OSQP()
         solver.setup(
@@ -237,14 +287,19 @@ class OSQPSolver:
             upper,
             **self.settings,
         )
-        self._osqp, self._engine, self._c_api = solver, solver._solver, False
+        self._binding, self._engine = solver, solver._solver
         return float(self._engine.info.setup_time)
 
     def _close(self) -> None:
-        """Free a C-API engine's memory now (a binding's is freed with its object)."""
-        if self._c_api and self._engine is not None:
+        """Forget the set-up solver, freeing a C-API engine's memory now (a binding's is
+        freed with its object)."""
+        if isinstance(self._engine, Engine):
             self._engine.close()
-        self._osqp = self._engine = None
+        self._binding = self._engine = self._checked = None
+
+
+#: The adapter's names of the calls an exit code came from (by ``update_and_solve``'s stage).
+_STAGES = ("update", "update", "solve")
 
 
 def _csc_arrays(
@@ -262,4 +317,12 @@ def _csc(
     return sparse.csc_matrix((values, rows, indptr), shape=shape)
 
 
-__all__ = ["ACCEPTED_STATUS", "INFINITY", "MAX_ITER_REACHED", "OSQPSolver", "SOLVED", "Solution"]
+__all__ = [
+    "ACCEPTED_STATUS",
+    "INFINITY",
+    "INTERRUPTED",
+    "MAX_ITER_REACHED",
+    "OSQPSolver",
+    "SOLVED",
+    "Solution",
+]

@@ -128,6 +128,23 @@ def qp_dtype(n: int) -> np.dtype:
     )
 
 
+#: What one compiled solve reports (:func:`exo_vsa.allocation.kernel.solve`, one record).
+SOLVE_RESULT = record_dtype(
+    [
+        ("code", "i8"),  # OSQP's first non-zero exit code, or 0
+        ("stage", "i8"),  # the call that gave it: 0 update, 1 warm start, 2 solve
+        ("status", "i8"),  # OSQP's status value (read whenever the solve ran), else 0
+        ("iterations", "i8"),
+        ("osqp_objective", _F),  # OSQP's 1/2 x^T P x + q^T x [-]
+        ("update_time", _F),  # OSQP's own [s]
+        ("solve_time", _F),  # OSQP's own [s]
+        ("accepted", "i8"),  # 1: the solution was used (else the safe command)
+        ("objective", _F),  # the reported objective [-] (NaN for the safe command)
+        ("conditioned", "i8"),  # 1: the command's Cartesian stiffness was written
+    ]
+)
+
+
 @cache
 def command_dtype(n: int) -> np.dtype:
     """One solve's command for ``n`` joints (the arrays of an ``Allocation``)."""

@@ -255,6 +255,7 @@ class RenderedImpedance:
         self._stiffening = self._softening = self.active_stiffness
         self._torque = np.zeros(n)
         self._no_rate = np.zeros(n)
+        self._shifting = False
         self._zero = np.zeros((n, n))
         self._no_jacobians = np.zeros((0, 6, self.model.nv))
 
@@ -300,6 +301,12 @@ class RenderedImpedance:
     def active_stiffness(self, value: np.ndarray) -> None:
         self._active_stiffness = value
         self._active = bool(np.any(value))  # read on every control tick (:meth:`torque`)
+
+    @property
+    def shifting(self) -> bool:
+        """Whether the last control tick (:meth:`torque`) rendered an active stiffness, so
+        that :attr:`equilibrium_shift` may be non-zero (False: it is zero)."""
+        return self._shifting
 
     @property
     def damping(self) -> np.ndarray:
@@ -361,6 +368,7 @@ class RenderedImpedance:
         damping_torque(self._state, q, rate, held, torque)
         measured = self._measured
         self.equilibrium_shift[:] = 0.0
+        self._shifting = self._active
         if self._active:
             equilibrium = measured.copy()
             equilibrium[self.q_index] = q_eq

@@ -582,7 +582,7 @@ class Simulator:
             rate = self.task.equilibrium_rate(t)
             self._rendered = impedance.torque(self._task_q, q_eq, rate)
         columns = self.recorder.columns
-        if not impedance._active:  # no active stiffness: no shift of the springs' equilibrium
+        if not impedance.shifting:  # no active stiffness: the springs' equilibrium unshifted
             columns["rendered_torque"][row] = self._rendered
             return q_eq.copy(), torque_ff + self._rendered  # copies: the supervisor edits them
         shift = impedance.equilibrium_shift

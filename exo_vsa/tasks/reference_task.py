@@ -76,11 +76,11 @@ def stroke_end(exo: Any, start: np.ndarray, offset: float) -> np.ndarray:
     return end
 
 
-def _largest_change(new: np.ndarray, old: np.ndarray) -> float:
+def _largest_change(new: Any, old: Any) -> float:
     """``max |new - old|`` of two short vectors, as Python floats (cheaper than numpy's
     reductions on four entries); NaN if either holds one, as ``np.max`` gives."""
     largest = 0.0
-    for a, b in zip(new.tolist(), old.tolist(), strict=True):
+    for a, b in zip(np.asarray(new, float).tolist(), np.asarray(old, float).tolist(), strict=True):
         change = abs(a - b)
         if change != change:
             return change
@@ -114,7 +114,7 @@ class TargetCache:
             self.target is None
             or key != self._key
             or abs(scale - self._scale) > self.stiffness_tolerance * max(abs(self._scale), 1e-9)
-            or _largest_change(torque, self._torque) > self.torque_tolerance  # type: ignore[arg-type]
+            or _largest_change(torque, self._torque) > self.torque_tolerance
         ):
             self.target = build()
             self._torque = np.array(torque, dtype=float)
