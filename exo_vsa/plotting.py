@@ -7,19 +7,28 @@ Plots are drawn cheaply (issue 19: a run's default figures took 5.7 s of a 12 s 
 - a figure may be laid out by fixed margins in inches (:func:`margins`) instead of
   ``tight_layout``, which draws every text once more to measure it;
 - :func:`run_jobs` (and :func:`draw_all`) runs independent figures in forked worker processes
-  where the platform forks (Linux) when asked (``exo-vsa demo`` does), one after another
-  otherwise.
+  where the platform forks (Linux) when asked, one after another otherwise;
+- :class:`StandbyWorkers` forks its workers before the data exist, so that importing matplotlib
+  and warming it up overlap the work that makes the data (``exo-vsa demo`` simulates
+  meanwhile).
 """
 
 from __future__ import annotations
 
 import multiprocessing
+import os
+import pickle
+import signal
 import sys
+import threading
 import traceback
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from multiprocessing.connection import Connection, wait
 from pathlib import Path
-from typing import Any
+from types import TracebackType
+from typing import Any, cast
 
 import numpy as np
 
@@ -121,10 +130,7 @@ class _Failed:
 
 
 def _run(index: int) -> Any:
-    try:
-        return _JOBS[index]()
-    except BaseException as error:  # noqa: BLE001 - reported to the parent, which raises
-        return _Failed(error)
+    return _run_job(_JOBS[index])
 
 
 def run_jobs(jobs: Sequence[Callable[[], Any]], workers: int = 1) -> list[Any]:
@@ -139,7 +145,7 @@ def run_jobs(jobs: Sequence[Callable[[], Any]], workers: int = 1) -> list[Any]:
     """
     global _JOBS
     count = min(workers, len(jobs))
-    if count <= 1 or not sys.platform.startswith("linux"):
+    if count <= 1 or not _forks():
         return [job() for job in jobs]
     _JOBS = jobs
     try:
@@ -161,4 +167,237 @@ def draw_all(jobs: Sequence[Callable[[], list[Path]]], workers: int = 1) -> list
     return [path for paths in run_jobs(jobs, workers) for path in paths]
 
 
-__all__ = ["ENVELOPE_POINTS", "draw_all", "envelope", "margins", "pyplot", "run_jobs", "save"]
+def _forks() -> bool:
+    """Whether worker processes are forked here (Linux), rather than jobs run in turn."""
+    return sys.platform.startswith("linux")
+
+
+class StandbyWorkers:
+    """Output-writing worker processes started before the data their jobs need exist.
+
+    Created (a context manager), it forks one worker, which runs ``prepare`` (imports and
+    one-time warm-ups: matplotlib, its fonts, mathtext, meshcat) while this process does its own
+    work. :meth:`start` then hands over the jobs' inputs: ``make_jobs(*args)`` is pickled once
+    and sent to that worker, which builds the jobs, forks the other workers (they inherit its
+    warm state and the inputs) and all of them take the jobs in list order (put the costliest
+    first). :meth:`results` returns what the jobs returned, in job order; this process is free
+    in between (to save its log, say). Where the platform does not fork, or with one worker
+    asked for, nothing is forked and :meth:`results` runs the jobs here, one after another.
+
+    Failures: a job that raises in a worker is run once more here, so that its own (typed)
+    error is raised in this process (as :func:`run_jobs`); a worker that dies raises
+    ``concurrent.futures.process.BrokenProcessPool``. Leaving the block stops workers that
+    were given no jobs (or whose results were not collected).
+
+    Args:
+        workers: Worker processes (1: none forked, the jobs run here).
+        prepare: Called in the first worker once it is forked (its return value is dropped;
+            its errors too: the jobs then fail and raise here).
+    """
+
+    def __init__(self, workers: int = 2, prepare: Callable[[], object] | None = None) -> None:
+        self.workers = max(1, int(workers))
+        self._job_input: tuple[Callable[..., Sequence[Callable[[], Any]]], tuple[Any, ...]] | None
+        self._job_input = None
+        self._pid: int | None = None
+        self._sender: threading.Thread | None = None
+        self._inbox: Connection | None = None
+        self._outboxes: list[Connection] = []
+        self._collected = False
+        if self.workers > 1 and _forks():
+            self._fork(prepare)
+
+    @property
+    def forked(self) -> bool:
+        """Whether worker processes were forked (False: :meth:`results` runs the jobs here)."""
+        return self._pid is not None
+
+    def _fork(self, prepare: Callable[[], object] | None) -> None:
+        context = multiprocessing.get_context("fork")
+        counter = context.Value("i", 0)  # the next job to take, shared by every worker
+        inbox_reader, inbox = context.Pipe(duplex=False)
+        pipes = [context.Pipe(duplex=False) for _ in range(self.workers)]
+        pid = os.fork()
+        if pid == 0:  # the first worker: never returns into the caller's code
+            code = 1
+            try:
+                inbox.close()
+                for reader, _ in pipes:
+                    reader.close()
+                code = _first_worker(prepare, inbox_reader, [w for _, w in pipes], counter)
+            finally:
+                os._exit(code)
+        inbox_reader.close()
+        for _, writer in pipes:
+            writer.close()
+        self._pid, self._inbox = pid, inbox
+        self._outboxes = [reader for reader, _ in pipes]
+
+    def start(self, make_jobs: Callable[..., Sequence[Callable[[], Any]]], *args: Any) -> None:
+        """Hand the workers their jobs, ``make_jobs(*args)`` (a module-level function and
+        picklable arguments: they are sent to the first worker); returns at once."""
+        if self._job_input is not None:
+            raise RuntimeError("StandbyWorkers.start was called twice")
+        self._job_input = (make_jobs, args)
+        if self._inbox is None:
+            return
+        payload = pickle.dumps(self._job_input, protocol=pickle.HIGHEST_PROTOCOL)
+        inbox = self._inbox
+        # sent from a thread: a worker still warming up reads it only when it is done
+        self._sender = threading.Thread(target=_send_quietly, args=(inbox, payload), daemon=True)
+        self._sender.start()
+
+    def results(self) -> list[Any]:
+        """What each job returned, in job order (waits for the workers).
+
+        Raises:
+            RuntimeError: :meth:`start` was not called first.
+            BrokenProcessPool: A worker died before finishing its jobs.
+            Exception: A job's own error (it is run again here to raise it).
+        """
+        if self._job_input is None:
+            raise RuntimeError("StandbyWorkers.results needs start() first")
+        make_jobs, args = self._job_input
+        jobs = make_jobs(*args)
+        if not self.forked:
+            return [job() for job in jobs]
+        try:
+            results = self._collect(len(jobs))
+        finally:
+            self.close()
+        for index, result in enumerate(results):
+            if isinstance(result, _Failed):
+                results[index] = jobs[index]()  # raises the job's own error here
+                raise RuntimeError(f"job {index} failed in a worker, not here:\n{result.text}")
+        return results
+
+    def _collect(self, count: int) -> list[Any]:
+        results: list[Any] = [None] * count
+        pending = list(self._outboxes)
+        while pending:
+            for ready in wait(pending):
+                outbox = cast(Connection, ready)
+                try:
+                    message = outbox.recv()
+                except EOFError:
+                    raise BrokenProcessPool(
+                        "an output worker process died before finishing its jobs"
+                    ) from None
+                if message is None:  # that worker is done
+                    pending.remove(outbox)
+                else:
+                    index, value = message
+                    results[index] = value
+        self._collected = True
+        return results
+
+    def close(self) -> None:
+        """Stop the workers (a worker still preparing, or busy with jobs whose results were not
+        collected, is terminated) and reap the first one."""
+        pid, self._pid = self._pid, None
+        if pid is not None and not self._collected:
+            os.kill(pid, signal.SIGTERM)  # before the join: a blocked send then fails
+        if self._sender is not None:
+            self._sender.join()
+            self._sender = None
+        for connection in [self._inbox, *self._outboxes]:
+            if connection is not None:
+                connection.close()
+        self._inbox, self._outboxes = None, []
+        if pid is not None:
+            os.waitpid(pid, 0)
+
+    def __enter__(self) -> StandbyWorkers:
+        return self
+
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        error: BaseException | None,
+        trace: TracebackType | None,
+    ) -> None:
+        self.close()
+
+
+def _send_quietly(connection: Connection, payload: bytes) -> None:
+    """Send ``payload``; a worker that died meanwhile is reported by the results' read."""
+    try:
+        connection.send_bytes(payload)
+    except OSError:
+        pass
+
+
+def _first_worker(
+    prepare: Callable[[], object] | None,
+    inbox: Connection,
+    outboxes: list[Connection],
+    counter: Any,
+) -> int:
+    """The first worker: prepare, wait for the jobs, fork the others, take jobs; exit code."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is for the parent, which stops us
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if prepare is not None:
+        try:
+            prepare()
+        except Exception:  # noqa: BLE001, S110 - the jobs fail too, and raise in the parent
+            pass
+    try:
+        make_jobs, args = pickle.loads(inbox.recv_bytes())
+    except EOFError:  # the parent closed without jobs
+        return 0
+    jobs = make_jobs(*args)
+    children = []
+    for outbox in outboxes[1:]:
+        pid = os.fork()
+        if pid == 0:
+            code = 1
+            try:
+                for other in outboxes:
+                    if other is not outbox:
+                        other.close()
+                code = _take_jobs(jobs, counter, outbox)
+            finally:
+                os._exit(code)
+        children.append(pid)
+        outbox.close()
+    code = _take_jobs(jobs, counter, outboxes[0])
+    for pid in children:
+        os.waitpid(pid, 0)
+    return code
+
+
+def _take_jobs(jobs: Sequence[Callable[[], Any]], counter: Any, outbox: Connection) -> int:
+    """Run the next job not yet taken until none is left, sending ``(index, result)`` (or a
+    :class:`_Failed`) for each, then None; exit code."""
+    while True:
+        with counter.get_lock():
+            index = counter.value
+            counter.value += 1
+        if index >= len(jobs):
+            break
+        result = _run_job(jobs[index])
+        try:
+            outbox.send((index, result))
+        except (pickle.PicklingError, TypeError, AttributeError) as error:
+            outbox.send((index, _Failed(error)))
+    outbox.send(None)
+    return 0
+
+
+def _run_job(job: Callable[[], Any]) -> Any:
+    try:
+        return job()
+    except BaseException as error:  # noqa: BLE001 - reported to the parent, which raises
+        return _Failed(error)
+
+
+__all__ = [
+    "ENVELOPE_POINTS",
+    "StandbyWorkers",
+    "draw_all",
+    "envelope",
+    "margins",
+    "pyplot",
+    "run_jobs",
+    "save",
+]

@@ -9,6 +9,7 @@ figure's caption (:data:`CAPTIONS`, shown under it in the run report) says what 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -164,15 +165,49 @@ def plot_run(
     return draw_all(plot_jobs(log, directory, exo, task), workers)
 
 
+@dataclass(frozen=True)
+class PlotContext:
+    """What the run's figures read besides the log (small and picklable: a worker process
+    draws them, :func:`plot_jobs`).
+
+    Attributes:
+        q_indices: Index in ``q`` of each actuated joint (None: the first joints, in order).
+        stiffness_history: The assist-as-needed task's ``(t [s], K [N/m])`` rows (None: the task
+            keeps none).
+        tunnel: A haptic tunnel's ``(path (M, 3) [m], tangent (3,), wall offset [m])``, else None.
+    """
+
+    q_indices: tuple[int, ...] | None = None
+    stiffness_history: np.ndarray | None = None
+    tunnel: tuple[np.ndarray, np.ndarray, float] | None = None
+
+
+def plot_context(exo: Any | None = None, task: Any | None = None) -> PlotContext:
+    """The :class:`PlotContext` of a simulated ``exo`` (its ``q`` indices) and the ``task``
+    that ran (its stiffness history, a tunnel's geometry)."""
+    history = getattr(task, "stiffness_history", None)
+    return PlotContext(
+        q_indices=tuple(int(i) for i in exo.q_indices) if exo is not None else None,
+        stiffness_history=np.array(history, dtype=float) if history is not None and len(history) else None,
+        tunnel=_tunnel_geometry(task),
+    )
+
+
 def plot_jobs(
-    log: Any, directory: str | Path, exo: Any | None = None, task: Any | None = None
+    log: Any,
+    directory: str | Path,
+    exo: Any | None = None,
+    task: Any | None = None,
+    context: PlotContext | None = None,
 ) -> list[Callable[[], list[Path]]]:
     """:func:`plot_run`'s figures as independent jobs (each draws one figure, or none, and
-    returns its paths; :func:`exo_vsa.plotting.run_jobs`), the costliest first."""
+    returns its paths; :func:`exo_vsa.plotting.run_jobs`), the costliest first. ``context``
+    (:func:`plot_context`) replaces ``exo`` and ``task``."""
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
+    context = context if context is not None else plot_context(exo, task)
     n = len(log.joint_names)
-    q_index = list(exo.q_indices) if exo is not None else list(range(n))
+    q_index = list(context.q_indices) if context.q_indices is not None else list(range(n))
     jobs: list[Callable[[], list[Path]]] = [
         lambda: _optional(plot_stiffness_ellipses(log, out / "stiffness_ellipses.png")),
         lambda: [plot_joints(log, out, q_index)],
@@ -181,12 +216,35 @@ def plot_jobs(
         lambda: [plot_interaction(log, out)],
         lambda: [plot_allocator(log, out)],
         lambda: [plot_hand(log, out)],
-        lambda: [plot_hand_path(log, out, task)],
+        lambda: [_draw_hand_path(log, out, context.tunnel)],
     ]
-    if getattr(task, "stiffness_history", None):
-        jobs.append(lambda: [plot_aan_stiffness(log, task, out)])
+    history = context.stiffness_history
+    if history is not None:
+        jobs.append(lambda: [_draw_aan_stiffness(log, history, out)])
     jobs.append(lambda: plot_cuffs(log, out))
     return jobs
+
+
+def warm_up() -> None:
+    """Pay matplotlib's one-time costs now: import it, then draw (to memory) a small figure with
+    what the run's figures use (linear and log axes, mathtext tick labels, a legend, a bar
+    label, the font sizes). A worker forked before the data exist calls it
+    (:class:`exo_vsa.plotting.StandbyWorkers`)."""
+    import io
+
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(3, 2))
+    fig.suptitle("warm-up")
+    axes[0].plot([0.0, 1.0], [1.0, 100.0], "--", label="a [N·m]")
+    axes[0].set_yscale("log")
+    axes[0].legend(fontsize=7)
+    axes[0].set_title("µs", fontsize=9)
+    bars = axes[1].bar(["a"], [1])
+    axes[1].bar_label(bars, ["1"], fontsize=8)
+    axes[1].set_xlabel("x", fontsize=8)
+    axes[1].tick_params(labelsize=7)
+    fig.savefig(io.BytesIO(), dpi=110)
+    plt.close(fig)
 
 
 def _optional(path: Path | None) -> list[Path]:
@@ -308,6 +366,13 @@ def plot_hand_path(log: Any, directory: Path, task: Any | None = None) -> Path:
     """``hand_path.png``: the hand path from above (forward, medial) and from the side
     (forward, up) [mm] relative to the reference's start, with the reference and, for a
     haptic tunnel, its walls (the offset where it pushes back with :data:`TUNNEL_WALL_FORCE`)."""
+    return _draw_hand_path(log, directory, _tunnel_geometry(task))
+
+
+def _draw_hand_path(
+    log: Any, directory: Path, tunnel: tuple[np.ndarray, np.ndarray, float] | None
+) -> Path:
+    """:func:`plot_hand_path` with the tunnel's geometry (:func:`_tunnel_geometry`) or None."""
     plt = pyplot()
     # every stride-th sample: a 1 kHz path is smooth far below a pixel at that spacing
     stride = max(1, len(log.t) // ENVELOPE_POINTS)
@@ -317,7 +382,6 @@ def plot_hand_path(log: Any, directory: Path, task: Any | None = None) -> Path:
     origin = reference[np.isfinite(reference).all(axis=1)][0] if has_ref else hand[0]
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.6))
     fig.suptitle(f"{log.task}: hand path (exoskeleton frame, relative to the start)")
-    tunnel = _tunnel_geometry(task)
     views = ((0, 1, "from above", "medial y [mm]"), (0, 2, "from the side", "up z [mm]"))
     for ax, (i, j, title, ylabel) in zip(axes, views, strict=True):
         ax.plot(*((hand[:, [i, j]] - origin[[i, j]]) * 1e3).T, lw=1.2, label="hand")
@@ -354,8 +418,12 @@ def plot_hand_path(log: Any, directory: Path, task: Any | None = None) -> Path:
 def plot_aan_stiffness(log: Any, task: Any, directory: Path) -> Path:
     """``aan_stiffness.png``: the task's assist-as-needed stiffness K(t) [N/m] and the hand
     stiffness the allocator achieved (eigenvalues of the logged Cartesian stiffness)."""
+    return _draw_aan_stiffness(log, np.asarray(task.stiffness_history, dtype=float), directory)
+
+
+def _draw_aan_stiffness(log: Any, history: np.ndarray, directory: Path) -> Path:
+    """:func:`plot_aan_stiffness` with the task's ``(t [s], K [N/m])`` rows."""
     plt = pyplot()
-    history = np.asarray(task.stiffness_history, dtype=float)
     fig, ax = plt.subplots(figsize=(9, 3.6))
     ax.semilogy(history[:, 0], history[:, 1], color="k", lw=2, label="asked K (isotropic)")
     stiffness = np.asarray(log.cartesian_stiffness, dtype=float)

@@ -13,7 +13,7 @@ import contextlib
 import signal
 import sys
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from types import FrameType
 from typing import Any
@@ -55,10 +55,15 @@ def sigterm_raises() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def run_reporting(sim: Any, duration: float | None, out_dir: Path) -> SimLog:
+def run_reporting(
+    sim: Any,
+    duration: float | None,
+    out_dir: Path,
+    before_save: Callable[[SimLog], object] | None = None,
+) -> SimLog:
     """:func:`~exo_vsa.sim.save.run_and_save`, saying on stderr where a partial log was saved."""
     try:
-        return run_and_save(sim, duration, out_dir)
+        return run_and_save(sim, duration, out_dir, before_save)
     except BaseException as error:
         saved = getattr(error, "saved_to", None)
         log = getattr(error, "log", None)

@@ -7,6 +7,7 @@ import inspect
 import json
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +35,29 @@ def _write_replay(path: Path, log: Any, task: str) -> Any:
     from exo_vsa.viz import write_html_replay
 
     return write_html_replay(path, None, log.viz_mapping(), title=f"exo_vsa {task}")
+
+
+def _prepare_outputs(replay: bool) -> None:
+    """What the output workers do while the run is simulated: import and warm up matplotlib
+    (:func:`exo_vsa.report.warm_up`) and, for a replay, meshcat."""
+    from exo_vsa.report import warm_up
+
+    warm_up()
+    if replay:
+        import exo_vsa.viz.replay  # noqa: F401 - meshcat and its dependencies: 0.3 s
+
+
+def _output_jobs(
+    log: Any, out: Path, replay: Path | None, context: Any, task: str
+) -> list[Callable[[], Any]]:
+    """The run's outputs as jobs, the costliest first: the replay (when ``replay`` is a path)
+    then the figures (:func:`exo_vsa.report.plot_jobs` with ``context``)."""
+    from exo_vsa.report import plot_jobs
+
+    jobs: list[Callable[[], Any]] = []
+    if replay is not None:
+        jobs.append(lambda: _write_replay(replay, log, task))
+    return jobs + list(plot_jobs(log, out, context=context))
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -81,8 +105,8 @@ def run(args: argparse.Namespace) -> int:
     if args.task not in TASKS:
         raise ParameterError("TASK", args.task, f"one of {sorted(TASKS)}")
     from exo_vsa.cli._guarded import run_reporting
-    from exo_vsa.plotting import run_jobs
-    from exo_vsa.report import plot_jobs
+    from exo_vsa.plotting import StandbyWorkers
+    from exo_vsa.report import plot_context
     from exo_vsa.robot import Anthropometry, load_exoskeleton
     from exo_vsa.sim import SimSettings, Simulator
     from exo_vsa.sim.log import ensure_writable
@@ -103,36 +127,41 @@ def run(args: argparse.Namespace) -> int:
     for extra in (args.html, args.report):
         if extra is not None:
             ensure_writable(extra.parent)
-    exo = load_exoskeleton(anthropometry=patient)
-    viewer = None
-    if args.live:
-        from exo_vsa.viz import start_live_viewer
-
-        viewer = start_live_viewer(exo.urdf_xml, hand_frame=exo.hand_frame)
-    settings = SimSettings(realtime=viewer is not None)
-    from exo_vsa._numba import cache_is_warm
-
-    cold = not cache_is_warm()
-    if cold:
-        print("compiling exo_vsa's kernels (once: they are cached)...", file=sys.stderr)
-    try:
-        duration = task.default_duration if args.duration is None else args.duration
-        on_tick = None if viewer is None else viewer.on_state
-        sim = Simulator(exo, task, settings=settings, duration=duration, on_tick=on_tick)
-        log = run_reporting(sim, duration, out)  # a stopped run still saves its partial log
-    finally:
-        if viewer is not None:
-            viewer.close()
-    if cold:
-        print(f"compiled the kernels in {log.metrics['first_tick_s']:.1f} s", file=sys.stderr)
+    with_replay = args.html is not None or args.report is not None
     replay = args.html if args.html is not None else out / "replay.html"
-    jobs: list[Any] = []
-    if args.html is not None or args.report is not None:  # the replay beside the figures
-        jobs.append(lambda: _write_replay(replay, log, args.task))
-    jobs += plot_jobs(log, out, exo, task)
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    results = run_jobs(jobs, workers=min(2, cores or 1))
-    info = results.pop(0) if args.html is not None or args.report is not None else None
+    # forked now, before the live viewer's threads: the workers import and warm up matplotlib
+    # (and meshcat) on the other core while this process loads the model and simulates
+    with StandbyWorkers(min(2, cores or 1), lambda: _prepare_outputs(with_replay)) as workers:
+        exo = load_exoskeleton(anthropometry=patient)
+        viewer = None
+        if args.live:
+            from exo_vsa.viz import start_live_viewer
+
+            viewer = start_live_viewer(exo.urdf_xml, hand_frame=exo.hand_frame)
+        settings = SimSettings(realtime=viewer is not None)
+        from exo_vsa._numba import cache_is_warm
+
+        cold = not cache_is_warm()
+        if cold:
+            print("compiling exo_vsa's kernels (once: they are cached)...", file=sys.stderr)
+
+        def hand_over(log: Any) -> None:  # the figures are drawn while the log is saved
+            context = plot_context(exo, task)
+            workers.start(_output_jobs, log, out, replay if with_replay else None, context, args.task)
+
+        try:
+            duration = task.default_duration if args.duration is None else args.duration
+            on_tick = None if viewer is None else viewer.on_state
+            sim = Simulator(exo, task, settings=settings, duration=duration, on_tick=on_tick)
+            log = run_reporting(sim, duration, out, hand_over)  # a stopped run saves its partial log
+        finally:
+            if viewer is not None:
+                viewer.close()
+        if cold:
+            print(f"compiled the kernels in {log.metrics['first_tick_s']:.1f} s", file=sys.stderr)
+        results = workers.results()
+    info = results.pop(0) if with_replay else None
     plots = [path for paths in results for path in paths]
     if args.json:
         print(json.dumps(jsonable(log.metrics), indent=2, allow_nan=False))

@@ -12,6 +12,7 @@ again with the log and the folder attached, as ``error.log`` and ``error.saved_t
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -58,13 +59,21 @@ def _ticks_so_far(sim: Any, wall_time_s: float, reason: str) -> SimLog | None:
     return log
 
 
-def run_and_save(sim: Any, duration: float | None = None, out_dir: Any = None) -> SimLog:
+def run_and_save(
+    sim: Any,
+    duration: float | None = None,
+    out_dir: Any = None,
+    before_save: Callable[[SimLog], object] | None = None,
+) -> SimLog:
     """Run ``sim`` for ``duration`` [s] (default: its planned one) and save the log in ``out_dir``.
 
     Args:
         sim: A :class:`~exo_vsa.sim.Simulator`.
         duration: Simulated time [s]; None for the simulator's planned duration.
         out_dir: Output folder (None: nothing is saved); checked writable before the first tick.
+        before_save: Called with the completed run's log before it is saved (``exo-vsa demo``
+            hands it to its plot workers, which draw while it is written; the log is saved
+            even if it raises); not called for a run that stopped early.
 
     Raises:
         OutputError: ``out_dir`` cannot be written (before any tick).
@@ -86,6 +95,10 @@ def run_and_save(sim: Any, duration: float | None = None, out_dir: Any = None) -
         error.log = partial  # type: ignore[attr-defined]
         error.saved_to = save_partial(partial, out, reason) if out else None  # type: ignore[attr-defined]
         raise
-    if out is not None:
-        log.save(out)
+    try:
+        if before_save is not None:
+            before_save(log)
+    finally:  # the log is saved even if the hook fails
+        if out is not None:
+            log.save(out)
     return log
