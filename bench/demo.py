@@ -18,7 +18,9 @@ timestamps taken inside the child (the functions named are wrapped, nothing else
   the workers);
 - ``rest``: the summary printed and the process's exit.
 
-Shares are of the run's wall time; min / median over ``--runs``. Timing only: never asserted.
+Beside them ``cpu (all processes)``: user + system time of the command and its workers (less
+sensitive than the wall time to other work on a shared machine). Shares are of the run's wall
+time; min / median over ``--runs``. Timing only: never asserted.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -54,9 +57,11 @@ def wrap(owner, name, key):
     setattr(owner, name, timed)
 wrap(_guarded, "run_reporting", "run")
 wrap(SimLog, "save", "save")
-exo_vsa.cli.main(sys.argv[3:])
+marks_file = sys.argv[2]
+sys.argv = ["exo-vsa", *sys.argv[3:]]
+exo_vsa.cli.main()  # as the console script calls it
 marks["main_out"] = time.time()
-with open(sys.argv[2], "w") as handle:
+with open(marks_file, "w") as handle:
     json.dump(marks, handle)
 """
 
@@ -66,6 +71,7 @@ def run_once(tree: Path, folder: Path) -> dict[str, float]:
     marks_file = folder / "marks.json"
     argv = ["demo", "assist-reaching", "--out", str(folder), "--html", str(folder / "replay.html")]
     env = {**os.environ, "PYTHONPATH": str(tree), "MPLBACKEND": "Agg"}
+    cpu_before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.time()
     subprocess.run(
         [sys.executable, "-c", CHILD, repr(start), str(marks_file), *argv],
@@ -75,12 +81,15 @@ def run_once(tree: Path, folder: Path) -> dict[str, float]:
         stderr=subprocess.DEVNULL,
     )
     wall = time.time() - start
+    cpu_after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (cpu_after.ru_utime - cpu_before.ru_utime) + (cpu_after.ru_stime - cpu_before.ru_stime)
     marks = json.loads(marks_file.read_text())
     metrics = json.loads((folder / "metrics.json").read_text())
     loop = metrics["duration_s"] / metrics["real_time_factor"]
     first = metrics["first_tick_s"]
     return {
         "wall": wall,
+        "cpu (all processes)": cpu,
         "start+imports": marks["imported"] - start,
         "model+setup": marks["run_in"] - marks["imported"],
         "first tick": first,
@@ -101,7 +110,9 @@ def summarise(name: str, runs: list[dict[str, float]]) -> dict[str, dict[str, fl
     wall = table["wall"]["median"]
     print(f"{name}: wall {table['wall']['min']:.2f} / {wall:.2f} s (min / median of {len(runs)})")
     for key, value in table.items():
-        if key != "wall":
+        if key == "cpu (all processes)":
+            print(f"  {key:<24} {value['min']:6.3f} / {value['median']:6.3f} s")
+        elif key != "wall":
             share = 100.0 * value["median"] / wall
             print(f"  {key:<24} {value['min']:6.3f} / {value['median']:6.3f} s  {share:5.1f} %")
     return table
@@ -119,7 +130,7 @@ def main() -> None:
         trees = {"against": args.against.resolve(), **trees}
     runs: dict[str, list[dict[str, float]]] = {name: [] for name in trees}
     with tempfile.TemporaryDirectory(prefix="exo_vsa-bench-demo-") as scratch:
-        for name, tree in trees.items():  # warm each tree's kernel cache, untimed
+        for tree in trees.values():  # warm each tree's kernel cache, untimed
             run_once(tree, Path(scratch) / "warm")
         for _ in range(args.runs):
             for name, tree in trees.items():

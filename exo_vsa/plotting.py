@@ -15,6 +15,8 @@ Plots are drawn cheaply (issue 19: a run's default figures took 5.7 s of a 12 s 
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import multiprocessing
 import os
 import pickle
@@ -45,6 +47,32 @@ def pyplot() -> Any:
     import matplotlib.pyplot as plt
 
     return plt
+
+
+#: Figures built ahead of their data by :func:`prepare_frames`, by :func:`subplots` signature.
+_FRAMES: dict[str, list[tuple[Any, Any]]] = {}
+
+
+def _signature(args: tuple[Any, ...], kwargs: dict[str, Any]) -> str:
+    return repr((args, sorted(kwargs.items())))
+
+
+def subplots(*args: Any, **kwargs: Any) -> tuple[Any, Any]:
+    """``pyplot.subplots(*args, **kwargs)``, served from the figures :func:`prepare_frames`
+    built ahead when one has this signature (the same calls, made earlier: the same picture)."""
+    spare = _FRAMES.get(_signature(args, kwargs))
+    if spare:
+        return spare.pop()
+    return pyplot().subplots(*args, **kwargs)  # type: ignore[no-any-return]
+
+
+def prepare_frames(shapes: Sequence[tuple[tuple[Any, ...], dict[str, Any]]]) -> None:
+    """Build an empty figure for each ``(args, kwargs)`` of :func:`subplots` in ``shapes``,
+    which then hands them out: building a figure's axes costs 20-40 ms of a 0.1-0.3 s figure,
+    paid ahead of the data (a worker does it while the run is simulated). Drawing them once
+    as well would create their ticks too, but costs twice what it saves."""
+    for args, kwargs in shapes:
+        _FRAMES.setdefault(_signature(args, kwargs), []).append(pyplot().subplots(*args, **kwargs))
 
 
 def envelope(
@@ -217,7 +245,12 @@ class StandbyWorkers:
         counter = context.Value("i", 0)  # the next job to take, shared by every worker
         inbox_reader, inbox = context.Pipe(duplex=False)
         pipes = [context.Pipe(duplex=False) for _ in range(self.workers)]
+        # the Python docs' advice for forked workers: the workers' collections then skip (and
+        # do not copy-on-write) every object inherited from here
+        gc.freeze()
         pid = os.fork()
+        if pid != 0:
+            gc.unfreeze()
         if pid == 0:  # the first worker: never returns into the caller's code
             code = 1
             try:
@@ -321,10 +354,8 @@ class StandbyWorkers:
 
 def _send_quietly(connection: Connection, payload: bytes) -> None:
     """Send ``payload``; a worker that died meanwhile is reported by the results' read."""
-    try:
+    with contextlib.suppress(OSError):
         connection.send_bytes(payload)
-    except OSError:
-        pass
 
 
 def _first_worker(
@@ -337,10 +368,8 @@ def _first_worker(
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is for the parent, which stops us
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     if prepare is not None:
-        try:
+        with contextlib.suppress(Exception):  # the jobs then fail too, and raise in the parent
             prepare()
-        except Exception:  # noqa: BLE001, S110 - the jobs fail too, and raise in the parent
-            pass
     try:
         make_jobs, args = pickle.loads(inbox.recv_bytes())
     except EOFError:  # the parent closed without jobs

@@ -15,7 +15,16 @@ from typing import Any
 
 import numpy as np
 
-from exo_vsa.plotting import ENVELOPE_POINTS, draw_all, envelope, margins, pyplot, save
+from exo_vsa.plotting import (
+    ENVELOPE_POINTS,
+    draw_all,
+    envelope,
+    margins,
+    prepare_frames,
+    pyplot,
+    save,
+    subplots,
+)
 
 #: What each figure shows, by file name (the run report prints it under the picture).
 CAPTIONS: dict[str, str] = {
@@ -47,11 +56,45 @@ CAPTIONS: dict[str, str] = {
 TUNNEL_WALL_FORCE = 10.0
 
 
+def _column(rows: int) -> tuple[tuple[Any, ...], dict[str, Any]]:
+    """:func:`~exo_vsa.plotting.subplots` arguments of a column of ``rows`` axes sharing time."""
+    return (rows, 1), {"figsize": (9, 2.2 * rows + 0.8), "sharex": True, "squeeze": False}
+
+
+#: :func:`~exo_vsa.plotting.subplots` arguments of the other run figures.
+_ALLOCATOR = (1, 3), {"figsize": (11, 3.4), "gridspec_kw": {"width_ratios": [1, 1.6, 1.6]}}
+_HAND_PATH = (1, 2), {"figsize": (10, 4.6)}
+_AAN = (), {"figsize": (9, 3.6)}
+
+
+def _ellipses(moments: int) -> tuple[tuple[Any, ...], dict[str, Any]]:
+    return (len(_PLANES), moments), {"figsize": (3.2 * moments, 6.4), "squeeze": False}
+
+
+def prepare_run_figures(joints: int) -> None:
+    """Build the run figures' frames ahead of the data (:func:`~exo_vsa.plotting.
+    prepare_frames`) for a model of ``joints`` actuated joints: what a worker does while the
+    run is simulated (``exo-vsa demo``). A figure drawn later without a frame is drawn anyway."""
+    prepare_frames(
+        [
+            _ellipses(ELLIPSE_MOMENTS),
+            _column(joints),  # joints
+            _column(2),  # stiffness
+            _column(joints),  # torques
+            _column(1),  # interaction
+            _ALLOCATOR,
+            _column(3),  # hand
+            _HAND_PATH,
+            _AAN,
+            _column(2),  # cuffs
+        ]
+    )
+
+
 def _figure(rows: int, title: str) -> tuple[Any, Any]:
     """A column of ``rows`` axes sharing time, laid out by fixed margins (cheap to draw)."""
-    fig, axes = pyplot().subplots(
-        rows, 1, figsize=(9, 2.2 * rows + 0.8), sharex=True, squeeze=False
-    )
+    args, kwargs = _column(rows)
+    fig, axes = subplots(*args, **kwargs)
     fig.suptitle(title)
     margins(fig, left=1.1, top=0.5, bottom=0.5, hspace=0.15)
     return fig, axes[:, 0]
@@ -186,9 +229,10 @@ def plot_context(exo: Any | None = None, task: Any | None = None) -> PlotContext
     """The :class:`PlotContext` of a simulated ``exo`` (its ``q`` indices) and the ``task``
     that ran (its stiffness history, a tunnel's geometry)."""
     history = getattr(task, "stiffness_history", None)
+    kept = history is not None and len(history) > 0
     return PlotContext(
         q_indices=tuple(int(i) for i in exo.q_indices) if exo is not None else None,
-        stiffness_history=np.array(history, dtype=float) if history is not None and len(history) else None,
+        stiffness_history=np.array(history, dtype=float) if kept else None,
         tunnel=_tunnel_geometry(task),
     )
 
@@ -265,7 +309,13 @@ def _ellipse(stiffness: np.ndarray, plane: tuple[int, int]) -> np.ndarray:
     return (axes * np.maximum(eigenvalues, 0.0)) @ circle  # type: ignore[no-any-return]
 
 
-def plot_stiffness_ellipses(log: Any, path: str | Path, moments: int = 4) -> Path | None:
+#: Solves at which :func:`plot_stiffness_ellipses` draws the ellipses (default).
+ELLIPSE_MOMENTS = 4
+
+
+def plot_stiffness_ellipses(
+    log: Any, path: str | Path, moments: int = ELLIPSE_MOMENTS
+) -> Path | None:
     """Target (dashed) and achieved (solid: springs plus any active part) hand stiffness
     ellipses at ``moments`` evenly spaced solves, in the top and side views; semi-axes are the
     in-plane principal stiffnesses [N/m], the title gives each moment's median per-axis miss
@@ -283,9 +333,8 @@ def plot_stiffness_ellipses(log: Any, path: str | Path, moments: int = 4) -> Pat
     if solved.size == 0:
         return None
     picks = solved[np.linspace(0, solved.size - 1, moments).round().astype(int)]
-    fig, axes = pyplot().subplots(
-        len(_PLANES), len(picks), figsize=(3.2 * len(picks), 6.4), squeeze=False
-    )
+    args, kwargs = _ellipses(len(picks))
+    fig, axes = subplots(*args, **kwargs)
     fig.suptitle(f"{log.task}: hand stiffness, target (dashed) and achieved (solid) [N/m]")
     for column, k in enumerate(picks.tolist()):
         asked = asked_all[k]
@@ -314,8 +363,7 @@ def plot_stiffness_ellipses(log: Any, path: str | Path, moments: int = 4) -> Pat
 def plot_allocator(log: Any, directory: Path) -> Path:
     """``allocator.png``: status counts, solve-time and tick-time histograms [µs] (tick 0, the
     kernels' compile or cache load, left out: ``first_tick_s`` in ``metrics.json``)."""
-    plt = pyplot()
-    fig, axes = plt.subplots(1, 3, figsize=(11, 3.4), gridspec_kw={"width_ratios": [1, 1.6, 1.6]})
+    fig, axes = subplots(*_ALLOCATOR[0], **_ALLOCATOR[1])
     fig.suptitle(f"{log.task}: allocator")
     status = np.asarray(log.allocator_status)
     labels = ("solved", "safe command", "between solves")
@@ -373,14 +421,13 @@ def _draw_hand_path(
     log: Any, directory: Path, tunnel: tuple[np.ndarray, np.ndarray, float] | None
 ) -> Path:
     """:func:`plot_hand_path` with the tunnel's geometry (:func:`_tunnel_geometry`) or None."""
-    plt = pyplot()
     # every stride-th sample: a 1 kHz path is smooth far below a pixel at that spacing
     stride = max(1, len(log.t) // ENVELOPE_POINTS)
     hand = np.asarray(log.hand_position, dtype=float)[::stride]
     reference = np.asarray(log.hand_ref, dtype=float)[::stride]
     has_ref = bool(np.isfinite(reference).all(axis=1).any())
     origin = reference[np.isfinite(reference).all(axis=1)][0] if has_ref else hand[0]
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4.6))
+    fig, axes = subplots(*_HAND_PATH[0], **_HAND_PATH[1])
     fig.suptitle(f"{log.task}: hand path (exoskeleton frame, relative to the start)")
     views = ((0, 1, "from above", "medial y [mm]"), (0, 2, "from the side", "up z [mm]"))
     for ax, (i, j, title, ylabel) in zip(axes, views, strict=True):
@@ -423,8 +470,7 @@ def plot_aan_stiffness(log: Any, task: Any, directory: Path) -> Path:
 
 def _draw_aan_stiffness(log: Any, history: np.ndarray, directory: Path) -> Path:
     """:func:`plot_aan_stiffness` with the task's ``(t [s], K [N/m])`` rows."""
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(9, 3.6))
+    fig, ax = subplots(*_AAN[0], **_AAN[1])
     ax.semilogy(history[:, 0], history[:, 1], color="k", lw=2, label="asked K (isotropic)")
     stiffness = np.asarray(log.cartesian_stiffness, dtype=float)
     finite = np.isfinite(stiffness).all(axis=(1, 2))

@@ -6,6 +6,7 @@ Nothing below the command line imports this package (layering: physics <- ... <-
 from __future__ import annotations
 
 import argparse
+import gc
 import sys
 from collections.abc import Sequence
 
@@ -52,12 +53,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``exo-vsa`` console script; returns the process exit code.
 
     Exit codes: 0 done, 2 refused input or failed run (the message names it), 130 Ctrl-C, 143
-    SIGTERM.
+    SIGTERM. Called as the program (``argv`` None: the console script, ``python -m``), it
+    freezes the garbage collector's objects before returning, so that the interpreter's
+    teardown skips the cyclic collector's passes over them (0.2-0.3 s after a demo's run;
+    objects are still freed, only cycles left at exit are not collected).
     """
     args = build_parser().parse_args(argv)
     try:
         with sigterm_raises():
-            return int(args.func(args) or 0)
+            code = int(args.func(args) or 0)
+        if argv is None:  # the process ends next
+            gc.freeze()
+        return code
     except ExoVsaError as error:
         print(f"exo-vsa: error: {error}", file=sys.stderr)
         return 2

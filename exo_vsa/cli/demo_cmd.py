@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import inspect
 import json
 import os
@@ -37,14 +38,16 @@ def _write_replay(path: Path, log: Any, task: str) -> Any:
     return write_html_replay(path, None, log.viz_mapping(), title=f"exo_vsa {task}")
 
 
-def _prepare_outputs(replay: bool) -> None:
+def _prepare_outputs(replay: bool, joints: int) -> None:
     """What the output workers do while the run is simulated: import and warm up matplotlib
-    (:func:`exo_vsa.report.warm_up`) and, for a replay, meshcat."""
-    from exo_vsa.report import warm_up
+    (:func:`exo_vsa.report.warm_up`), build the figures' frames for ``joints`` actuated joints
+    (:func:`exo_vsa.report.prepare_run_figures`) and, for a replay, import meshcat."""
+    from exo_vsa.report import prepare_run_figures, warm_up
 
     warm_up()
     if replay:
         import exo_vsa.viz.replay  # noqa: F401 - meshcat and its dependencies: 0.3 s
+    prepare_run_figures(joints)
 
 
 def _output_jobs(
@@ -130,10 +133,12 @@ def run(args: argparse.Namespace) -> int:
     with_replay = args.html is not None or args.report is not None
     replay = args.html if args.html is not None else out / "replay.html"
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    exo = load_exoskeleton(anthropometry=patient)
+    joints = len(exo.joint_names)
     # forked now, before the live viewer's threads: the workers import and warm up matplotlib
-    # (and meshcat) on the other core while this process loads the model and simulates
-    with StandbyWorkers(min(2, cores or 1), lambda: _prepare_outputs(with_replay)) as workers:
-        exo = load_exoskeleton(anthropometry=patient)
+    # (and meshcat) on the other core while this process simulates
+    prepare = functools.partial(_prepare_outputs, with_replay, joints)
+    with StandbyWorkers(min(2, cores or 1), prepare) as workers:
         viewer = None
         if args.live:
             from exo_vsa.viz import start_live_viewer
@@ -148,13 +153,15 @@ def run(args: argparse.Namespace) -> int:
 
         def hand_over(log: Any) -> None:  # the figures are drawn while the log is saved
             context = plot_context(exo, task)
-            workers.start(_output_jobs, log, out, replay if with_replay else None, context, args.task)
+            replay_path = replay if with_replay else None
+            workers.start(_output_jobs, log, out, replay_path, context, args.task)
 
         try:
             duration = task.default_duration if args.duration is None else args.duration
             on_tick = None if viewer is None else viewer.on_state
             sim = Simulator(exo, task, settings=settings, duration=duration, on_tick=on_tick)
-            log = run_reporting(sim, duration, out, hand_over)  # a stopped run saves its partial log
+            # a stopped run saves its partial log
+            log = run_reporting(sim, duration, out, hand_over)
         finally:
             if viewer is not None:
                 viewer.close()
