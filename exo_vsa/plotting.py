@@ -34,6 +34,10 @@ from typing import Any, cast
 
 import numpy as np
 
+#: zlib level of the PNG files :func:`save` writes: 1 (of 0-9) encodes a run figure in about
+#: a third of the time of PIL's default 6, for files about 12 % larger; the same pixels.
+PNG_COMPRESSION = 1
+
 #: Points kept per line by :func:`envelope`: two per bucket, about one bucket per pixel of a
 #: 9-inch figure at 110 dpi.
 ENVELOPE_POINTS = 2000
@@ -139,7 +143,7 @@ def save(fig: Any, path: Path, dpi: int = 110, caption_lines: int = 0, tight: bo
     if tight:
         bottom = min(0.3, caption_lines * 0.13 / max(fig.get_size_inches()[1], 1.0))
         fig.tight_layout(rect=(0, bottom, 1, 1))
-    fig.savefig(path, dpi=dpi)
+    fig.savefig(path, dpi=dpi, pil_kwargs={"compress_level": PNG_COMPRESSION})
     pyplot().close(fig)
     return path
 
@@ -422,6 +426,7 @@ def _run_job(job: Callable[[], Any]) -> Any:
 
 __all__ = [
     "ENVELOPE_POINTS",
+    "PNG_COMPRESSION",
     "StandbyWorkers",
     "draw_all",
     "envelope",
