@@ -65,3 +65,105 @@ def test_a_workers_typed_error_is_raised_here_not_hung():
     with pytest.raises(ParameterError, match="fps"):
         plotting.run_jobs([lambda: 1, bad, lambda: 3], workers=2)
     assert plotting.run_jobs([lambda: 1, lambda: 2, lambda: 3], workers=2) == [1, 2, 3]
+
+
+def _three_jobs(first, second):
+    """Module-level job maker for StandbyWorkers (it is pickled to the workers)."""
+    return [lambda: first, lambda: second, lambda: first + second]
+
+
+def _failing_jobs(fps):
+    from exo_vsa.exceptions import ParameterError
+
+    def bad():
+        raise ParameterError("fps", fps, "> 0")
+
+    return [lambda: 1, bad, lambda: 3]
+
+
+def _dying_jobs():
+    import os
+
+    return [lambda: 1, lambda: os._exit(3)]
+
+
+def _prepared():
+    """What a worker prepared before its jobs arrived (module state inherited by its forks)."""
+    return _PREPARED[0]
+
+
+_PREPARED = ["not prepared"]
+
+
+def _prepare():
+    _PREPARED[0] = "prepared"
+
+
+def _prepared_jobs():
+    return [_prepared, _prepared, _prepared]
+
+
+def test_standby_workers_return_results_in_job_order():
+    """Workers forked before their inputs exist return every job's result in job order, see
+    what ``prepare`` did (in the worker, not here), and the same holds with no worker forked."""
+    with plotting.StandbyWorkers(2, _prepare) as workers:
+        workers.start(_three_jobs, 2, 5)
+        assert workers.results() == [2, 5, 7]
+    assert _PREPARED[0] == "not prepared"  # prepared in the worker only
+    with plotting.StandbyWorkers(2, _prepare) as workers:
+        workers.start(_prepared_jobs)
+        assert workers.results() == ["prepared"] * 3
+    with plotting.StandbyWorkers(1) as workers:
+        assert not workers.forked
+        workers.start(_three_jobs, 1, 1)
+        assert workers.results() == [1, 1, 2]
+
+
+def test_standby_workers_raise_a_jobs_typed_error_and_a_dead_worker():
+    """A job's own typed error is raised here (it does not pickle; the job is re-run here); a
+    worker that dies raises BrokenProcessPool instead of hanging."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    import pytest
+
+    from exo_vsa.exceptions import ParameterError
+
+    with plotting.StandbyWorkers(2) as workers:
+        workers.start(_failing_jobs, 0)
+        with pytest.raises(ParameterError, match="fps"):
+            workers.results()
+    with plotting.StandbyWorkers(2) as workers:
+        workers.start(_dying_jobs)
+        with pytest.raises(BrokenProcessPool):
+            workers.results()
+
+
+def test_standby_workers_given_no_jobs_are_stopped_and_reaped():
+    """Leaving the block without jobs (the run failed, say) stops the forked worker, even in
+    the middle of its preparation, and leaves no child process behind."""
+    import os
+    import time
+
+    started = time.monotonic()
+    with plotting.StandbyWorkers(2, lambda: time.sleep(30)) as workers:
+        pid = workers._pid
+        assert pid is not None
+    assert time.monotonic() - started < 20.0  # not the 30 s preparation
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        pass  # gone and reaped
+    else:
+        raise AssertionError(f"worker {pid} still exists")
+
+
+def test_prepared_frames_are_handed_out_once_per_signature():
+    """subplots hands out a frame built ahead when its signature matches, each frame once, and
+    builds a new figure otherwise."""
+    plotting.prepare_frames([((2, 1), {"figsize": (4, 3)})])
+    fig, axes = plotting.subplots(2, 1, figsize=(4, 3))
+    again, _ = plotting.subplots(2, 1, figsize=(4, 3))
+    other, _ = plotting.subplots(1, 1, figsize=(4, 3))
+    assert len(axes) == 2 and again is not fig and len(other.axes) == 1
+    for figure in (fig, again, other):
+        plotting.pyplot().close(figure)

@@ -65,3 +65,27 @@ def test_actuator_figures(runs, tmp_path):
     paths = report.plot_actuator(tmp_path, log, exo)
     assert [p.name for p in paths] == ["torque_speed.png", "torque_bode.png"]
     assert all(p.read_bytes()[:4] == PNG for p in paths)
+
+
+def test_figures_on_prepared_frames_are_the_same_pictures(runs, tmp_path):
+    """Every run figure drawn on the frames built ahead (what exo-vsa demo's workers do) has
+    the same pixels as drawn fresh; the context (picklable) stands in for the exo and task."""
+    import pickle
+
+    from PIL import Image
+
+    exo, logs = runs
+    log, task = logs["assist-reaching"]
+    context = pickle.loads(pickle.dumps(report.plot_context(exo, task)))
+    assert context.stiffness_history is not None and context.tunnel is None
+    fresh, framed = tmp_path / "fresh", tmp_path / "framed"
+    for job in report.plot_jobs(log, fresh, exo, task):
+        job()
+    report.prepare_run_figures(len(log.joint_names))
+    for job in report.plot_jobs(log, framed, context=context):
+        job()
+    names = sorted(p.name for p in fresh.iterdir())
+    assert names == sorted(p.name for p in framed.iterdir()) and len(names) >= 9
+    for name in names:
+        a, b = (np.asarray(Image.open(folder / name)) for folder in (fresh, framed))
+        assert a.shape == b.shape and np.array_equal(a, b), name

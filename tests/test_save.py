@@ -70,3 +70,25 @@ def test_simulate_out_dir_saves_the_partial_log_on_simulation_error(exo, tmp_pat
     with pytest.raises(SimulationError):
         simulate(exo, Free([0.3, 0.4, 0.2, 0.5]), 2.0, settings=settings, out_dir=tmp_path)
     assert not SimLog.load(tmp_path).complete
+
+
+def test_before_save_sees_the_log_before_it_is_saved_and_cannot_lose_it(exo, tmp_path):
+    """The hook gets the completed log before log.npz exists; a hook that raises still leaves
+    the log saved, and its error is raised."""
+    seen = []
+
+    def hook(log):
+        seen.append((len(log), (tmp_path / "a" / "log.npz").exists()))
+
+    log = run_and_save(
+        Simulator(exo, TASKS["transparent"](), duration=0.05), 0.05, tmp_path / "a", hook
+    )
+    assert seen == [(len(log), False)] and SimLog.load(tmp_path / "a").complete
+
+    def broken(log):
+        raise RuntimeError("hook failed")
+
+    sim = Simulator(exo, TASKS["transparent"](), duration=0.05)
+    with pytest.raises(RuntimeError, match="hook failed"):
+        run_and_save(sim, 0.05, tmp_path / "b", broken)
+    assert len(SimLog.load(tmp_path / "b")) == 50
