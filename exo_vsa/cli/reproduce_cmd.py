@@ -7,7 +7,6 @@ import json
 import sys
 from pathlib import Path
 
-from exo_vsa.experiments.reproduce import HEADERS, reproduce_with_table
 from exo_vsa.summary import text_table
 from exo_vsa.units import jsonable
 
@@ -27,6 +26,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the experiments; print the comparison with the paper (or ``--json`` the metrics)."""
+    # imported here: the experiments (and tqdm) cost every other subcommand 25 ms otherwise
+    from exo_vsa.experiments.reproduce import HEADERS, reproduce_with_table
+
     metrics, rows, written = reproduce_with_table(args.out)
     if args.json:
         print(json.dumps(jsonable(metrics), indent=2, allow_nan=False))
