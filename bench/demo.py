@@ -44,6 +44,7 @@ import json, sys, time
 marks = {"start": float(sys.argv[1])}
 import exo_vsa.cli
 marks["imported"] = time.time()
+marks["package"] = exo_vsa.cli.__file__
 from exo_vsa.cli import _guarded
 from exo_vsa.sim.log import SimLog
 def wrap(owner, name, key):
@@ -68,6 +69,7 @@ with open(marks_file, "w") as handle:
 
 def run_once(tree: Path, folder: Path) -> dict[str, float]:
     """One demo run with ``tree`` first on the path: its wall time and phases [s]."""
+    folder.mkdir(parents=True, exist_ok=True)
     marks_file = folder / "marks.json"
     argv = ["demo", "assist-reaching", "--out", str(folder), "--html", str(folder / "replay.html")]
     env = {**os.environ, "PYTHONPATH": str(tree), "MPLBACKEND": "Agg"}
@@ -76,6 +78,7 @@ def run_once(tree: Path, folder: Path) -> dict[str, float]:
     subprocess.run(
         [sys.executable, "-c", CHILD, repr(start), str(marks_file), *argv],
         env=env,
+        cwd=folder,  # not this tree: ``python -c`` puts the working folder first on the path
         check=True,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
@@ -84,6 +87,8 @@ def run_once(tree: Path, folder: Path) -> dict[str, float]:
     cpu_after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (cpu_after.ru_utime - cpu_before.ru_utime) + (cpu_after.ru_stime - cpu_before.ru_stime)
     marks = json.loads(marks_file.read_text())
+    if not Path(marks.pop("package")).is_relative_to(tree):
+        raise RuntimeError(f"the run imported exo_vsa from outside {tree}")
     metrics = json.loads((folder / "metrics.json").read_text())
     loop = metrics["duration_s"] / metrics["real_time_factor"]
     first = metrics["first_tick_s"]

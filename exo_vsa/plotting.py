@@ -34,8 +34,8 @@ from typing import Any, cast
 
 import numpy as np
 
-#: zlib level of the PNG files :func:`save` writes: 1 (of 0-9) encodes a run figure in about
-#: a third of the time of PIL's default 6, for files about 12 % larger; the same pixels.
+#: zlib level of the PNG files :func:`save` writes: 1 (of 0-9) rather than PIL's default 6
+#: (a run's ten figures 1.79 -> 1.62 CPU-s, files about 10 % larger; the same pixels).
 PNG_COMPRESSION = 1
 
 #: Points kept per line by :func:`envelope`: two per bucket, about one bucket per pixel of a
@@ -253,8 +253,6 @@ class StandbyWorkers:
         # do not copy-on-write) every object inherited from here
         gc.freeze()
         pid = os.fork()
-        if pid != 0:
-            gc.unfreeze()
         if pid == 0:  # the first worker: never returns into the caller's code
             code = 1
             try:
@@ -264,6 +262,7 @@ class StandbyWorkers:
                 code = _first_worker(prepare, inbox_reader, [w for _, w in pipes], counter)
             finally:
                 os._exit(code)
+        gc.unfreeze()
         inbox_reader.close()
         for _, writer in pipes:
             writer.close()
@@ -431,7 +430,9 @@ __all__ = [
     "draw_all",
     "envelope",
     "margins",
+    "prepare_frames",
     "pyplot",
     "run_jobs",
     "save",
+    "subplots",
 ]
