@@ -373,6 +373,7 @@ def _first_worker(
     if prepare is not None:
         with contextlib.suppress(Exception):  # the jobs then fail too, and raise in the parent
             prepare()
+    gc.freeze()  # what was imported and prepared lives to the end: the jobs' collections skip it
     try:
         make_jobs, args = pickle.loads(inbox.recv_bytes())
     except EOFError:  # the parent closed without jobs
