@@ -10,11 +10,14 @@ import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from exo_vsa.exceptions import ParameterError
 from exo_vsa.summary import COMMON, clinical_rows, text_table
 from exo_vsa.units import jsonable
+
+if TYPE_CHECKING:
+    from exo_vsa.report import PlotContext
 
 
 def task_list() -> str:
@@ -51,7 +54,7 @@ def _prepare_outputs(replay: bool, joints: int) -> None:
 
 
 def _output_jobs(
-    log: Any, out: Path, replay: Path | None, context: Any, task: str
+    log: Any, out: Path, replay: Path | None, context: PlotContext, task: str
 ) -> list[Callable[[], Any]]:
     """The run's outputs as jobs, the costliest first: the replay (when ``replay`` is a path)
     then the figures (:func:`exo_vsa.report.plot_jobs` with ``context``)."""
