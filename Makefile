@@ -55,6 +55,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/features.py
 	$(BIN)/python bench/viz.py
 	$(BIN)/python bench/memory.py
+	$(BIN)/python bench/demo.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache .mypy_cache .ruff_cache
