@@ -620,4 +620,4 @@ def test_a_ctrl_c_osqp_caught_is_raised_again(exo):
     outcome = np.zeros(1, dtype=SOLVE_RESULT)[0]
     outcome["stage"], outcome["status"] = 2, INTERRUPTED
     with pytest.raises(KeyboardInterrupt):
-        allocator.solver.solved(allocator.solver._engine, outcome)
+        allocator.solver.solved(allocator.solver._engine, outcome.tolist())

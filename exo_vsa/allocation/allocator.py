@@ -555,8 +555,9 @@ class ImpedanceAllocator:
             out_array,
             result,
         )
-        outcome = result[0]
-        own_time = setup_time + float(outcome["update_time"]) + float(outcome["solve_time"])
+        outcome = result[0].tolist()  # SOLVE_RESULT's fields, in order, as Python values
+        _, _, _, _, _, update_time, solve_time, accepted, objective, conditioned = outcome
+        own_time = setup_time + update_time + solve_time
         solution = self.solver.solved(engine, outcome)
         if solution.status == "maximum iterations reached":  # refreshed, then recorded anew
             solution = self.solver.refresh(*self._vectors)
@@ -565,13 +566,7 @@ class ImpedanceAllocator:
             return self._command(jacobian, solution, start, own_time)
         self.solution = solution
         return self._allocation(
-            out_array,
-            bool(outcome["accepted"]),
-            float(outcome["objective"]),
-            bool(outcome["conditioned"]),
-            solution,
-            start,
-            own_time,
+            out_array, accepted == 1, objective, conditioned == 1, solution, start, own_time
         )
 
     def _command(

@@ -116,6 +116,7 @@ class OSQPSolver:
         self._binding: osqp.OSQP | None = None  # the binding's OSQP object, if used
         self._engine: Any = None  # the binding's extension solver, or an osqp_capi.Engine
         self._checked: Any = None  # the engine compiled code was last cleared to drive
+        self._compiled = compiled_calls()  # fixed for the process (the JIT, the library)
         self._zeros = (np.zeros(self.variables), np.zeros(self.constraints))
         self.cold = True
         self.refreshes = 0
@@ -129,7 +130,7 @@ class OSQPSolver:
     def compiles(self) -> bool:
         """Whether the solves may run compiled (:func:`exo_vsa.allocation.kernel.solve`): the
         C API with the JIT on (:func:`~exo_vsa.allocation.osqp_capi.compiled_calls`)."""
-        return self.c_api and compiled_calls()
+        return self.c_api and self._compiled
 
     def discard_warm_start(self) -> None:
         """Start the next solve from zero (after a failure or a reset)."""
@@ -182,18 +183,18 @@ class OSQPSolver:
         buffers, the same objects every solve) have been checked against it; else None (not
         set up, the binding, or ``NUMBA_DISABLE_JIT``)."""
         engine = self._engine
-        if engine is None or not isinstance(engine, Engine) or not compiled_calls():
+        if engine is None or not self._compiled or not isinstance(engine, Engine):
             return None
         if self._checked is not engine:
             engine.check_buffers(*vectors)
             self._checked = engine
         return engine
 
-    def solved(self, engine: Any, outcome: np.void) -> Solution:
+    def solved(self, engine: Any, outcome: tuple[Any, ...]) -> Solution:
         """The :class:`Solution` of a compiled solve on ``engine`` from its
-        :data:`~exo_vsa.allocation.records.SOLVE_RESULT` record ``outcome``, with the
-        adapter's statuses (a Ctrl-C OSQP caught is raised again as SIGINT)."""
-        code, stage, status = int(outcome["code"]), int(outcome["stage"]), int(outcome["status"])
+        :data:`~exo_vsa.allocation.records.SOLVE_RESULT` record as a tuple (``tolist()``),
+        with the adapter's statuses (a Ctrl-C OSQP caught is raised again as SIGINT)."""
+        code, stage, status, iterations, objective, update_time, solve_time = outcome[:7]
         if stage == 2 and status == INTERRUPTED:
             signal.raise_signal(signal.SIGINT)
         if code == SIZE_MISMATCH:
@@ -206,11 +207,11 @@ class OSQPSolver:
             engine.info.status.decode(),
             found,
             engine.x.copy(),
-            int(outcome["iterations"]),
-            float(outcome["osqp_objective"]),
+            iterations,
+            objective,
             0.0,
-            float(outcome["update_time"]),
-            float(outcome["solve_time"]),
+            update_time,
+            solve_time,
         )
 
     def _solve_once(
