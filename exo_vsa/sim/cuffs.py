@@ -193,9 +193,10 @@ def cuff_wrenches(params, pose, jacobian, v, tau, wrench) -> None:  # noqa: ANN0
 
     Args:
         params: :meth:`CuffParams.pack` (6,).
-        pose: Frame placements in the world (2 n_cuffs, 4, 4), homogeneous [m]: exoskeleton
-            cuffs, then skin patches.
-        jacobian: Frame Jacobians (2 n_cuffs, 6, nv), ``LOCAL_WORLD_ALIGNED``, same order.
+        pose: Frame placements in the world, homogeneous [m] (4, 4) each, 2 n_cuffs of them (a
+            tuple or an array): exoskeleton cuffs, then skin patches, as Pinocchio returns
+            them.
+        jacobian: Frame Jacobians (6, nv) each, ``LOCAL_WORLD_ALIGNED``, same order.
         v: Generalised velocity (nv,) [rad/s].
         tau: Joint torques (nv,) [N·m]; overwritten with the cuffs' share.
         wrench: (n_cuffs, 6): the force [N] and moment [N·m] on the arm, world frame (written).
@@ -217,25 +218,26 @@ def cuff_wrenches(params, pose, jacobian, v, tau, wrench) -> None:  # noqa: ANN0
     moment = np.empty(3)
     relative = np.empty((3, 3))
     for c in range(n_cuffs):
-        e, a = c, n_cuffs + c
+        pe, pa = pose[c], pose[n_cuffs + c]
+        je, ja = jacobian[c], jacobian[n_cuffs + c]
         for i in range(6):
             value = 0.0
             for r in range(nv):
-                value += (jacobian[e, i, r] - jacobian[a, i, r]) * v[r]
+                value += (je[i, r] - ja[i, r]) * v[r]
             twist[i] = value  # cuff's twist relative to the patch (world axes)
         for i in range(3):
-            wrench[c, i] = k_t * (pose[e, i, 3] - pose[a, i, 3]) + c_t * twist[i]
+            wrench[c, i] = k_t * (pe[i, 3] - pa[i, 3]) + c_t * twist[i]
         for i in range(3):  # R_a^T R_e
             for j in range(3):
                 value = 0.0
                 for m in range(3):
-                    value += pose[a, m, i] * pose[e, m, j]
+                    value += pa[m, i] * pe[m, j]
                 relative[i, j] = value
         phi = _log3(relative)
         for i in range(3):  # relative angular velocity in the patch frame
             value = 0.0
             for m in range(3):
-                value += pose[a, m, i] * twist[3 + m]
+                value += pa[m, i] * twist[3 + m]
             local[i] = value
         moment[0] = k_tilt * phi[0] + c_tilt * local[0]
         moment[1] = k_tilt * phi[1] + c_tilt * local[1]
@@ -243,12 +245,12 @@ def cuff_wrenches(params, pose, jacobian, v, tau, wrench) -> None:  # noqa: ANN0
         for i in range(3):  # back to world axes
             value = 0.0
             for m in range(3):
-                value += pose[a, i, m] * moment[m]
+                value += pa[i, m] * moment[m]
             wrench[c, 3 + i] = value
         for r in range(nv):
             value = 0.0
             for i in range(6):
-                value += (jacobian[a, i, r] - jacobian[e, i, r]) * wrench[c, i]
+                value += (ja[i, r] - je[i, r]) * wrench[c, i]
             tau[r] += value
 
 
@@ -267,6 +269,10 @@ def joint_stiffness(jacobians, columns, translational: float, rotational: float,
                     gain = translational if k < 3 else rotational
                     total += gain * jacobians[c, k, columns[i]] * jacobians[c, k, columns[j]]
             out[i, j] = total
+
+
+_joint_jacobians, _placement = pin.computeJointJacobians, pin.updateFramePlacement
+_frame_jacobian, _WORLD_ALIGNED = pin.getFrameJacobian, pin.LOCAL_WORLD_ALIGNED
 
 
 class CuffBank:
@@ -293,21 +299,19 @@ class CuffBank:
         self.model, self.data = model, model.createData()
         self.frames = (*exo_frames, *arm_frames)
         self.params = params.pack()
-        n_frames = len(self.frames)
-        self.pose = np.zeros((n_frames, 4, 4))
-        self.jacobian = np.zeros((n_frames, 6, model.nv))
         self.tau = np.zeros(model.nv)
         self.wrench = np.zeros((len(exo_frames), 6))
 
     def evaluate(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """The cuffs' joint torques at ``(q, v)`` [N·m] (:attr:`tau`, also :attr:`wrench`)."""
-        model, data, pose = self.model, self.data, self.pose
-        pin.computeJointJacobians(model, data, q)  # (forward kinematics included)
-        for f, frame in enumerate(self.frames):
-            # one frame's placement, one conversion: data.oMf element access costs ~8 us each
-            pose[f] = pin.updateFramePlacement(model, data, frame).homogeneous
-            self.jacobian[f] = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
-        cuff_wrenches(self.params, pose, self.jacobian, v, self.tau, self.wrench)
+        """The cuffs' joint torques at ``(q, v)`` [N·m] (:attr:`tau`, also :attr:`wrench`).
+        Pinocchio's placements and Jacobians go to the kernel as it returns them (tuples of
+        arrays: no copies into a stacked buffer, 1.6 us a tick)."""
+        model, data, frames = self.model, self.data, self.frames
+        _joint_jacobians(model, data, q)  # (forward kinematics included)
+        # one frame's placement, one conversion: data.oMf element access costs ~8 us each
+        pose = tuple([_placement(model, data, frame).homogeneous for frame in frames])
+        jacobian = tuple([_frame_jacobian(model, data, frame, _WORLD_ALIGNED) for frame in frames])
+        cuff_wrenches(self.params, pose, jacobian, v, self.tau, self.wrench)
         return self.tau
 
     def energy(self, q: np.ndarray, params: CuffParams) -> float:
