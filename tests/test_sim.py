@@ -478,3 +478,31 @@ def test_settings_refuse_the_rigid_end_and_accept_numpy_scalars(exo):
     with pytest.raises(ParameterError, match="initial_pivot"):
         Simulator(exo, Hold(300.0), settings=SimSettings(initial_pivot=0.06), duration=0.1)
     assert SimSettings(dt=np.float32(1e-3), control_period=np.float64(1e-3)).dt == np.float32(1e-3)
+
+
+@pytest.mark.parametrize("pause", [True, False])
+def test_run_pauses_the_garbage_collector_and_restores_it(exo, pause):
+    """``SimSettings.pause_gc``: the cyclic collector is off during ``run()`` (on when False)
+    and as it was afterwards, also when the run raises."""
+    import gc
+
+    seen = []
+    settings = SimSettings(progress=False, pause_gc=pause, cuffs=False)
+    sim = Simulator(
+        exo,
+        Hold(),
+        settings=settings,
+        duration=0.02,
+        on_tick=lambda t, q, extras: seen.append(gc.isenabled()),
+    )
+    assert gc.isenabled()
+    sim.run()
+    assert gc.isenabled() and seen and all(on is (not pause) for on in seen)
+
+    def explode(t, q, extras):
+        raise SimulationError("stop here")
+
+    failing = Simulator(exo, Hold(), settings=settings, duration=0.02, on_tick=explode)
+    with pytest.raises(SimulationError):
+        failing.run()
+    assert gc.isenabled()

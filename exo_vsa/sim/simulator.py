@@ -60,6 +60,7 @@ tachometer or a well-filtered encoder difference); documented simplification.
 
 from __future__ import annotations
 
+import gc
 import math
 import sys
 import time
@@ -128,6 +129,11 @@ class SimSettings:
             200: 44 times the actuator's nominal output speed (4.5 rad/s), unreachable by the
             physical system.
         progress: Show a progress bar; None = only when stderr is a terminal.
+        pause_gc: Pause Python's cyclic garbage collector during :meth:`Simulator.run` (and
+            restore it after): the loop makes no reference cycles (5-15 objects collected in a
+            10 s run), and the collector's passes over the process's objects cost 5-10 % of
+            the mean tick and most of its p99 (measured, 10 s assist-reaching). Reference
+            counting still frees everything else. Default True.
         velocity_cutoff: Cut-off of the first-order filter on the output encoders' difference
             that the rendered damping reads [Hz]. Default 40 Hz: the 14-bit encoder's 0.38 rad/s
             steps at 1 kHz are smoothed to about 0.1 rad/s while the lag (4 ms) stays a small
@@ -160,6 +166,7 @@ class SimSettings:
     realtime: bool = False
     max_speed: float = 200.0
     progress: bool | None = None
+    pause_gc: bool = True
     velocity_cutoff: float = 40.0
     measured_pivots: bool = True
     rendered_damping: bool = True
@@ -742,6 +749,9 @@ class Simulator:
             show = sys.stderr.isatty()
         bar = _progress(ticks, show, self.task.name)
         pace = self.settings.realtime
+        paused = self.settings.pause_gc and gc.isenabled()
+        if paused:
+            gc.disable()
         wall = started = time.perf_counter()
         t0 = self.t
         try:
@@ -757,6 +767,8 @@ class Simulator:
             error.log = self.log(time.perf_counter() - wall, str(error))  # type: ignore[attr-defined]
             raise
         finally:
+            if paused:
+                gc.enable()
             if bar is not None:
                 bar.close()
         return self.log(time.perf_counter() - wall)
