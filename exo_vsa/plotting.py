@@ -16,6 +16,7 @@ Plots are drawn cheaply (issue 19: a run's default figures took 5.7 s of a 12 s 
 from __future__ import annotations
 
 import contextlib
+import functools
 import gc
 import multiprocessing
 import os
@@ -33,6 +34,8 @@ from types import TracebackType
 from typing import Any, cast
 
 import numpy as np
+
+from exo_vsa.files import replace_atomically
 
 #: zlib level of the PNG files :func:`save` writes: 1 (of 0-9) rather than PIL's default 6
 #: (a run's ten figures 1.79 -> 1.62 CPU-s, files about 10 % larger; the same pixels).
@@ -143,9 +146,17 @@ def save(fig: Any, path: Path, dpi: int = 110, caption_lines: int = 0, tight: bo
     if tight:
         bottom = min(0.3, caption_lines * 0.13 / max(fig.get_size_inches()[1], 1.0))
         fig.tight_layout(rect=(0, bottom, 1, 1))
-    fig.savefig(path, dpi=dpi, pil_kwargs={"compress_level": PNG_COMPRESSION})
-    pyplot().close(fig)
-    return path
+    try:  # a stopped worker leaves no half-written picture (exo_vsa.files)
+        replace_atomically(
+            Path(path),
+            lambda handle: fig.savefig(
+                handle, dpi=dpi, format="png", pil_kwargs={"compress_level": PNG_COMPRESSION}
+            ),
+            durable=False,
+        )
+    finally:
+        pyplot().close(fig)
+    return Path(path)
 
 
 #: The jobs of the current :func:`run_jobs` call (read by the forked workers).
@@ -218,8 +229,10 @@ class StandbyWorkers:
 
     Failures: a job that raises in a worker is run once more here, so that its own (typed)
     error is raised in this process (as :func:`run_jobs`); a worker that dies raises
-    ``concurrent.futures.process.BrokenProcessPool``. Leaving the block stops workers that
-    were given no jobs (or whose results were not collected).
+    ``concurrent.futures.process.BrokenProcessPool``. Leaving the block stops every worker
+    (they are a process group of their own; the first reaps the others) that was given no jobs
+    or whose results were not collected. Pictures are written atomically (:func:`save`), so a
+    stopped worker leaves none half-written. If ``os.fork`` fails, nothing is forked.
 
     Args:
         workers: Worker processes (1: none forked, the jobs run here).
@@ -250,19 +263,32 @@ class StandbyWorkers:
         inbox_reader, inbox = context.Pipe(duplex=False)
         pipes = [context.Pipe(duplex=False) for _ in range(self.workers)]
         # the Python docs' advice for forked workers: the workers' collections then skip (and
-        # do not copy-on-write) every object inherited from here
-        gc.freeze()
-        pid = os.fork()
+        # do not copy-on-write) every object inherited from here (only if the caller froze
+        # nothing itself: unfreezing is all or nothing)
+        freeze = gc.get_freeze_count() == 0
+        if freeze:
+            gc.freeze()
+        try:
+            pid = os.fork()
+        except OSError:  # no fork (limits): the jobs will run here, in turn
+            for connection in (inbox_reader, inbox, *(end for pipe in pipes for end in pipe)):
+                connection.close()
+            return
+        finally:
+            if freeze:
+                gc.unfreeze()
         if pid == 0:  # the first worker: never returns into the caller's code
             code = 1
             try:
+                os.setpgid(0, 0)  # its own process group: close() stops every worker at once
                 inbox.close()
                 for reader, _ in pipes:
                     reader.close()
                 code = _first_worker(prepare, inbox_reader, [w for _, w in pipes], counter)
             finally:
                 os._exit(code)
-        gc.unfreeze()
+        with contextlib.suppress(OSError):  # (the child sets it too: whichever runs first)
+            os.setpgid(pid, pid)
         inbox_reader.close()
         for _, writer in pipes:
             writer.close()
@@ -332,7 +358,9 @@ class StandbyWorkers:
         collected, is terminated) and reap the first one."""
         pid, self._pid = self._pid, None
         if pid is not None and not self._collected:
-            os.kill(pid, signal.SIGTERM)  # before the join: a blocked send then fails
+            # every worker (their own process group), before the join: a blocked send fails
+            with contextlib.suppress(ProcessLookupError, PermissionError):
+                os.killpg(pid, signal.SIGTERM)
         if self._sender is not None:
             self._sender.join()
             self._sender = None
@@ -367,9 +395,12 @@ def _first_worker(
     outboxes: list[Connection],
     counter: Any,
 ) -> int:
-    """The first worker: prepare, wait for the jobs, fork the others, take jobs; exit code."""
+    """The first worker: prepare, wait for the jobs, fork the others, take jobs; exit code.
+    On SIGTERM (:meth:`StandbyWorkers.close`) it stops and reaps the workers it forked, then
+    exits."""
+    children: list[int] = []
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is for the parent, which stops us
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, functools.partial(_stop_workers, children))
     if prepare is not None:
         with contextlib.suppress(Exception):  # the jobs then fail too, and raise in the parent
             prepare()
@@ -379,12 +410,12 @@ def _first_worker(
     except EOFError:  # the parent closed without jobs
         return 0
     jobs = make_jobs(*args)
-    children = []
     for outbox in outboxes[1:]:
         pid = os.fork()
         if pid == 0:
             code = 1
             try:
+                signal.signal(signal.SIGTERM, _exit_on_signal)
                 for other in outboxes:
                     if other is not outbox:
                         other.close()
@@ -397,6 +428,23 @@ def _first_worker(
     for pid in children:
         os.waitpid(pid, 0)
     return code
+
+
+def _stop_workers(children: list[int], signum: int, frame: Any) -> None:
+    """The first worker's SIGTERM handler: stop and reap the workers it forked, then exit (by
+    ``SystemExit``, so that a file being written removes its temporary, :mod:`exo_vsa.files`)."""
+    for pid in children:
+        with contextlib.suppress(OSError):
+            os.kill(pid, signal.SIGTERM)
+    for pid in children:
+        with contextlib.suppress(OSError):
+            os.waitpid(pid, 0)
+    _exit_on_signal(signum, frame)
+
+
+def _exit_on_signal(signum: int, frame: Any) -> None:
+    """A worker's SIGTERM handler: exit by ``SystemExit`` (``finally`` blocks run)."""
+    raise SystemExit(128 + signum)
 
 
 def _take_jobs(jobs: Sequence[Callable[[], Any]], counter: Any, outbox: Connection) -> int:
@@ -420,6 +468,8 @@ def _take_jobs(jobs: Sequence[Callable[[], Any]], counter: Any, outbox: Connecti
 def _run_job(job: Callable[[], Any]) -> Any:
     try:
         return job()
+    except SystemExit:  # the worker is being stopped (:func:`_exit_on_signal`)
+        raise
     except BaseException as error:  # noqa: BLE001 - reported to the parent, which raises
         return _Failed(error)
 

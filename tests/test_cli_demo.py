@@ -1,10 +1,12 @@
 """Tests of ``exo-vsa demo``: outputs written, task list, bad input refused."""
 
 import json
+import os
 
 import pytest
 
 from exo_vsa.cli import main
+from exo_vsa.cli.demo_cmd import _output_jobs as demo_cmd_output_jobs
 from exo_vsa.tasks import TASKS
 
 CONTRACT_IDS = {"passive-rom", "assist-reaching", "haptic-tunnel", "resistive", "transparent"}
@@ -111,3 +113,52 @@ def test_demo_report_writes_one_page_and_keeps_outputs_in_one_folder(tmp_path, c
         assert (tmp_path / name).is_file() and f"<b>{name}</b>" in page
     assert "interaction torque rms" in page and "N·m" in page
     assert "wrote" in capsys.readouterr().err
+
+
+def test_a_long_run_hands_its_saved_log_to_the_workers(tmp_path, monkeypatch):
+    """Beyond ``HANDOVER_LIMIT`` the workers read the saved log.npz (not a pickled copy):
+    the same outputs, and no temporary file is left beside them."""
+    from exo_vsa.cli import demo_cmd
+
+    monkeypatch.setattr(demo_cmd, "HANDOVER_LIMIT", 0.1)
+    html = tmp_path / "replay.html"
+    code = main(
+        [
+            "demo",
+            "assist-reaching",
+            "--duration",
+            "0.3",
+            "--out",
+            str(tmp_path),
+            "--html",
+            str(html),
+        ]
+    )
+    assert code == 0
+    for name in ("joints", "stiffness", "torques", "interaction", "allocator", "hand"):
+        assert (tmp_path / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
+    assert html.read_text().count("<script") >= 1
+    assert not list(tmp_path.glob(".*.tmp"))
+
+
+_TEST_PROCESS = os.getpid()
+
+
+def _die(*args):
+    """Stands in for the demo's job builder: in a worker it exits as if killed (this process,
+    which builds the jobs too to re-run a failed one, gets the real ones)."""
+    if os.getpid() != _TEST_PROCESS:
+        os._exit(9)
+    return demo_cmd_output_jobs(*args)
+
+
+def test_a_dead_output_worker_is_a_typed_error(tmp_path, monkeypatch, capsys):
+    """An output worker that dies ends the demo with the typed OutputError (exit code 2, the
+    log saved), not a traceback."""
+    from exo_vsa.cli import demo_cmd
+
+    monkeypatch.setattr(demo_cmd, "_output_jobs", _die)
+    code = main(["demo", "assist-reaching", "--duration", "0.2", "--out", str(tmp_path)])
+    assert code == 2
+    assert "plots and replay were not all written" in capsys.readouterr().err
+    assert (tmp_path / "log.npz").exists() and (tmp_path / "metrics.json").exists()

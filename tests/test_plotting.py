@@ -157,6 +157,49 @@ def test_standby_workers_given_no_jobs_are_stopped_and_reaped():
         raise AssertionError(f"worker {pid} still exists")
 
 
+def _slow_job(folder):
+    """Sleeps, then writes a file named after its process and returns its pid."""
+    import os
+    import time
+
+    time.sleep(2.0)
+    (folder / f"wrote-{os.getpid()}").write_text("late")
+    return os.getpid()
+
+
+def _slow_jobs(folder):
+    import functools
+
+    return [functools.partial(_slow_job, folder) for _ in range(3)]
+
+
+def test_standby_workers_stopped_mid_job_all_stop(tmp_path):
+    """Leaving the block while both workers are busy (a Ctrl-C, say) stops both at once (their
+    own process group; the first reaps the second): no job writes anything afterwards, no
+    worker outlives the block."""
+    import os
+    import time
+
+    pids = []
+    try:
+        with plotting.StandbyWorkers(2) as workers:
+            pids.append(workers._pid)
+            workers.start(_slow_jobs, tmp_path)
+            time.sleep(1.0)  # both workers inside a job
+            raise KeyboardInterrupt
+    except KeyboardInterrupt:
+        pass
+    time.sleep(2.5)  # past the jobs' own end
+    assert not list(tmp_path.glob("wrote-*"))
+    group = pids[0]
+    try:
+        os.killpg(group, 0)
+    except ProcessLookupError:
+        pass  # no process left in the workers' group
+    else:
+        raise AssertionError(f"a worker of group {group} still exists")
+
+
 def test_prepared_frames_are_handed_out_once_per_signature():
     """subplots hands out a frame built ahead when its signature matches, each frame once, and
     builds a new figure otherwise."""

@@ -68,7 +68,10 @@ def run_reporting(
         saved = getattr(error, "saved_to", None)
         log = getattr(error, "log", None)
         reason = stop_reason(error)
-        if saved is not None and log is not None:
+        if getattr(error, "completed", False):  # the run ended; its hand-over or save did not
+            where = f"its log is in {Path(saved) / LOG_FILE}" if saved else "its log was not saved"
+            print(f"exo-vsa: the run completed, then {reason}; {where}", file=sys.stderr)
+        elif saved is not None and log is not None:
             end = float(log.t[-1]) if len(log) else 0.0
             print(
                 f"exo-vsa: run stopped at t = {end:.3f} s ({reason}); the partial log, marked "

@@ -9,10 +9,11 @@ import json
 import os
 import sys
 from collections.abc import Callable
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from exo_vsa.exceptions import ParameterError
+from exo_vsa.exceptions import OutputError, ParameterError
 from exo_vsa.summary import COMMON, clinical_rows, text_table
 from exo_vsa.units import jsonable
 
@@ -64,6 +65,21 @@ def _output_jobs(
     if replay is not None:
         jobs.append(lambda: _write_replay(replay, log, task))
     return jobs + list(plot_jobs(log, out, context=context))
+
+
+#: Runs longer than this [s] hand their log to the output workers as the saved file, after
+#: the save, instead of pickled before it (about 1.3 MB per simulated second would be held
+#: twice in memory).
+HANDOVER_LIMIT = 60.0
+
+
+def _saved_output_jobs(
+    out: Path, replay: Path | None, context: PlotContext, task: str
+) -> list[Callable[[], Any]]:
+    """:func:`_output_jobs` of the log saved in ``out`` (read in the worker)."""
+    from exo_vsa.sim.log import LOG_FILE, SimLog
+
+    return _output_jobs(SimLog.load(out / LOG_FILE), out, replay, context, task)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -154,23 +170,32 @@ def run(args: argparse.Namespace) -> int:
         if cold:
             print("compiling exo_vsa's kernels (once: they are cached)...", file=sys.stderr)
 
-        def hand_over(log: Any) -> None:  # the figures are drawn while the log is saved
-            context = plot_context(exo, task)
-            replay_path = replay if with_replay else None
-            workers.start(_output_jobs, log, out, replay_path, context, args.task)
+        replay_path = replay if with_replay else None
 
+        def hand_over(log: Any) -> None:  # the figures are drawn while the log is saved
+            workers.start(_output_jobs, log, out, replay_path, plot_context(exo, task), args.task)
+
+        duration = task.default_duration if args.duration is None else args.duration
+        early = duration <= HANDOVER_LIMIT  # a longer log goes to the workers as its file
         try:
-            duration = task.default_duration if args.duration is None else args.duration
             on_tick = None if viewer is None else viewer.on_state
             sim = Simulator(exo, task, settings=settings, duration=duration, on_tick=on_tick)
             # a stopped run saves its partial log
-            log = run_reporting(sim, duration, out, hand_over)
+            log = run_reporting(sim, duration, out, hand_over if early else None)
         finally:
             if viewer is not None:
                 viewer.close()
+        if not early:
+            context = plot_context(exo, task)
+            workers.start(_saved_output_jobs, out, replay_path, context, args.task)
         if cold:
             print(f"compiled the kernels in {log.metrics['first_tick_s']:.1f} s", file=sys.stderr)
-        results = workers.results()
+        try:
+            results = workers.results()
+        except (BrokenProcessPool, RuntimeError) as error:  # a worker died, or a job failed
+            raise OutputError(  # there only: the log and metrics.json were saved
+                out, f"the plots and replay were not all written ({error}); the log was"
+            ) from error
     info = results.pop(0) if with_replay else None
     plots = [path for paths in results for path in paths]
     if args.json:

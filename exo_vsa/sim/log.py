@@ -51,11 +51,9 @@ from __future__ import annotations
 import contextlib
 import json
 import math
-import os
 import uuid
 import zipfile
 import zlib
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, BinaryIO
@@ -64,6 +62,7 @@ import numpy as np
 
 from exo_vsa._signals import deferred_signals
 from exo_vsa.exceptions import LogError, OutputError
+from exo_vsa.files import TMP_SUFFIX, replace_atomically
 from exo_vsa.units import jsonable
 
 #: File names inside an output directory.
@@ -127,7 +126,7 @@ FIXED_WIDTH: dict[str, tuple[int, ...]] = {
 }
 #: dtype kinds accepted for arrays (bool, signed, unsigned, float) and for metadata (text).
 NUMERIC_KINDS, TEXT_KINDS = "biuf", "U"
-_TMP_SUFFIX = ".tmp"
+_TMP_SUFFIX = TMP_SUFFIX
 
 
 #: zlib level of ``log.npz``: level 1 compresses a reaching log as well as numpy's default
@@ -235,8 +234,8 @@ class SimLog:
         )
         with deferred_signals():
             _remove_stale_temporaries(out)
-            _replace_atomically(log_path, lambda f: write_npz(f, contents), save_id)
-            _replace_atomically(metrics_path, lambda f: f.write(metrics_text.encode()), save_id)
+            replace_atomically(log_path, lambda f: write_npz(f, contents), save_id)
+            replace_atomically(metrics_path, lambda f: f.write(metrics_text.encode()), save_id)
         return log_path, metrics_path
 
     @classmethod
@@ -304,39 +303,6 @@ def ensure_writable(directory: str | Path) -> Path:
     except OSError as error:
         raise OutputError(out, f"is not writable ({error.strerror or error})") from None
     return out
-
-
-def _replace_atomically(target: Path, write: Callable[[BinaryIO], object], save_id: str) -> None:
-    """Write a temporary next to ``target`` with ``write``, fsync it, rename it over ``target``.
-
-    The data streams to the temporary file (a long log is never held twice in memory).
-    """
-    temporary = target.with_name(f".{target.name}.{save_id}{_TMP_SUFFIX}")
-    try:
-        with open(temporary, "wb") as handle:
-            write(handle)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(temporary, target)
-        _fsync_folder(target.parent)
-    except OSError as error:
-        with contextlib.suppress(OSError):
-            temporary.unlink()
-        raise OutputError(target.parent, f"writing {target.name} failed ({error})") from None
-
-
-def _fsync_folder(folder: Path) -> None:
-    """Make a rename inside ``folder`` durable (POSIX; a no-op where folders cannot be opened)."""
-    try:
-        descriptor = os.open(folder, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(descriptor)
-    except OSError:
-        pass
-    finally:
-        os.close(descriptor)
 
 
 def _remove_stale_temporaries(folder: Path) -> None:

@@ -80,6 +80,9 @@ def run_and_save(
         SimulationError: The run diverged; its partial log was saved (``error.saved_to``).
         BaseException: Whatever else stopped the run (``KeyboardInterrupt``...), after the ticks
             done so far were saved; ``error.log`` and ``error.saved_to`` (None if nothing was).
+            An error after a completed run (in ``before_save`` or the save) carries
+            ``error.completed = True``, the whole log and ``saved_to`` (None if the save
+            failed).
     """
     out = ensure_writable(out_dir) if out_dir is not None else None
     started = time.perf_counter()
@@ -95,10 +98,16 @@ def run_and_save(
         error.log = partial  # type: ignore[attr-defined]
         error.saved_to = save_partial(partial, out, reason) if out else None  # type: ignore[attr-defined]
         raise
+    saved = None
     try:
-        if before_save is not None:
-            before_save(log)
-    finally:  # the log is saved even if the hook fails
-        if out is not None:
-            log.save(out)
+        try:
+            if before_save is not None:
+                before_save(log)
+        finally:  # the log is saved even if the hook fails
+            if out is not None:
+                log.save(out)
+                saved = out
+    except BaseException as error:  # after a completed run: say so, and where its log is
+        error.log, error.saved_to, error.completed = log, saved, True  # type: ignore[attr-defined]
+        raise
     return log

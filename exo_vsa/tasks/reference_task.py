@@ -79,8 +79,11 @@ def stroke_end(exo: Any, start: np.ndarray, offset: float) -> np.ndarray:
 def _largest_change(new: Any, old: Any) -> float:
     """``max |new - old|`` of two short vectors, as Python floats (cheaper than numpy's
     reductions on four entries); NaN if either holds one, as ``np.max`` gives."""
+    new, old = np.asarray(new, float), np.asarray(old, float)
+    if new.ndim != 1 or new.shape != old.shape:  # broadcasting, as numpy does it
+        return float(np.max(np.abs(new - old)))
     largest = 0.0
-    for a, b in zip(np.asarray(new, float).tolist(), np.asarray(old, float).tolist(), strict=True):
+    for a, b in zip(new.tolist(), old.tolist(), strict=True):
         change = abs(a - b)
         if change != change:
             return change

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from exo_vsa.exceptions import ParameterError
+from exo_vsa.files import replace_atomically
 from exo_vsa.viz import _meshcat
 from exo_vsa.viz import body as body_geometry
 from exo_vsa.viz import overlays as ov
@@ -228,7 +229,8 @@ def write_html_replay(
         }
     if not autoplay:
         page["script"] = page.get("script", "") + _HOLD_FIRST_FRAME
-    out.write_text(_meshcat.static_html(window.commands, title=title, **page), encoding="utf-8")
+    html = _meshcat.static_html(window.commands, title=title, **page).encode("utf-8")
+    replace_atomically(out, lambda handle: handle.write(html), durable=False)  # never half a page
     return ReplayInfo(
         path=out,
         frames=len(index),
