@@ -12,6 +12,13 @@ from exo_vsa.tasks import TASKS
 CONTRACT_IDS = {"passive-rom", "assist-reaching", "haptic-tunnel", "resistive", "transparent"}
 
 
+def _assert_plots_and_replay(folder, html):
+    """The run's six main plots are PNG files in ``folder`` and ``html`` holds a replay."""
+    for name in ("joints", "stiffness", "torques", "interaction", "allocator", "hand"):
+        assert (folder / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
+    assert html.read_text().count("<script") >= 1
+
+
 def test_list_shows_the_contract_ids(capsys):
     """--list prints every task id of the contract."""
     assert main(["demo", "--list"]) == 0
@@ -46,9 +53,7 @@ def test_demo_writes_log_metrics_plots_and_replay(tmp_path, capsys):
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["task"] == "assist-reaching" and metrics["duration_s"] == pytest.approx(0.5)
     assert (tmp_path / "log.npz").stat().st_size > 1000
-    for name in ("joints", "stiffness", "torques", "interaction", "allocator", "hand"):
-        assert (tmp_path / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
-    assert html.read_text().count("<script") >= 1
+    _assert_plots_and_replay(tmp_path, html)
     captured = capsys.readouterr()
     assert "wrote" in captured.err and "wrote" not in captured.out  # progress on stderr
 
@@ -135,9 +140,7 @@ def test_a_long_run_hands_its_saved_log_to_the_workers(tmp_path, monkeypatch):
         ]
     )
     assert code == 0
-    for name in ("joints", "stiffness", "torques", "interaction", "allocator", "hand"):
-        assert (tmp_path / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
-    assert html.read_text().count("<script") >= 1
+    _assert_plots_and_replay(tmp_path, html)
     assert not list(tmp_path.glob(".*.tmp"))
 
 

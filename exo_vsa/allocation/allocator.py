@@ -419,10 +419,15 @@ class ImpedanceAllocator:
         """Assemble this tick's QP into the buffers (:func:`kernel.fill`), linearised at
         ``self.compliance`` (the measured pivots if the caller gave them, else the last
         command)."""
+        kernel.fill(*self._fill_inputs(jacobian, target))
+
+    def _fill_inputs(self, jacobian: np.ndarray, target: ImpedanceTarget) -> tuple[Any, ...]:
+        """:func:`kernel.fill`'s arguments for ``target`` (loaded if new), linearised at
+        ``self.compliance`` (also the leading arguments of :func:`kernel.solve`)."""
         if target is not self._target:
             self._load_target(target)
         self.joints["scale"] = self.compliance
-        kernel.fill(
+        return (
             self.joints,
             self.actuators,
             self._settings,
@@ -530,20 +535,11 @@ class ImpedanceAllocator:
         (:meth:`OSQPSolver.solve <exo_vsa.allocation.osqp_solver.OSQPSolver.solve>`'s rule)
         through the adapter; its ``osqp_time`` includes both attempts. A Ctrl-C that OSQP
         caught during its solve is raised again here (:meth:`OSQPSolver.solved`)."""
-        if target is not self._target:
-            self._load_target(target)
-        self.joints["scale"] = self.compliance
+        inputs = self._fill_inputs(jacobian, target)
         out_array = records(command_dtype(self.n), 1)
         result = self._result
         kernel.solve(  # type: ignore[call-arg]
-            self.joints,
-            self.actuators,
-            self._settings,
-            self._qp_array,
-            target.sqrt_stiffness,
-            jacobian,
-            self._no_wrench if target.wrench is None else target.wrench,
-            self._no_torque if target.joint_torque is None else target.joint_torque,
+            *inputs,
             engine.calls,
             self.solver.cold,
             *engine.zeros,

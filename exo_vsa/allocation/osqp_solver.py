@@ -43,8 +43,6 @@ SOLVED = int(osqp.ext_builtin.OSQP_SOLVED)
 INFINITY = float(osqp.constant("OSQP_INFTY"))
 #: OSQP status names accepted as a solution.
 ACCEPTED_STATUS = ("solved",)
-#: OSQP's status value for a solve stopped at the iteration limit (refreshed once).
-MAX_ITER_REACHED = int(osqp.ext_builtin.OSQP_MAX_ITER_REACHED)
 #: OSQP's status value for a solve it stopped on SIGINT (Ctrl-C).
 INTERRUPTED = int(osqp.ext_builtin.OSQP_SIGINT)
 #: Settings only the binding converts (strings to OSQP's enums): with them the solver uses it.
@@ -322,7 +320,6 @@ __all__ = [
     "ACCEPTED_STATUS",
     "INFINITY",
     "INTERRUPTED",
-    "MAX_ITER_REACHED",
     "OSQPSolver",
     "SOLVED",
     "Solution",

@@ -100,10 +100,13 @@ class CoupledModel:
     arm_chain: pin.Model
     donning_q: np.ndarray = field(repr=False)
 
-    def full_q(self, q_exo: np.ndarray, q_arm: np.ndarray | None = None) -> np.ndarray:
+    def full_q(
+        self, q_exo: np.ndarray, q_arm: np.ndarray | None = None, out: np.ndarray | None = None
+    ) -> np.ndarray:
         """The model's configuration (nq,) [rad] from the exoskeleton's joint angles and the
-        arm's (default: the same angles)."""
-        q = pin.neutral(self.model)
+        arm's (default: the same angles); written into ``out`` (nq,) if given (its other
+        entries kept)."""
+        q = pin.neutral(self.model) if out is None else out
         q[list(self.exo_q)] = q_exo
         q[list(self.arm_q)] = q_exo if q_arm is None else q_arm
         return q

@@ -86,40 +86,33 @@ class _CuffTerms:
     def __init__(self, coupling: CoupledModel, data: pin.Data) -> None:
         self.coupling, self.data = coupling, data
         self.columns = np.array(coupling.exo_v, dtype=np.int64)
-        self.block = np.ix_(self.columns, self.columns)
         self.jacobians = np.zeros((len(coupling.exo_frames), 6, coupling.model.nv))
         self.full_q = pin.neutral(coupling.model)
-        self._exo_q = np.array(coupling.exo_q, dtype=np.int64)
-        self._arm_q = np.array(coupling.arm_q, dtype=np.int64)
 
     def posture(self, q: np.ndarray) -> np.ndarray:
         """:meth:`CoupledModel.full_q <exo_vsa.robot.coupling.CoupledModel.full_q>` of the
         encoders' posture ``q`` [rad] (the arm at the same angles), in this object's buffer."""
-        self.full_q[self._exo_q] = q
-        self.full_q[self._arm_q] = q
-        return self.full_q
+        return self.coupling.full_q(q, out=self.full_q)
 
-    def frames(self, full_q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(cuff Jacobians (n_cuffs, 6, nv), mass matrix (nv, nv))`` of the two-chain model
-        at ``full_q`` [rad]: the exoskeleton-side cuff frames' ``LOCAL_WORLD_ALIGNED``
-        Jacobians and Pinocchio's ``crba``."""
+    def cuff_jacobians(self, full_q: np.ndarray) -> np.ndarray:
+        """The exoskeleton-side cuff frames' ``LOCAL_WORLD_ALIGNED`` Jacobians (n_cuffs, 6,
+        nv) of the two-chain model at ``full_q`` [rad] (this object's buffer)."""
         model, data = self.coupling.model, self.data
         pin.computeJointJacobians(model, data, full_q)
         for c, frame in enumerate(self.coupling.exo_frames):
             self.jacobians[c] = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
-        return self.jacobians, pin.crba(model, data, full_q)
+        return self.jacobians
 
     def stiffness(self, full_q: np.ndarray, stiffness: np.ndarray) -> np.ndarray:
         """:func:`cuff_stiffness` at the two-chain configuration ``full_q`` [rad]."""
-        jacobians, _ = self.frames(full_q)
         out = np.empty((len(self.columns), len(self.columns)))
-        joint_stiffness(jacobians, self.columns, stiffness[0], stiffness[1], out)
+        joint_stiffness(self.cuff_jacobians(full_q), self.columns, stiffness[0], stiffness[1], out)
         return out
 
     def link_inertia(self, full_q: np.ndarray) -> np.ndarray:
         """:func:`link_inertia` at the two-chain configuration ``full_q`` [rad]."""
         full = pin.crba(self.coupling.model, self.data, full_q)
-        return 0.5 * (full + full.T)[self.block]  # type: ignore[no-any-return]
+        return _symmetric_block(full, self.columns)  # type: ignore[no-any-return]
 
 
 @njit(cache=True)
@@ -274,7 +267,9 @@ class RenderedImpedance:
         if coupled is None:
             cuff_jacobians, link_mass, columns = self._no_jacobians, mass, self.v_index
         else:  # the motors damp the exoskeleton's links, not the arm
-            cuff_jacobians, link_mass = coupled.frames(coupled.posture(q))
+            full_q = coupled.posture(q)
+            cuff_jacobians = coupled.cuff_jacobians(full_q)
+            link_mass = pin.crba(coupled.coupling.model, coupled.data, full_q)
             columns = coupled.columns
         resolve_damping(
             np.ascontiguousarray(allocation.stiffness, dtype=float),

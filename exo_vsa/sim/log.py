@@ -126,7 +126,6 @@ FIXED_WIDTH: dict[str, tuple[int, ...]] = {
 }
 #: dtype kinds accepted for arrays (bool, signed, unsigned, float) and for metadata (text).
 NUMERIC_KINDS, TEXT_KINDS = "biuf", "U"
-_TMP_SUFFIX = TMP_SUFFIX
 
 
 #: zlib level of ``log.npz``: level 1 compresses a reaching log as well as numpy's default
@@ -296,7 +295,7 @@ def ensure_writable(directory: str | Path) -> Path:
         raise OutputError(out, f"cannot be created ({error.strerror or error})") from None
     if not out.is_dir():
         raise OutputError(out, "exists and is not a folder")
-    probe = out / f".exo_vsa-write-test-{uuid.uuid4().hex}{_TMP_SUFFIX}"
+    probe = out / f".exo_vsa-write-test-{uuid.uuid4().hex}{TMP_SUFFIX}"
     try:
         probe.write_bytes(b"")
         probe.unlink()
@@ -308,7 +307,7 @@ def ensure_writable(directory: str | Path) -> Path:
 def _remove_stale_temporaries(folder: Path) -> None:
     """Remove temporaries a killed save left behind (one writer per folder is assumed)."""
     for name in (LOG_FILE, METRICS_FILE):
-        for stale in folder.glob(f".{name}.*{_TMP_SUFFIX}"):
+        for stale in folder.glob(f".{name}.*{TMP_SUFFIX}"):
             with contextlib.suppress(OSError):
                 stale.unlink()
 
